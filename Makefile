@@ -1,0 +1,48 @@
+# make repro : set up (once), then run the whole DVC pipeline on params.yaml
+# make test  : set up (once), then run the test suite
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libosmesa6 libglu1-mesa
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+
+.PHONY: setup apt venv install repro test bench clean-venv
+
+setup: apt install
+
+# Debian GL packages for headless MuJoCo rendering; skipped when all are installed.
+apt:
+	@if dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
+		echo "apt: GL packages present"; \
+	else \
+		echo "apt: installing $(APT_PACKAGES)"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(APT_PACKAGES); \
+	fi
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip setuptools wheel
+
+venv: $(PY)
+
+# torch is pinned to the CPU wheel (torch==2.13.0) in pyproject.toml; never a bare `torch`.
+$(VENV)/.installed: pyproject.toml | $(PY)
+	$(PY) -m pip install -q -e '.[dev]'
+	$(PY) -c "from pipeline.sim.env import _quiet_robosuite; _quiet_robosuite()"
+	touch $@
+
+install: $(VENV)/.installed
+
+repro: setup
+	$(VENV)/bin/dvc repro
+
+test: setup
+	$(PY) -m pytest -q
+
+bench: setup
+	$(PY) benchmarks/render_throughput.py
+
+clean-venv:
+	rm -rf $(VENV)

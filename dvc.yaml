@@ -1,0 +1,17 @@
+# FAIL-Detect pipeline. Fan-out lists come from params.yaml (tasks, policies, conditions, methods).
+# Each stage declares exactly the params keys it reads (tests/test_dvc_yaml.py checks this).
+stages:
+  collect-demos:
+    foreach: ${tasks}
+    do:
+      cmd: python -m pipeline collect-demos --task ${item}
+      deps:
+        - pipeline/sim
+        - pipeline/stages/collect_demos.py
+        - pipeline/store.py
+        - pipeline/config.py
+      params:
+        - sim
+        - demos
+      outs:
+        - data/demos/${item}.zarr

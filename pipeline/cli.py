@@ -1,0 +1,59 @@
+"""Typer CLI: `python -m pipeline <stage> [--task T] [--policy P] [--condition C] [--method M]
+[--params FILE]`. Thin: each command imports its stage module only when it runs."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+app = typer.Typer(
+    no_args_is_help=True,
+    add_completion=False,
+    help="FAIL-Detect pipeline stages (each one is a DVC stage in dvc.yaml).",
+    pretty_exceptions_enable=False,
+)
+
+ParamsOpt = typer.Option(Path("params.yaml"), "--params", help="params file to read")
+TaskOpt = typer.Option(..., "--task", help="task name from params `tasks`")
+PolicyOpt = typer.Option(..., "--policy", help="policy name from params `policies`")
+ConditionOpt = typer.Option(..., "--condition", help="condition from params `conditions`")
+MethodOpt = typer.Option(..., "--method", help="score method from params `methods`")
+
+
+@app.callback()
+def _root() -> None:
+    """FAIL-Detect pipeline stages (each one is a DVC stage in dvc.yaml)."""
+
+
+def _fail(msg: str) -> None:
+    typer.secho(f"error: {msg}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(code=2)
+
+
+def _run(module: str, **kwargs) -> None:
+    from pipeline.errors import PipelineError
+
+    try:
+        importlib.import_module(f"pipeline.stages.{module}").run(**kwargs)
+    except PipelineError as exc:
+        _fail(str(exc))
+    except KeyboardInterrupt:
+        _fail("interrupted; no partial output was written")
+
+
+@app.command("collect-demos")
+def collect_demos(task: str = TaskOpt, params: Path = ParamsOpt) -> None:
+    """Scripted-expert demos -> data/demos/<task>.zarr."""
+    _run("collect_demos", task=task, params=params)
+
+
+def main(argv: Optional[list[str]] = None) -> None:
+    app(args=argv if argv is not None else sys.argv[1:], prog_name="pipeline")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

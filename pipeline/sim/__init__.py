@@ -1,0 +1,3 @@
+"""Simulation layer: robosuite env factory, scripted experts and perturbations."""
+
+TASKS = ("lift", "can", "square")

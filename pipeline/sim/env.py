@@ -1,0 +1,158 @@
+"""robosuite env factory with on-demand rendering and the fast render settings.
+
+Rendering two cameras is ~70 % of a rollout's cost on the CPU, so the env never renders
+inside `step`: callers ask for frames with `render()` only at the steps a policy observes.
+Reflections are switched off and `hard_reset=False` keeps one model and GL context alive
+across episodes (DESIGN.md, measured facts). Demos and rollouts must share these settings.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+
+from pipeline.errors import PipelineError
+from pipeline.sim import TASKS
+
+ROBOSUITE_ENV = {"lift": "Lift", "can": "PickPlaceCan", "square": "NutAssemblySquare"}
+CAMERAS = ("agentview", "robot0_eye_in_hand")
+PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + gripper qpos (2)
+ACTION_DIM = 7
+DEFAULT_MAX_STEPS = 400  # robomimic horizon
+
+
+@dataclass
+class EnvConfig:
+    task: str
+    image_size: int = 84
+    max_steps: int = DEFAULT_MAX_STEPS
+    cameras: tuple[str, ...] = field(default=CAMERAS)
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise PipelineError(f"unknown task {self.task!r}; choose one of {', '.join(TASKS)}")
+        if not 16 <= self.image_size <= 512:
+            raise PipelineError(f"image_size must be in [16, 512], got {self.image_size}")
+        if self.max_steps < 1:
+            raise PipelineError(f"max_steps must be >= 1, got {self.max_steps}")
+
+
+def _quiet_robosuite() -> None:
+    """Write robosuite's private macro file once so it stops warning on every import."""
+    import importlib.util
+    import shutil
+
+    spec = importlib.util.find_spec("robosuite")
+    if spec is None or not spec.submodule_search_locations:
+        return
+    base = spec.submodule_search_locations[0]
+    private = os.path.join(base, "macros_private.py")
+    if not os.path.exists(private):
+        try:
+            shutil.copyfile(os.path.join(base, "macros.py"), private)
+            with open(private, "a") as fh:
+                fh.write('\nCONSOLE_LOGGING_LEVEL = "ERROR"\n')
+        except OSError:
+            pass
+
+
+class TaskEnv:
+    """One robosuite task with seeded resets, on-demand frames and privileged state."""
+
+    def __init__(self, cfg: EnvConfig):
+        _quiet_robosuite()
+        import logging
+
+        import mujoco
+        import robosuite as suite
+        from robosuite import load_composite_controller_config
+
+        logging.getLogger("robosuite").setLevel(logging.ERROR)
+        self.cfg = cfg
+        self.task = cfg.task
+        controller = load_composite_controller_config(robot="Panda")  # OSC_POSE arm, delta
+        self.env = suite.make(
+            ROBOSUITE_ENV[cfg.task],
+            robots="Panda",
+            controller_configs=controller,
+            has_renderer=False,
+            has_offscreen_renderer=True,
+            use_camera_obs=False,
+            use_object_obs=True,
+            control_freq=20,
+            horizon=cfg.max_steps,
+            ignore_done=True,
+            hard_reset=False,
+            reward_shaping=False,
+            seed=0,
+        )
+        self.sim = self.env.sim
+        self._mujoco = mujoco
+        self.obs: dict[str, np.ndarray] = {}
+        self.t = 0
+        self.perturbations: list = []
+        self._fast_render()
+
+    def _fast_render(self) -> None:
+        ctx = self.sim._render_context_offscreen
+        if ctx is not None:
+            ctx.scn.flags[self._mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+
+    # -- episode control -------------------------------------------------------------
+    def reset(self, seed: int) -> dict[str, np.ndarray]:
+        """Reset to the initial state drawn from `seed`; undoes every perturbation first."""
+        for p in reversed(self.perturbations):
+            p.undo(self)
+        self.perturbations = []
+        # robosuite's placement samplers hold a reference to env.rng: reseed it in place.
+        self.env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+        self.obs = self.env.reset()
+        self._fast_render()
+        self.t = 0
+        return self.obs
+
+    def step(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (ACTION_DIM,):
+            raise PipelineError(f"action must have shape ({ACTION_DIM},), got {action.shape}")
+        self.obs, _, _, _ = self.env.step(np.clip(action, -1.0, 1.0))
+        self.t += 1
+        return self.obs
+
+    def add_perturbation(self, perturbation) -> None:
+        perturbation.apply(self)
+        self.perturbations.append(perturbation)
+
+    # -- observations ------------------------------------------------------------------
+    def render(self) -> dict[str, np.ndarray]:
+        """Upright uint8 frames [S, S, 3] for every camera, rendered now."""
+        s = self.cfg.image_size
+        return {
+            cam: np.ascontiguousarray(self.sim.render(s, s, camera_name=cam)[::-1])
+            for cam in self.cfg.cameras
+        }
+
+    def proprio(self) -> np.ndarray:
+        quat = np.asarray(self.obs["robot0_eef_quat"], dtype=np.float64)
+        if quat[np.argmax(np.abs(quat))] < 0:  # q and -q are the same rotation: pick one
+            quat = -quat
+        return np.concatenate(
+            [self.obs["robot0_eef_pos"], quat, self.obs["robot0_gripper_qpos"]]
+        ).astype(np.float32)
+
+    def success(self) -> bool:
+        return bool(self.env._check_success())
+
+    def state(self) -> np.ndarray:
+        return self.sim.get_state().flatten().astype(np.float64)
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def make_env(task: str, image_size: int = 84, max_steps: int = DEFAULT_MAX_STEPS) -> TaskEnv:
+    return TaskEnv(EnvConfig(task=task, image_size=image_size, max_steps=max_steps))

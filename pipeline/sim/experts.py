@@ -1,0 +1,206 @@
+"""Scripted experts: phase machines on privileged object poses, emitting OSC_POSE deltas.
+
+Actions are 7-d: position delta (units of 5 cm), axis-angle delta (units of 0.5 rad) in the
+robot base frame, and the gripper (-1 open, +1 closed). Optional Gaussian noise on the six
+pose dims gives demo diversity; the *executed* (noisy, clipped) action is what gets recorded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.errors import PipelineError
+
+POS_SCALE = 0.05  # metres per unit action
+ROT_SCALE = 0.5  # radians per unit action
+OPEN, CLOSE = -1.0, 1.0
+
+
+def _yaw_of_quat_xyzw(q: np.ndarray) -> float:
+    x, y, z, w = q
+    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+class Expert:
+    """Base phase machine. Subclasses implement `_act(env) -> (pos_target, yaw_rate, grip)`."""
+
+    gain = 12.0  # proportional gain on position error, in action units per metre
+
+    def __init__(self, noise: float = 0.0, rng: np.random.Generator | None = None):
+        if noise < 0:
+            raise PipelineError(f"expert noise must be >= 0, got {noise}")
+        self.noise = noise
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.phase = 0
+        self.timer = 0
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.phase = 0
+        self.timer = 0
+
+    def _advance(self) -> None:
+        self.phase += 1
+        self.timer = 0
+
+    def _move(self, env, target: np.ndarray, grip: float, yaw: float = 0.0, max_u: float = 1.0):
+        eef = np.asarray(env.obs["robot0_eef_pos"])
+        u = np.clip((target - eef) * self.gain, -max_u, max_u)
+        a = np.zeros(7)
+        a[:3] = u
+        a[5] = np.clip(yaw / ROT_SCALE, -1, 1)
+        a[6] = grip
+        return a, float(np.linalg.norm(target - eef))
+
+    def act(self, env) -> np.ndarray:
+        a = self._act(env)
+        self.timer += 1
+        if self.noise > 0:
+            a[:6] += self.rng.normal(0.0, self.noise, 6)
+        return np.clip(a, -1.0, 1.0)
+
+    def _act(self, env) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class LiftExpert(Expert):
+    """Above the cube, descend, close, lift."""
+
+    def _act(self, env):
+        cube = np.asarray(env.obs["cube_pos"])
+        if self.phase == 0:
+            a, err = self._move(env, cube + [0, 0, 0.06], OPEN)
+            if err < 0.012 or self.timer > 60:
+                self._advance()
+        elif self.phase == 1:
+            a, err = self._move(env, cube + [0, 0, -0.005], OPEN)
+            if err < 0.008 or self.timer > 40:
+                self._advance()
+        elif self.phase == 2:
+            a, _ = self._move(env, cube + [0, 0, -0.005], CLOSE)
+            if self.timer >= 6:
+                self._advance()
+        else:
+            a, _ = self._move(env, cube + [0, 0, 0.2], CLOSE)
+        return a
+
+
+class CanExpert(Expert):
+    """Grasp the can, lift to z~1.05, carry over its bin, lower, open, retreat up."""
+
+    carry_z = 1.05
+
+    def _act(self, env):
+        can = np.asarray(env.obs["Can_pos"])
+        e = env.env
+        goal = np.asarray(e.target_bin_placements[e.object_to_id["can"]])
+        eef = np.asarray(env.obs["robot0_eef_pos"])
+        if self.phase == 0:  # above can
+            a, err = self._move(env, can + [0, 0, 0.08], OPEN)
+            if err < 0.012 or self.timer > 80:
+                self._advance()
+        elif self.phase == 1:  # descend
+            a, err = self._move(env, can + [0, 0, 0.0], OPEN)
+            if err < 0.008 or self.timer > 50:
+                self._advance()
+        elif self.phase == 2:  # close
+            a, _ = self._move(env, can, CLOSE)
+            if self.timer >= 8:
+                self._advance()
+        elif self.phase == 3:  # lift
+            a, err = self._move(env, np.array([eef[0], eef[1], self.carry_z]), CLOSE)
+            if eef[2] > self.carry_z - 0.02 or self.timer > 60:
+                self._advance()
+        elif self.phase == 4:  # carry over bin
+            a, err = self._move(env, np.array([goal[0], goal[1], self.carry_z]), CLOSE)
+            if np.linalg.norm((eef - goal)[:2]) < 0.015 or self.timer > 100:
+                self._advance()
+        elif self.phase == 5:  # lower
+            a, err = self._move(env, np.array([goal[0], goal[1], goal[2] + 0.12]), CLOSE)
+            if err < 0.015 or self.timer > 40:
+                self._advance()
+        elif self.phase == 6:  # open
+            a, _ = self._move(env, np.array([goal[0], goal[1], goal[2] + 0.12]), OPEN)
+            if self.timer >= 8:
+                self._advance()
+        else:  # retreat up: success needs the gripper away from the can
+            a, _ = self._move(env, np.array([goal[0], goal[1], self.carry_z + 0.1]), OPEN)
+        return a
+
+
+class SquareExpert(Expert):
+    """Grasp the nut handle, yaw it to a multiple of 90 degrees (not 0), centre over peg1,
+    lower, release, retreat."""
+
+    def _nut(self, env):
+        e = env.env
+        sim = env.sim
+        handle = np.asarray(sim.data.site_xpos[sim.model.site_name2id("SquareNut_handle_site")])
+        center = np.asarray(sim.data.body_xpos[e.obj_body_id["SquareNut"]])
+        return handle, center
+
+    def _act(self, env):
+        handle, center = self._nut(env)
+        sim = env.sim
+        peg = np.asarray(sim.data.body_xpos[sim.model.body_name2id("peg1")])
+        eef = np.asarray(env.obs["robot0_eef_pos"])
+        # grasp point: a little further out along the handle than the handle site
+        out = handle - center
+        out[2] = 0.0
+        out /= max(np.linalg.norm(out), 1e-6)
+        grasp = handle + 0.01 * out
+        # yaw of the nut axis (centre -> handle) and the gripper yaw
+        nut_yaw = float(np.arctan2(out[1], out[0]))
+        grip_yaw = _yaw_of_quat_xyzw(np.asarray(env.obs["robot0_eef_quat"]))
+        if self.phase == 0:  # align gripper yaw perpendicular to the handle, above it
+            want = _wrap(nut_yaw - grip_yaw)
+            want = _wrap(want + np.pi) if abs(want) > np.pi / 2 else want
+            self._grip_off = 0.0
+            a, err = self._move(env, grasp + [0, 0, 0.08], OPEN, yaw=want)
+            if (err < 0.012 and abs(want) < 0.05) or self.timer > 100:
+                self._advance()
+        elif self.phase == 1:
+            a, err = self._move(env, grasp + [0, 0, -0.005], OPEN)
+            if err < 0.007 or self.timer > 50:
+                self._advance()
+        elif self.phase == 2:
+            a, _ = self._move(env, grasp + [0, 0, -0.005], CLOSE)
+            if self.timer >= 8:
+                self._advance()
+        elif self.phase == 3:  # lift
+            a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.20]), CLOSE)
+            if eef[2] > peg[2] + 0.18 or self.timer > 50:
+                self._advance()
+        elif self.phase in (4, 5):  # rotate the nut to a multiple of 90 deg (never 0), centre
+            cands = np.array([np.pi / 2, np.pi, -np.pi / 2])
+            target_yaw = cands[np.argmin([abs(_wrap(c - nut_yaw)) for c in cands])]
+            dyaw = _wrap(target_yaw - nut_yaw)
+            offset = eef - center
+            z = peg[2] + (0.20 if self.phase == 4 else 0.07)
+            target = np.array([peg[0] + offset[0], peg[1] + offset[1], z])
+            a, err = self._move(env, target, CLOSE, yaw=dyaw, max_u=0.6)
+            xy = np.linalg.norm((center - peg)[:2])
+            if self.phase == 4 and ((xy < 0.004 and abs(dyaw) < 0.03) or self.timer > 120):
+                self._advance()
+            elif self.phase == 5 and (abs(eef[2] - z) < 0.01 or self.timer > 40):
+                self._advance()
+        elif self.phase == 6:  # release
+            a, _ = self._move(env, eef, OPEN)
+            if self.timer >= 8:
+                self._advance()
+        else:  # retreat
+            a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.25]), OPEN)
+        return a
+
+
+EXPERTS = {"lift": LiftExpert, "can": CanExpert, "square": SquareExpert}
+
+
+def make_expert(task: str, noise: float = 0.0, rng: np.random.Generator | None = None) -> Expert:
+    if task not in EXPERTS:
+        raise PipelineError(f"no scripted expert for task {task!r}; choose one of {', '.join(EXPERTS)}")
+    return EXPERTS[task](noise=noise, rng=rng)

@@ -1,0 +1,1 @@
+"""DVC stages. These are the only modules that know paths."""

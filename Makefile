@@ -7,6 +7,7 @@ PY := $(VENV)/bin/python
 APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libosmesa6 libglu1-mesa
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
+export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
 .PHONY: setup apt venv install repro test bench clean-venv
 

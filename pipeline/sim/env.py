@@ -131,6 +131,9 @@ class TaskEnv:
     def render(self) -> dict[str, np.ndarray]:
         """Upright uint8 frames [S, S, 3] for every camera, rendered now."""
         s = self.cfg.image_size
+        # robosuite renders into whichever GL context is current; with several envs in one
+        # process (tests, notebooks) that may be another env's, so make ours current.
+        self.sim._render_context_offscreen.gl_ctx.make_current()
         return {
             cam: np.ascontiguousarray(self.sim.render(s, s, camera_name=cam)[::-1])
             for cam in self.cfg.cameras

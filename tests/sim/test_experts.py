@@ -1,0 +1,42 @@
+import numpy as np
+import pytest
+
+from pipeline.config import DemosConfig
+from pipeline.errors import PipelineError
+from pipeline.sim.collect import expert_episode
+from pipeline.sim.env import make_env
+from pipeline.sim.experts import make_expert
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["lift", "can", "square"])
+def test_expert_succeeds_with_default_noise(task):
+    env = make_env(task, image_size=32)
+    noise = DemosConfig().noise_for(task)
+    # privileged-state experts: skip the cameras to keep this fast
+    env.cfg.cameras = ()
+    results = [expert_episode(env, seed, noise) for seed in (1, 2)]
+    env.close()
+    assert all(r["success"] for r in results), [(r["seed"], r["length"]) for r in results]
+    for r in results:
+        assert r["arrays"]["action"].shape == (r["length"], 7)
+        assert np.abs(r["arrays"]["action"]).max() <= 1.0
+
+
+def test_noise_makes_demos_differ_and_is_seeded(lift_env):
+    lift_env.cfg.cameras = ()
+    try:
+        a = expert_episode(lift_env, 5, 0.07)["arrays"]["action"]
+        b = expert_episode(lift_env, 5, 0.07)["arrays"]["action"]
+        c = expert_episode(lift_env, 5, 0.0)["arrays"]["action"]
+    finally:
+        lift_env.cfg.cameras = ("agentview", "robot0_eye_in_hand")
+    np.testing.assert_array_equal(a, b)
+    assert a.shape != c.shape or not np.allclose(a, c)
+
+
+def test_expert_errors():
+    with pytest.raises(PipelineError, match="no scripted expert"):
+        make_expert("stack")
+    with pytest.raises(PipelineError, match="noise"):
+        make_expert("lift", noise=-1)

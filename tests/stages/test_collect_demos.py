@@ -1,0 +1,35 @@
+import numpy as np
+import yaml
+
+from pipeline.stages import collect_demos
+from pipeline.store import EpisodeStore
+
+
+def test_collect_demos_deterministic_store(tmp_path, monkeypatch):
+    params = tmp_path / "params.yaml"
+    params.write_text(
+        yaml.safe_dump(
+            {
+                "sim": {"image_size": 32, "max_steps": {"lift": 100}},
+                "demos": {"n": 2, "workers": 1, "noise": {"lift": 0.07}},
+            }
+        )
+    )
+    stores = []
+    for run in ("a", "b"):
+        d = tmp_path / run
+        d.mkdir()
+        monkeypatch.chdir(d)
+        collect_demos.run("lift", params)
+        stores.append(EpisodeStore(d / "data/demos/lift.zarr"))
+    a, b = stores
+    assert a.n_episodes == 2
+    assert a.keys == ["action", "agentview_image", "proprio", "robot0_eye_in_hand_image", "state"]
+    assert a.episodes["success"].all() and a.episodes["length"].to_list() == list(a.lengths())
+    n = int(a.episode_ends[-1])
+    assert a.array("agentview_image").shape == (n, 32, 32, 3)
+    assert a.array("proprio").shape == (n, 9) and a.array("action").shape == (n, 7)
+    for key in a.keys:
+        np.testing.assert_array_equal(a.array(key)[:], b.array(key)[:])
+    # nothing but the store is left in data/demos (atomic write cleaned its temp dir)
+    assert [p.name for p in (tmp_path / "a/data/demos").iterdir()] == ["lift.zarr"]

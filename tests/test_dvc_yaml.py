@@ -1,0 +1,25 @@
+"""dvc.yaml declares, for each stage, exactly the params keys the stage module reads."""
+
+import importlib
+
+import yaml
+
+from tests.conftest import ROOT
+
+MODULES = {"collect-demos": "collect_demos"}
+
+
+def test_stage_params_match_declarations():
+    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    for name, module in MODULES.items():
+        body = stages[name].get("do", stages[name])
+        declared = importlib.import_module(f"pipeline.stages.{module}").PARAMS
+        assert body["params"] == declared, name
+
+
+def test_every_stage_has_a_cli_command():
+    from pipeline.cli import app
+
+    names = {c.name for c in app.registered_commands}
+    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    assert set(stages) <= names

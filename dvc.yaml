@@ -15,3 +15,23 @@ stages:
         - demos
       outs:
         - data/demos/${item}.zarr
+
+  train-policy:
+    matrix:
+      task: ${tasks}
+      policy: ${policies}
+    cmd: python -m pipeline train-policy --task ${item.task} --policy ${item.policy}
+    deps:
+      - data/demos/${item.task}.zarr
+      - pipeline/policy
+      - pipeline/stages/train_policy.py
+    params:
+      - seed
+      - policy
+    outs:
+      - models/policy/${item.task}-${item.policy}
+    plots:
+      - reports/train/${item.task}-${item.policy}.csv:
+          cache: false
+          x: step
+          y: loss

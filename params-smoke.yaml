@@ -12,5 +12,16 @@ sim:
 demos:
   n: 4
   workers: 2
-  noise: {lift: 0.07, can: 0.06, square: 0.04}
+  noise: {lift: 0.07, can: 0.06, square: 0.03}
   max_attempts_factor: 2.0
+
+policy:
+  obs_horizon: 2
+  pred_horizon: 16
+  action_horizon: 8
+  crop: 76
+  encoder: {channels: [8, 16], blocks: 1, keypoints: 8, feature_dim: 16}
+  unet: {down_dims: [16, 32], kernel_size: 3, time_emb_dim: 16}
+  flow: {sample_steps: 3}
+  diffusion: {train_steps: 20, sample_steps: 4, sampler: ddim}
+  train: {epochs: 1, batch_size: 32, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 2, ema_decay: 0.9, threads: 2, max_steps: 6}

@@ -12,5 +12,16 @@ sim:
 demos:
   n: 50
   workers: 2
-  noise: {lift: 0.07, can: 0.06, square: 0.04}
+  noise: {lift: 0.07, can: 0.06, square: 0.03}
   max_attempts_factor: 2.0
+
+policy:
+  obs_horizon: 2       # T_O
+  pred_horizon: 16     # H
+  action_horizon: 8    # H' (executed)
+  crop: 76
+  encoder: {channels: [16, 32, 32], blocks: 1, keypoints: 32, feature_dim: 64}
+  unet: {down_dims: [64, 128, 256], kernel_size: 5, time_emb_dim: 64}
+  flow: {sample_steps: 5}
+  diffusion: {train_steps: 100, sample_steps: 10, sampler: ddim}
+  train: {epochs: 12, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, threads: 2, max_steps: null}

@@ -51,6 +51,12 @@ def collect_demos(task: str = TaskOpt, params: Path = ParamsOpt) -> None:
     _run("collect_demos", task=task, params=params)
 
 
+@app.command("train-policy")
+def train_policy(task: str = TaskOpt, policy: str = PolicyOpt, params: Path = ParamsOpt) -> None:
+    """Train a flow or diffusion policy on the demos -> models/policy/<task>-<policy>/."""
+    _run("train_policy", task=task, policy=policy, params=params)
+
+
 def main(argv: Optional[list[str]] = None) -> None:
     app(args=argv if argv is not None else sys.argv[1:], prog_name="pipeline")
 

@@ -36,8 +36,62 @@ class SimConfig(Strict):
 class DemosConfig(Strict):
     n: int = Field(50, ge=1, description="successful demos to keep per task")
     workers: int = Field(2, ge=1, le=64)
-    noise: dict[str, float] = {"lift": 0.07, "can": 0.06, "square": 0.04}
+    noise: dict[str, float] = {"lift": 0.07, "can": 0.06, "square": 0.03}
     max_attempts_factor: float = Field(2.0, ge=1.0, description="give up after n * factor episodes")
 
     def noise_for(self, task: str) -> float:
         return float(self.noise.get(task, 0.0))
+
+
+class EncoderConfig(Strict):
+    channels: list[int] = [16, 32, 32]
+    blocks: int = Field(1, ge=1)
+    keypoints: int = Field(32, ge=1)
+    feature_dim: int = Field(64, ge=1)
+
+
+class UnetConfig(Strict):
+    down_dims: list[int] = [64, 128, 256]
+    kernel_size: int = Field(5, ge=1)
+    time_emb_dim: int = Field(64, ge=2)
+
+
+class FlowConfig(Strict):
+    sample_steps: int = Field(5, ge=1, le=100)
+
+
+class DiffusionConfig(Strict):
+    train_steps: int = Field(100, ge=2)
+    sample_steps: int = Field(10, ge=1)
+    sampler: str = Field("ddim", pattern="^(ddim|ddpm)$")
+
+
+class TrainConfig(Strict):
+    epochs: int = Field(12, ge=1)
+    batch_size: int = Field(64, ge=1)
+    lr: float = Field(1e-3, gt=0)
+    weight_decay: float = Field(1e-6, ge=0)
+    warmup_steps: int = Field(100, ge=0)
+    ema_decay: float = Field(0.995, ge=0, lt=1)
+    threads: int = Field(2, ge=1)
+    max_steps: int | None = Field(None, ge=1, description="cap on optimizer steps (smoke runs)")
+
+
+class PolicyConfig(Strict):
+    obs_horizon: int = Field(2, ge=1)
+    pred_horizon: int = Field(16, ge=4)
+    action_horizon: int = Field(8, ge=1)
+    crop: int = Field(76, ge=8)
+    encoder: EncoderConfig = EncoderConfig()
+    unet: UnetConfig = UnetConfig()
+    flow: FlowConfig = FlowConfig()
+    diffusion: DiffusionConfig = DiffusionConfig()
+    train: TrainConfig = TrainConfig()
+
+    def model_post_init(self, __context) -> None:
+        if self.action_horizon > self.pred_horizon:
+            raise ValueError(f"action_horizon ({self.action_horizon}) must be <= pred_horizon ({self.pred_horizon})")
+        if self.pred_horizon % (2 ** (len(self.unet.down_dims) - 1)):
+            raise ValueError(
+                f"pred_horizon ({self.pred_horizon}) must be divisible by 2^(len(unet.down_dims)-1)"
+            )

@@ -56,11 +56,15 @@ class Expert:
         a[6] = grip
         return a, float(np.linalg.norm(target - eef))
 
+    precise_phases: frozenset[int] = frozenset()  # phases near contact get a tenth of the noise
+
     def act(self, env) -> np.ndarray:
+        phase = self.phase
         a = self._act(env)
         self.timer += 1
         if self.noise > 0:
-            a[:6] += self.rng.normal(0.0, self.noise, 6)
+            scale = 0.1 if phase in self.precise_phases else 1.0
+            a[:6] += self.rng.normal(0.0, self.noise * scale, 6)
         return np.clip(a, -1.0, 1.0)
 
     def _act(self, env) -> np.ndarray:  # pragma: no cover - abstract
@@ -134,7 +138,9 @@ class CanExpert(Expert):
 
 class SquareExpert(Expert):
     """Grasp the nut handle, yaw it to a multiple of 90 degrees (not 0), centre over peg1,
-    lower, release, retreat."""
+    lower, release, retreat. Clearance on the peg is ~7 mm, so alignment phases are precise."""
+
+    precise_phases = frozenset({4, 5})
 
     def _nut(self, env):
         e = env.env
@@ -182,7 +188,7 @@ class SquareExpert(Expert):
             offset = eef - center
             z = peg[2] + (0.20 if self.phase == 4 else 0.07)
             target = np.array([peg[0] + offset[0], peg[1] + offset[1], z])
-            a, err = self._move(env, target, CLOSE, yaw=dyaw, max_u=0.6)
+            a, err = self._move(env, target, CLOSE, yaw=dyaw, max_u=0.6 if self.phase == 4 else 0.3)
             xy = np.linalg.norm((center - peg)[:2])
             if self.phase == 4 and ((xy < 0.004 and abs(dyaw) < 0.03) or self.timer > 120):
                 self._advance()

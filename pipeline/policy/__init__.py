@@ -1,0 +1,1 @@
+"""Visuomotor generative policies: encoder, 1-D UNet, flow-matching and diffusion heads."""

@@ -1,0 +1,116 @@
+"""The visuomotor policy: ObsEncoder -> O_t -> conditional UNet1D under a generative head.
+
+Public surface used by rollouts and scores:
+  encode(images, proprio) -> O_t          the feature vector the score methods consume
+  sample_from_features(O, n) -> chunks    n normalized action chunks per row of O
+  sample(obs, n) -> chunks                one observation, n chunks in one batched call
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from pipeline.config import PolicyConfig
+from pipeline.errors import PipelineError
+from pipeline.policy.encoder import ObsEncoder
+from pipeline.policy.heads import DiffusionHead, FlowHead
+from pipeline.policy.normalizer import MinMaxNormalizer
+from pipeline.policy.unet import ConditionalUnet1D
+
+KINDS = ("flow", "diffusion")
+
+
+class Policy(nn.Module):
+    def __init__(
+        self,
+        kind: str,
+        cfg: PolicyConfig,
+        cameras: list[str],
+        proprio_dim: int,
+        action_dim: int,
+        action_norm: MinMaxNormalizer,
+        proprio_norm: MinMaxNormalizer,
+    ):
+        super().__init__()
+        if kind not in KINDS:
+            raise PipelineError(f"unknown policy {kind!r}; choose one of {', '.join(KINDS)}")
+        self.kind, self.cfg = kind, cfg
+        self.cameras, self.proprio_dim, self.action_dim = list(cameras), proprio_dim, action_dim
+        self.action_norm, self.proprio_norm = action_norm, proprio_norm
+        e = cfg.encoder
+        self.encoder = ObsEncoder(cameras, proprio_dim, cfg.obs_horizon, cfg.crop, e.channels, e.blocks, e.keypoints, e.feature_dim)
+        net = ConditionalUnet1D(action_dim, self.encoder.out_dim, cfg.unet.down_dims, cfg.unet.kernel_size, cfg.unet.time_emb_dim)
+        if kind == "flow":
+            self.head: nn.Module = FlowHead(net, cfg.flow.sample_steps)
+        else:
+            d = cfg.diffusion
+            self.head = DiffusionHead(net, d.train_steps, d.sample_steps, d.sampler)
+
+    @property
+    def obs_dim(self) -> int:
+        return self.encoder.out_dim
+
+    @property
+    def chunk_shape(self) -> tuple[int, int]:
+        return (self.cfg.pred_horizon, self.action_dim)
+
+    def encode(self, images: dict[str, torch.Tensor], proprio: torch.Tensor, generator=None) -> torch.Tensor:
+        """images[cam] uint8 [B, T_O, H, W, 3], raw proprio [B, T_O, P] -> O_t [B, d_O]."""
+        return self.encoder(images, self.proprio_norm.normalize(proprio), generator)
+
+    def loss(self, images, proprio, actions_norm: torch.Tensor, generator=None) -> torch.Tensor:
+        return self.head.loss(actions_norm, self.encode(images, proprio, generator), generator)
+
+    @torch.no_grad()
+    def sample_from_features(self, obs_features: torch.Tensor, n: int = 1, generator=None) -> torch.Tensor:
+        """[B, d_O] -> normalized chunks [B * n, H, Da] (row-major: n per observation)."""
+        cond = obs_features.repeat_interleave(n, dim=0)
+        return self.head.sample(cond, self.chunk_shape, generator)
+
+    @torch.no_grad()
+    def sample(self, obs: dict[str, np.ndarray], n: int = 1, generator=None) -> tuple[torch.Tensor, torch.Tensor]:
+        """One observation (images [T_O, H, W, 3] per camera, proprio [T_O, P]) -> (O_t [d_O],
+        n normalized chunks [n, H, Da]) in one batched call."""
+        images = {c: torch.as_tensor(obs[c])[None] for c in self.cameras}
+        feats = self.encode(images, torch.as_tensor(obs["proprio"])[None])
+        return feats[0], self.sample_from_features(feats, n, generator)
+
+    # -- persistence -------------------------------------------------------------------
+    def save(self, directory: Path) -> None:
+        directory.mkdir(parents=True, exist_ok=True)
+        torch.save(self.state_dict(), directory / "model.pt")
+        meta = {
+            "kind": self.kind,
+            "config": self.cfg.model_dump(),
+            "cameras": self.cameras,
+            "proprio_dim": self.proprio_dim,
+            "action_dim": self.action_dim,
+            "obs_dim": self.obs_dim,
+        }
+        (directory / "config.json").write_text(json.dumps(meta, indent=2))
+        norm = {"action": self.action_norm.to_dict(), "proprio": self.proprio_norm.to_dict()}
+        (directory / "normalizer.json").write_text(json.dumps(norm, indent=2))
+
+    @classmethod
+    def load(cls, directory: Path | str) -> "Policy":
+        directory = Path(directory)
+        if not (directory / "model.pt").exists():
+            raise PipelineError(f"no trained policy in {directory} (run train-policy first)")
+        meta = json.loads((directory / "config.json").read_text())
+        norm = json.loads((directory / "normalizer.json").read_text())
+        policy = cls(
+            meta["kind"],
+            PolicyConfig.model_validate(meta["config"]),
+            meta["cameras"],
+            meta["proprio_dim"],
+            meta["action_dim"],
+            MinMaxNormalizer.from_dict(norm["action"]),
+            MinMaxNormalizer.from_dict(norm["proprio"]),
+        )
+        policy.load_state_dict(torch.load(directory / "model.pt", weights_only=True))
+        return policy.eval()

@@ -1,0 +1,90 @@
+"""Policy training: AdamW, warm-up + cosine LR, EMA of weights, seeded everything."""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from pipeline.config import PolicyConfig
+from pipeline.policy.dataset import DemoWindows
+from pipeline.policy.model import Policy
+from pipeline.policy.normalizer import MinMaxNormalizer
+from pipeline.progress import progress
+from pipeline.sim.env import CAMERAS
+from pipeline.store import EpisodeStore
+
+
+@dataclass
+class TrainResult:
+    policy: Policy  # the EMA weights, in eval mode
+    curve: list[dict]
+    seconds: float
+
+
+def lr_lambda(warmup: int, total: int):
+    def f(step: int) -> float:
+        if step < warmup:
+            return (step + 1) / warmup
+        progress_ = (step - warmup) / max(1, total - warmup)
+        return 0.5 * (1 + math.cos(math.pi * min(progress_, 1.0)))
+
+    return f
+
+
+def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, label: str = "") -> TrainResult:
+    tc = cfg.train
+    torch.manual_seed(seed)
+    torch.set_num_threads(tc.threads)
+    gen = torch.Generator().manual_seed(seed)
+    cameras = list(CAMERAS)
+    data = DemoWindows(store, cameras, cfg.obs_horizon, cfg.pred_horizon)
+    action_norm = MinMaxNormalizer.fit(data.actions)
+    proprio_norm = MinMaxNormalizer.fit(data.proprio.numpy())
+    actions_norm = torch.from_numpy(action_norm.normalize(data.actions))
+    policy = Policy(kind, cfg, cameras, data.proprio.shape[1], data.actions.shape[1], action_norm, proprio_norm)
+    ema = copy.deepcopy(policy).eval()
+    for p in ema.parameters():
+        p.requires_grad_(False)
+    opt = torch.optim.AdamW(policy.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    steps_per_epoch = max(1, len(data) // tc.batch_size)
+    total = tc.epochs * steps_per_epoch
+    if tc.max_steps:
+        total = min(total, tc.max_steps)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_lambda(min(tc.warmup_steps, total // 2), total))
+    curve: list[dict] = []
+    t0 = time.perf_counter()
+    step = 0
+    with progress() as bar:
+        job = bar.add_task(f"train {label or kind}", total=total, info="")
+        for epoch in range(tc.epochs):
+            perm = torch.randperm(len(data), generator=gen)
+            losses = []
+            for b in range(steps_per_epoch):
+                if step >= total:
+                    break
+                idx = perm[b * tc.batch_size : (b + 1) * tc.batch_size]
+                policy.train()
+                loss = policy.loss(*data.batch(idx, actions_norm), generator=gen)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
+                opt.step()
+                sched.step()
+                with torch.no_grad():
+                    # warm EMA: early on follow the weights closely (diffusion_policy's power schedule)
+                    d = min(tc.ema_decay, (1 + step) / (10 + step))
+                    for pe, p in zip(ema.parameters(), policy.parameters()):
+                        pe.mul_(d).add_(p.detach(), alpha=1 - d)
+                losses.append(loss.item())
+                step += 1
+                bar.update(job, advance=1, info=f"epoch {epoch + 1} loss {np.mean(losses[-20:]):.4f}")
+            if losses:
+                curve.append({"epoch": epoch + 1, "step": step, "loss": float(np.mean(losses)), "lr": float(sched.get_last_lr()[0])})
+            if step >= total:
+                break
+    return TrainResult(ema, curve, time.perf_counter() - t0)

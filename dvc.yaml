@@ -35,3 +35,20 @@ stages:
           cache: false
           x: step
           y: loss
+
+  rollouts:
+    matrix:
+      task: ${tasks}
+      policy: ${policies}
+      condition: ${conditions}
+    cmd: python -m pipeline rollouts --task ${item.task} --policy ${item.policy} --condition ${item.condition}
+    deps:
+      - models/policy/${item.task}-${item.policy}
+      - pipeline/rollout.py
+      - pipeline/stac.py
+      - pipeline/stages/rollouts.py
+    params:
+      - sim
+      - rollouts
+    outs:
+      - data/rollouts/${item.task}-${item.policy}-${item.condition}.zarr

@@ -25,3 +25,14 @@ policy:
   flow: {sample_steps: 3}
   diffusion: {train_steps: 20, sample_steps: 4, sampler: ddim}
   train: {epochs: 1, batch_size: 32, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 2, ema_decay: 0.9, threads: 2, max_steps: 6}
+
+rollouts:
+  n: {id: 4, ood: 4}
+  workers: 2
+  stop_on_success: true
+  stac_samples: 4
+  frames_for: 2
+  checkpoint_every: 2
+  perturbations:
+    ood: {name: camera_bump, offset: [0.0, 0.0, 0.10], trigger_step: 16}
+    light: {name: dim_lights, factor: 0.35}

@@ -25,3 +25,14 @@ policy:
   flow: {sample_steps: 5}
   diffusion: {train_steps: 100, sample_steps: 10, sampler: ddim}
   train: {epochs: 12, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, threads: 2, max_steps: null}
+
+rollouts:
+  n: {id: 100, ood: 100}   # add `light` to `conditions` (and here) for the lighting shift
+  workers: 2
+  stop_on_success: true
+  stac_samples: 16         # B; the paper uses 256 on a GPU
+  frames_for: 10
+  checkpoint_every: 10
+  perturbations:
+    ood: {name: camera_bump, offset: [0.0, 0.0, 0.10]}   # trigger: paper default per task (15 for can)
+    light: {name: dim_lights, factor: 0.35}

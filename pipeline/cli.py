@@ -57,6 +57,14 @@ def train_policy(task: str = TaskOpt, policy: str = PolicyOpt, params: Path = Pa
     _run("train_policy", task=task, policy=policy, params=params)
 
 
+@app.command("rollouts")
+def rollouts(
+    task: str = TaskOpt, policy: str = PolicyOpt, condition: str = ConditionOpt, params: Path = ParamsOpt
+) -> None:
+    """Closed-loop rollouts (id, or a shift such as ood) -> data/rollouts/<task>-<policy>-<condition>.zarr."""
+    _run("rollouts", task=task, policy=policy, condition=condition, params=params)
+
+
 def main(argv: Optional[list[str]] = None) -> None:
     app(args=argv if argv is not None else sys.argv[1:], prog_name="pipeline")
 

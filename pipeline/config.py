@@ -95,3 +95,23 @@ class PolicyConfig(Strict):
             raise ValueError(
                 f"pred_horizon ({self.pred_horizon}) must be divisible by 2^(len(unet.down_dims)-1)"
             )
+
+
+class PerturbationSpec(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    name: str
+
+
+class RolloutsConfig(Strict):
+    n: dict[str, int] = {"id": 100, "ood": 100}
+    workers: int = Field(2, ge=1, le=64)
+    stop_on_success: bool = True
+    stac_samples: int = Field(16, ge=2, description="B: chunks sampled per call for STAC")
+    frames_for: int = Field(10, ge=0)
+    checkpoint_every: int = Field(10, ge=1)
+    perturbations: dict[str, PerturbationSpec] = {"ood": PerturbationSpec(name="camera_bump")}
+
+    def n_for(self, condition: str) -> int:
+        if condition not in self.n:
+            raise ValueError(f"rollouts.n has no entry for condition {condition!r}")
+        return self.n[condition]

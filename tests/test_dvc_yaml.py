@@ -6,7 +6,7 @@ import yaml
 
 from tests.conftest import ROOT
 
-MODULES = {"collect-demos": "collect_demos", "train-policy": "train_policy"}
+MODULES = {"collect-demos": "collect_demos", "train-policy": "train_policy", "rollouts": "rollouts"}
 
 
 def test_stage_params_match_declarations():

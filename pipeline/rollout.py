@@ -1,0 +1,137 @@
+"""Closed-loop rollouts of a trained policy, recording what every detector needs.
+
+Per policy call k (env step t = k * H'): O_t (the encoder output `Policy.encode` gives),
+the executed normalized chunk A_t [H, Da] (the first of the B sampled chunks), STAC's
+divergence against the previous call's batch, and t. Frames are rendered only at the T_O
+steps each call observes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+import torch
+
+from pipeline.sim.env import EnvConfig, TaskEnv
+from pipeline.sim.perturbations import make_perturbation
+from pipeline.stac import stac_divergence
+
+
+@dataclass
+class RolloutSpec:
+    task: str
+    policy_dir: str
+    env: EnvConfig
+    stop_on_success: bool
+    stac_samples: int
+    perturbation: dict | None  # {"name": ..., **options} or None for in-distribution
+
+
+def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames: bool) -> dict:
+    cfg = policy.cfg
+    t_o, h_exec = cfg.obs_horizon, cfg.action_horizon
+    gen = torch.Generator().manual_seed(seed)
+    env.reset(seed)
+    pert = None
+    if spec.perturbation:
+        opts = {k: v for k, v in spec.perturbation.items() if k != "name"}
+        pert = make_perturbation(spec.perturbation["name"], spec.task, **opts)
+    history: dict[int, tuple[dict, np.ndarray]] = {}
+
+    def observe() -> None:
+        history[env.t] = (env.render(), env.proprio())
+
+    rec = {"obs": [], "action": [], "stac": [], "t_env": [], "frame": []}
+    prev_batch = None
+    success_step = -1
+    bump_step = -1
+    success = False
+    while env.t < spec.env.max_steps:
+        t = env.t
+        if pert is not None and bump_step < 0 and t >= pert.trigger_step:
+            env.add_perturbation(pert)
+            bump_step = t
+            history.pop(t, None)
+        if t not in history:
+            observe()
+        steps = [max(t - i, min(history)) for i in range(t_o - 1, -1, -1)]
+        steps = [s if s in history else t for s in steps]
+        obs = {c: np.stack([history[s][0][c] for s in steps]) for c in policy.cameras}
+        obs["proprio"] = np.stack([history[s][1] for s in steps])
+        feats, batch = policy.sample(obs, spec.stac_samples, generator=gen)
+        batch = batch.numpy()
+        rec["obs"].append(feats.numpy().astype(np.float32))
+        rec["action"].append(batch[0].astype(np.float32))
+        rec["stac"].append(np.float32(stac_divergence(prev_batch, batch, h_exec)))
+        rec["t_env"].append(t)
+        if keep_frames:
+            rec["frame"].append(history[t][0]["agentview"])
+        prev_batch = batch
+        for s in list(history):
+            if s < t:
+                del history[s]
+        actions = policy.action_norm.unnormalize(batch[0, :h_exec])
+        for a in actions:
+            env.step(a)
+            if success_step < 0 and env.success():
+                success, success_step = True, env.t
+                if spec.stop_on_success:
+                    break
+            if env.t >= spec.env.max_steps:
+                break
+            # render only the frames the next call will observe
+            if (env.t % h_exec) == 0 or (h_exec - (env.t % h_exec)) < t_o:
+                observe()
+        if success and spec.stop_on_success:
+            break
+    arrays = {
+        "obs": np.stack(rec["obs"]),
+        "action": np.stack(rec["action"]),
+        "stac": np.asarray(rec["stac"], dtype=np.float32),
+        "t_env": np.asarray(rec["t_env"], dtype=np.int64),
+    }
+    return {
+        "seed": seed,
+        "arrays": arrays,
+        "frames": np.stack(rec["frame"]) if keep_frames else None,
+        "length": env.t,
+        "success": success,
+        "success_step": success_step,
+        "bump_step": bump_step,
+    }
+
+
+_STATE: dict = {}
+
+
+def _init(spec: RolloutSpec) -> None:
+    from pipeline.policy.model import Policy
+
+    torch.set_num_threads(1)
+    _STATE["env"] = TaskEnv(spec.env)
+    _STATE["policy"] = Policy.load(spec.policy_dir)
+    _STATE["spec"] = spec
+
+
+def _work(job: tuple[int, bool]) -> dict:
+    seed, keep = job
+    return run_episode(_STATE["env"], _STATE["policy"], _STATE["spec"], seed, keep)
+
+
+def run_rollouts(spec: RolloutSpec, jobs: list[tuple[int, bool]], workers: int) -> Iterator[dict]:
+    """Yield finished episodes in job order; each episode depends only on its seed."""
+    if workers <= 1 or len(jobs) <= 1:
+        _init(spec)
+        for job in jobs:
+            yield _work(job)
+        return
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(min(workers, len(jobs)), initializer=_init, initargs=(spec,)) as pool:
+        yield from pool.imap(_work, jobs, chunksize=1)
+
+
+__all__ = ["RolloutSpec", "run_episode", "run_rollouts", "Path"]

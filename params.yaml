@@ -30,7 +30,8 @@ rollouts:
   n: {id: 100, ood: 100}   # add `light` to `conditions` (and here) for the lighting shift
   workers: 2
   stop_on_success: true
-  stac_samples: 16         # B; the paper uses 256 on a GPU
+  stac_samples: 8          # B; the paper uses 256 on a GPU (CPU cost: ~0.1 s per call at B=8)
+  max_steps: {can: 300}    # rollout horizon (successes take ~140-190 steps); demos use sim.max_steps
   frames_for: 10
   checkpoint_every: 10
   perturbations:

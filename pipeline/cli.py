@@ -65,6 +65,24 @@ def rollouts(
     _run("rollouts", task=task, policy=policy, condition=condition, params=params)
 
 
+@app.command("embed-demos")
+def embed_demos(task: str = TaskOpt, policy: str = PolicyOpt, params: Path = ParamsOpt) -> None:
+    """Demo windows through the policy encoder -> data/features/<task>-<policy>.zarr."""
+    _run("embed_demos", task=task, policy=policy, params=params)
+
+
+@app.command("train-score")
+def train_score(task: str = TaskOpt, policy: str = PolicyOpt, method: str = MethodOpt, params: Path = ParamsOpt) -> None:
+    """Fit one score method on successful demo features -> models/scores/<task>-<policy>-<method>/."""
+    _run("train_score", task=task, policy=policy, method=method, params=params)
+
+
+@app.command("score")
+def score(task: str = TaskOpt, policy: str = PolicyOpt, method: str = MethodOpt, params: Path = ParamsOpt) -> None:
+    """Score every rollout call -> data/scores/<task>-<policy>-<method>.parquet."""
+    _run("score", task=task, policy=policy, method=method, params=params)
+
+
 def main(argv: Optional[list[str]] = None) -> None:
     app(args=argv if argv is not None else sys.argv[1:], prog_name="pipeline")
 

@@ -110,8 +110,44 @@ class RolloutsConfig(Strict):
     frames_for: int = Field(10, ge=0)
     checkpoint_every: int = Field(10, ge=1)
     perturbations: dict[str, PerturbationSpec] = {"ood": PerturbationSpec(name="camera_bump")}
+    max_steps: dict[str, int] = Field({}, description="per-task rollout horizon; falls back to sim.max_steps")
 
     def n_for(self, condition: str) -> int:
         if condition not in self.n:
             raise ValueError(f"rollouts.n has no entry for condition {condition!r}")
         return self.n[condition]
+
+
+class CalibrationConfig(Strict):
+    split_seeds: list[int] = [0, 1, 2, 3, 4]
+    n_pool: int = Field(60, ge=2, description="ID rollouts per calibration pool")
+    mean_fraction: float = Field(0.3, gt=0, lt=1)
+    ood_pool_fraction: float = Field(0.5, gt=0, lt=1, description="share of shifted rollouts used to calibrate setting-dependent bands")
+
+
+class ConformalConfig(Strict):
+    alpha: float = Field(0.05, gt=0, lt=1)
+    alphas: list[float] = [0.01, 0.025, 0.05, 0.1, 0.2]
+    modulations: list[str] = ["tfunc", "const"]
+    min_active: int = Field(3, ge=1)
+    quantile: str = Field("rank", pattern="^(rank|linear)$")
+    legacy_sign: bool = False
+
+    @field_validator("alphas")
+    @classmethod
+    def _alphas(cls, v: list[float]) -> list[float]:
+        for a in v:
+            if not 0 < a < 1:
+                raise ValueError(f"alpha must be in (0, 1), got {a}")
+        return v
+
+    @field_validator("modulations")
+    @classmethod
+    def _mods(cls, v: list[str]) -> list[str]:
+        for m in v:
+            if m not in ("tfunc", "const"):
+                raise ValueError(f"modulation must be 'tfunc' or 'const', got {m!r}")
+        return v
+
+    def all_alphas(self) -> list[float]:
+        return sorted(set(self.alphas) | {self.alpha})

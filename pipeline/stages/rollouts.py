@@ -125,7 +125,7 @@ def run(task: str, policy: str, condition: str, params: Path = Path("params.yaml
     spec = RolloutSpec(
         task=task,
         policy_dir=str(pdir),
-        env=EnvConfig(task=task, image_size=sim.image_size, max_steps=sim.steps_for(task)),
+        env=EnvConfig(task=task, image_size=sim.image_size, max_steps=cfg.max_steps.get(task, sim.steps_for(task))),
         stop_on_success=cfg.stop_on_success,
         stac_samples=cfg.stac_samples,
         perturbation=pert,

@@ -1,0 +1,185 @@
+"""One-sided, time-varying functional conformal bands (Diquigiovanni et al.) and the STAC
+constant threshold, as pure functions on arrays.
+
+Curves are score trajectories indexed by policy call k, stored as a padded matrix [N, K]
+with NaN after each rollout's end (rollouts stop at success, so lengths vary).
+
+Band (DESIGN.md): mu_k from the mean set; modulation s_k (`tfunc`: the largest absolute
+deviation of the mean-set curves from mu_k; `const`: 1); nonconformity of width-set curve j
+S_j = max_k (D_j(k) - mu_k) / s_k over its own calls; h = the ceil((N2+1)(1-alpha))-th
+smallest S_j, +inf when that rank exceeds N2; upper_k = mu_k + h s_k. At call k only the
+calibration rollouts still running are used; past the last k with at least `min_active`
+of them the band holds its last value.
+
+Legacy switches reproduce the authors' public code: `quantile="linear"` (np.quantile of S)
+and `legacy_sign=True` (nonconformity mu - D, i.e. the sign flipped).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.errors import PipelineError
+
+
+@dataclass
+class Band:
+    mu: np.ndarray  # [K]
+    s: np.ndarray  # [K]
+    h: np.ndarray  # [n_alpha]
+    alphas: np.ndarray  # [n_alpha]
+    active: np.ndarray  # [K] mean-set rollouts still running at k
+    n_mean: int
+    n_width: int
+
+    def upper(self, length: int | None = None) -> np.ndarray:
+        """[n_alpha, length] upper bounds, held at the last value past the band's end."""
+        k = len(self.mu) if length is None else length
+        mu, s = _hold(self.mu, k), _hold(self.s, k)
+        with np.errstate(invalid="ignore"):
+            return mu[None] + self.h[:, None] * s[None]
+
+    def to_dict(self) -> dict:
+        return {
+            "mu": self.mu.tolist(), "s": self.s.tolist(), "h": [None if not np.isfinite(x) else float(x) for x in self.h],
+            "alphas": self.alphas.tolist(), "active": self.active.tolist(), "n_mean": self.n_mean, "n_width": self.n_width,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Band":
+        h = np.array([np.inf if x is None else x for x in d["h"]], dtype=np.float64)
+        return cls(np.asarray(d["mu"]), np.asarray(d["s"]), h, np.asarray(d["alphas"]), np.asarray(d["active"]), d["n_mean"], d["n_width"])
+
+
+def _hold(x: np.ndarray, k: int) -> np.ndarray:
+    if k <= len(x):
+        return x[:k]
+    return np.concatenate([x, np.full(k - len(x), x[-1])])
+
+
+def pad_curves(curves: list[np.ndarray]) -> np.ndarray:
+    """List of 1-D curves -> [N, K_max] matrix, NaN-padded."""
+    k = max((len(c) for c in curves), default=0)
+    out = np.full((len(curves), k), np.nan)
+    for i, c in enumerate(curves):
+        out[i, : len(c)] = c
+    return out
+
+
+def check_alphas(alphas) -> np.ndarray:
+    a = np.atleast_1d(np.asarray(alphas, dtype=np.float64))
+    for x in a:
+        if not 0 < x < 1:
+            raise PipelineError(f"alpha must be in (0, 1), got {x}")
+    return a
+
+
+def min_width_set(alpha: float) -> int:
+    """Smallest N2 with ceil((N2+1)(1-alpha)) <= N2, i.e. a finite band."""
+    n = 1
+    while math.ceil((n + 1) * (1 - alpha) - 1e-12) > n:
+        n += 1
+    return n
+
+
+def conformal_quantile(s: np.ndarray, alphas: np.ndarray, method: str = "rank") -> np.ndarray:
+    """Per alpha: the ceil((n+1)(1-alpha))-th smallest of s (+inf past n), or np.quantile."""
+    s = np.sort(np.asarray(s, dtype=np.float64))
+    n = len(s)
+    out = np.empty(len(alphas))
+    for i, a in enumerate(alphas):
+        if method == "linear":
+            out[i] = np.quantile(s, 1 - a) if n else np.inf
+            continue
+        if method != "rank":
+            raise PipelineError(f"quantile must be 'rank' or 'linear', got {method!r}")
+        r = math.ceil((n + 1) * (1 - a) - 1e-12)
+        if r > n:
+            warnings.warn(
+                f"need at least {min_width_set(a)} width-set successes for alpha={a:g}, found {n}: the band is +inf",
+                stacklevel=3,
+            )
+            out[i] = np.inf
+        else:
+            out[i] = s[r - 1]
+    return out
+
+
+def functional_band(
+    mean_set: np.ndarray,
+    width_set: np.ndarray,
+    alphas,
+    modulation: str = "tfunc",
+    min_active: int = 1,
+    quantile: str = "rank",
+    legacy_sign: bool = False,
+) -> Band:
+    """Calibrate the band. mean_set [N1, K1], width_set [N2, K2]: NaN-padded score curves."""
+    alphas = check_alphas(alphas)
+    mean_set = np.atleast_2d(np.asarray(mean_set, dtype=np.float64))
+    width_set = np.atleast_2d(np.asarray(width_set, dtype=np.float64))
+    if mean_set.size == 0 or np.isnan(mean_set[:, 0]).all():
+        raise PipelineError("the mean set is empty: no calibration successes to estimate mu_t")
+    if width_set.size == 0 or len(width_set) == 0:
+        raise PipelineError("the width set is empty: no calibration successes to calibrate the band width")
+    if min_active < 1:
+        raise PipelineError(f"min_active must be >= 1, got {min_active}")
+    active = (~np.isnan(mean_set)).sum(0)
+    valid = np.nonzero(active >= min_active)[0]
+    if len(valid) == 0:
+        raise PipelineError(f"no call has {min_active} running mean-set rollouts; lower conformal.min_active")
+    kmax = valid[-1] + 1
+    active = active[:kmax]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mu = np.nanmean(mean_set[:, :kmax], axis=0)
+        if modulation == "tfunc":
+            s = np.nanmax(np.abs(mean_set[:, :kmax] - mu), axis=0)
+        elif modulation == "const":
+            s = np.ones(kmax)
+        else:
+            raise PipelineError(f"modulation must be 'tfunc' or 'const', got {modulation!r}")
+    # calls with too few running rollouts inside [0, kmax) hold the previous value
+    for k in range(1, kmax):
+        if active[k] < min_active:
+            mu[k], s[k] = mu[k - 1], s[k - 1]
+    floor = max(1e-8, 1e-6 * float(np.nanmax(s)) if np.isfinite(np.nanmax(s)) else 1e-8)
+    s = np.maximum(np.nan_to_num(s, nan=floor), floor)
+    k2 = width_set.shape[1]
+    mu2, s2 = _hold(mu, k2), _hold(s, k2)
+    dev = (mu2 - width_set) if legacy_sign else (width_set - mu2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        scores = np.nanmax(dev / s2, axis=1)
+    scores = scores[np.isfinite(scores)]
+    h = conformal_quantile(scores, alphas, quantile)
+    return Band(mu, s, h, alphas, active, int(len(mean_set)), int(len(scores)))
+
+
+def first_exceedance(curves: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """First call index where each curve exceeds its threshold, -1 if never.
+    curves [N, K] (NaN-padded); upper [K] or [n_alpha, K] -> [N] or [n_alpha, N]."""
+    curves = np.asarray(curves, dtype=np.float64)
+    up = np.atleast_2d(upper)
+    k = curves.shape[1]
+    if up.shape[1] < k:
+        up = np.concatenate([up, np.repeat(up[:, -1:], k - up.shape[1], axis=1)], axis=1)
+    up = up[:, :k]
+    with np.errstate(invalid="ignore"):
+        over = curves[None] > up[:, None, :]  # NaN compares False
+    first = np.where(over.any(-1), over.argmax(-1), -1)
+    return first[0] if np.ndim(upper) == 1 else first
+
+
+def stac_threshold(final_scores: np.ndarray, alphas, quantile: str = "rank") -> np.ndarray:
+    """STAC's constant threshold: the conformal quantile of the final cumulative scores of the
+    calibration successes (mean and width sets pooled)."""
+    alphas = check_alphas(alphas)
+    final_scores = np.asarray(final_scores, dtype=np.float64)
+    if len(final_scores) == 0:
+        raise PipelineError("no calibration successes for the STAC threshold")
+    return conformal_quantile(final_scores, alphas, quantile)

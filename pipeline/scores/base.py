@@ -1,0 +1,172 @@
+"""The score-method protocol and shared pieces (scalers, MLPs, training loops, persistence).
+
+Every method maps (O [N, d_O], A [N, H, Da]) to a score [N], higher = more anomalous.
+Methods learn from successful demonstration data only. Scores take arrays and return
+arrays: no paths, no globals.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from torch import nn
+
+from pipeline.errors import PipelineError
+
+
+def mlp(din: int, hidden: int, dout: int, layers: int = 2, act: type[nn.Module] = nn.SiLU) -> nn.Sequential:
+    mods: list[nn.Module] = []
+    d = din
+    for _ in range(layers):
+        mods += [nn.Linear(d, hidden), act()]
+        d = hidden
+    mods.append(nn.Linear(d, dout))
+    return nn.Sequential(*mods)
+
+
+class Standardizer:
+    """Per-dimension z-scoring fitted on training features."""
+
+    def __init__(self, mean: np.ndarray | None = None, std: np.ndarray | None = None):
+        self.mean, self.std = mean, std
+
+    def fit(self, x: np.ndarray) -> "Standardizer":
+        self.mean = x.mean(0).astype(np.float32)
+        self.std = np.maximum(x.std(0), 1e-6).astype(np.float32)
+        return self
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return ((x - self.mean) / self.std).astype(np.float32)
+
+    def state(self) -> dict:
+        return {"mean": self.mean.tolist(), "std": self.std.tolist()}
+
+    @classmethod
+    def from_state(cls, s: dict) -> "Standardizer":
+        return cls(np.asarray(s["mean"], np.float32), np.asarray(s["std"], np.float32))
+
+
+class ScoreMethod:
+    """Base class. Subclasses set `name`, implement `_fit` and `_score`, and keep their
+    learned state in `self.nets` (torch modules) and `self.state` (JSON-able)."""
+
+    name: ClassVar[str] = ""
+    uses: ClassVar[str] = "obs"  # "obs", "action" or "both": which inputs the score depends on
+
+    def __init__(self, seed: int = 0, **hparams: Any):
+        self.seed = seed
+        self.hparams = hparams
+        self.nets: dict[str, nn.Module] = {}
+        self.state: dict[str, Any] = {}
+        self.dims: tuple[int, int, int] | None = None  # d_O, H, Da
+
+    # -- protocol ----------------------------------------------------------------------
+    def fit(self, obs: np.ndarray, actions: np.ndarray) -> "ScoreMethod":
+        obs, actions = self._check(obs, actions, fitting=True)
+        self.dims = (obs.shape[1], actions.shape[1], actions.shape[2])
+        torch.manual_seed(self.seed)
+        self._fit(obs, actions)
+        for net in self.nets.values():
+            net.eval()
+        return self
+
+    def score(self, obs: np.ndarray, actions: np.ndarray, **extras: Any) -> np.ndarray:
+        obs, actions = self._check(obs, actions)
+        if len(obs) == 0:
+            return np.zeros(0, dtype=np.float64)
+        with torch.no_grad():
+            return np.asarray(self._score(obs, actions, **extras), dtype=np.float64)
+
+    def save(self, directory: Path | str) -> None:
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        meta = {"name": self.name, "seed": self.seed, "hparams": self.hparams, "dims": self.dims, "state": self.state}
+        (d / "score.json").write_text(json.dumps(meta, indent=1))
+        torch.save({k: v.state_dict() for k, v in self.nets.items()}, d / "nets.pt")
+        self._save_extra(d)
+
+    @classmethod
+    def load(cls, directory: Path | str) -> "ScoreMethod":
+        d = Path(directory)
+        if not (d / "score.json").exists():
+            raise PipelineError(f"no trained score model in {d} (run train-score first)")
+        meta = json.loads((d / "score.json").read_text())
+        from pipeline.scores import get_method
+
+        sub = get_method(meta["name"])
+        m = sub(seed=meta["seed"], **meta["hparams"])
+        m.dims = tuple(meta["dims"]) if meta["dims"] else None
+        m.state = meta["state"]
+        m._build()
+        weights = torch.load(d / "nets.pt", weights_only=True)
+        for k, v in weights.items():
+            m.nets[k].load_state_dict(v)
+            m.nets[k].eval()
+        m._load_extra(d)
+        return m
+
+    # -- hooks ---------------------------------------------------------------------------
+    def _fit(self, obs: np.ndarray, actions: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def _score(self, obs: np.ndarray, actions: np.ndarray, **extras: Any) -> np.ndarray:
+        raise NotImplementedError
+
+    def _build(self) -> None:
+        """Recreate `self.nets` (untrained) from `self.dims`, `self.hparams`, `self.state`."""
+
+    def _save_extra(self, d: Path) -> None:
+        pass
+
+    def _load_extra(self, d: Path) -> None:
+        pass
+
+    # -- helpers -------------------------------------------------------------------------
+    def _check(self, obs, actions, fitting: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        obs = np.asarray(obs, dtype=np.float32)
+        actions = np.asarray(actions, dtype=np.float32)
+        if obs.ndim != 2:
+            raise PipelineError(f"{self.name}: obs must be [N, d_O], got shape {obs.shape}")
+        if actions.ndim != 3:
+            raise PipelineError(f"{self.name}: actions must be [N, H, Da], got shape {actions.shape}")
+        if len(obs) != len(actions):
+            raise PipelineError(f"{self.name}: {len(obs)} observations but {len(actions)} action chunks")
+        if fitting and len(obs) < 2:
+            raise PipelineError(f"{self.name}: need at least 2 training samples, got {len(obs)}")
+        if not fitting and self.dims is not None:
+            got = (obs.shape[1], actions.shape[1], actions.shape[2])
+            if got != tuple(self.dims):
+                raise PipelineError(
+                    f"{self.name}: input dims (d_O, H, Da) = {got} do not match the trained model's {tuple(self.dims)}"
+                )
+        return obs, actions
+
+    def hp(self, key: str, default: Any) -> Any:
+        return self.hparams.get(key, default)
+
+
+def train_loop(params, loss_fn, n: int, epochs: int, batch: int, lr: float, seed: int, weight_decay: float = 0.0) -> list[float]:
+    """Minibatch Adam over `n` samples; `loss_fn(idx) -> loss`. Returns epoch losses."""
+    gen = torch.Generator().manual_seed(seed)
+    opt = torch.optim.AdamW(list(params), lr=lr, weight_decay=weight_decay)
+    history = []
+    for _ in range(epochs):
+        perm = torch.randperm(n, generator=gen)
+        total = 0.0
+        for i in range(0, n, batch):
+            idx = perm[i : i + batch]
+            loss = loss_fn(idx, gen)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(idx)
+        history.append(total / n)
+    return history
+
+
+def flat_actions(actions: np.ndarray) -> np.ndarray:
+    return actions.reshape(len(actions), -1)

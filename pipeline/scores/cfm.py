@@ -1,0 +1,26 @@
+"""CFM: a consistency flow (velocity-consistency regularized) on O. Score = variance of the
+velocity along the straight observation-to-noise path x_s = O + s (z - O): the consistency
+loss makes it constant for training-like O, so a varying velocity flags unfamiliar inputs."""
+
+from __future__ import annotations
+
+import torch
+
+from pipeline.scores.logpzo import FlowOnObs
+
+
+class CFM(FlowOnObs):
+    name = "CFM"
+    consistency = 1.0
+
+    def _score(self, obs, actions, **_):
+        x0 = self._x(obs)
+        k = self.hp("path_points", 8)
+        gen = torch.Generator().manual_seed(self.seed + 2)
+        z = torch.randn(x0.shape, generator=gen)
+        vs = []
+        for s_val in torch.linspace(0.0, 1.0, k):
+            s = torch.full((len(x0),), float(s_val))
+            vs.append(self.nets["flow"](x0 + s[:, None] * (z - x0), s))
+        v = torch.stack(vs)  # [k, N, d]
+        return v.var(dim=0).sum(-1).numpy()

@@ -1,0 +1,70 @@
+"""DER: multivariate deep evidential regression of A_t | O_t with a Normal-Inverse-Wishart
+head (Meinert & Lavin), with the true dimension p = H * Da (the official code's trap is a
+wrong p). Psi is diagonal. Predictive: Student-t with nu - p + 1 dof, scale
+Psi (kappa + 1) / (kappa (nu - p + 1)). Score = epistemic trace tr(Psi) / (kappa (nu - p - 1))."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from pipeline.scores.base import ScoreMethod, Standardizer, flat_actions, mlp, train_loop
+
+
+class NIWHead(nn.Module):
+    def __init__(self, din: int, p: int, hidden: int):
+        super().__init__()
+        self.p = p
+        self.body = mlp(din, hidden, hidden, 2)
+        self.out = nn.Linear(hidden, 2 * p + 2)
+
+    def forward(self, x):
+        h = self.out(torch.nn.functional.silu(self.body(x)))
+        p = self.p
+        mu = h[:, :p]
+        psi = F.softplus(h[:, p : 2 * p]) + 1e-4
+        kappa = F.softplus(h[:, 2 * p]) + 1e-3
+        nu = p + 1.0 + F.softplus(h[:, 2 * p + 1]) + 1e-3  # nu > p + 1: finite epistemic covariance
+        return mu, psi, kappa, nu
+
+
+def niw_nll(y, mu, psi, kappa, nu, reg: float) -> torch.Tensor:
+    p = y.shape[1]
+    dof = nu - p + 1
+    scale = psi * ((kappa + 1) / (kappa * dof))[:, None]
+    maha = (((y - mu) ** 2) / scale).sum(-1)
+    logp = (
+        torch.lgamma((dof + p) / 2) - torch.lgamma(dof / 2) - 0.5 * p * torch.log(dof * math.pi)
+        - 0.5 * torch.log(scale).sum(-1) - 0.5 * (dof + p) * torch.log1p(maha / dof)
+    )
+    evidence = 2 * kappa + nu
+    return (-logp + reg * (y - mu).abs().mean(-1) * evidence / p).mean()
+
+
+class DER(ScoreMethod):
+    name = "DER"
+    uses = "obs"  # trained on (O, A); the epistemic score is a function of O
+
+    def _build(self) -> None:
+        self.nets["head"] = NIWHead(self.dims[0], self.dims[1] * self.dims[2], self.hp("hidden", 256))
+
+    def _fit(self, obs, actions) -> None:
+        scaler = Standardizer().fit(obs)
+        self.state["scaler"] = scaler.state()
+        self._build()
+        x = torch.from_numpy(scaler(obs))
+        y = torch.from_numpy(flat_actions(actions))
+        head, reg = self.nets["head"], self.hp("reg", 0.01)
+        self.state["loss"] = train_loop(
+            head.parameters(), lambda idx, gen: niw_nll(y[idx], *head(x[idx]), reg),
+            len(x), self.hp("epochs", 50), self.hp("batch_size", 256), self.hp("lr", 1e-3), self.seed,
+        )[-1]
+
+    def _score(self, obs, actions, **_):
+        x = torch.from_numpy(Standardizer.from_state(self.state["scaler"])(obs))
+        mu, psi, kappa, nu = self.nets["head"](x)
+        p = psi.shape[1]
+        return (psi.sum(-1) / (kappa * (nu - p - 1))).numpy()

@@ -1,0 +1,40 @@
+"""A flow-matching velocity net on observation features, shared by logpZO, logpO and CFM.
+
+Convention (paper): x_s = x0 + s (z - x0), z ~ N(0, I), the net regresses z - x0.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from pipeline.scores.base import mlp
+
+
+class VelocityNet(nn.Module):
+    def __init__(self, dim: int, hidden: int, layers: int, time_dim: int = 32):
+        super().__init__()
+        self.time_dim = time_dim
+        self.net = mlp(dim + time_dim, hidden, dim, layers)
+
+    def forward(self, x: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        half = self.time_dim // 2
+        freqs = torch.exp(-torch.arange(half, dtype=torch.float32) * (9.0 / max(half - 1, 1)))
+        arg = s[:, None] * 100.0 * freqs[None]
+        return self.net(torch.cat([x, arg.sin(), arg.cos()], dim=-1))
+
+
+def fm_loss(net: VelocityNet, x0: torch.Tensor, gen: torch.Generator, consistency: float = 0.0, delta: float = 0.05) -> torch.Tensor:
+    z = torch.randn(x0.shape, generator=gen)
+    s = torch.rand(len(x0), generator=gen) * (1 - delta)
+    target = z - x0
+    xs = x0 + s[:, None] * target
+    v = net(xs, s)
+    loss = ((v - target) ** 2).sum(-1).mean()
+    if consistency > 0:
+        # velocity consistency (Consistency-FM): the velocity at s and at s + delta on the
+        # same straight path must agree, which straightens the learned flow
+        s2 = s + delta
+        v2 = net(x0 + s2[:, None] * target, s2).detach()
+        loss = loss + consistency * ((v - v2) ** 2).sum(-1).mean()
+    return loss

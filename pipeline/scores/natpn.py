@@ -1,0 +1,69 @@
+"""NatPN (Charpentier et al.): k-means labels on O give pseudo-classes; an encoder maps O to
+a latent z, a normalizing flow (zuko MAF) models p(z) and a linear head gives class
+probabilities. Training uses the Bayesian loss on the Dirichlet posterior
+alpha = 1 + N p(z) softmax(W z). Score = -log p(z)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+import zuko
+from sklearn.cluster import KMeans
+from torch import nn
+
+from pipeline.scores.base import ScoreMethod, Standardizer, mlp, train_loop
+
+
+class NatPNNet(nn.Module):
+    def __init__(self, din: int, latent: int, classes: int, hidden: int, transforms: int):
+        super().__init__()
+        self.encoder = mlp(din, hidden, latent, 2)
+        self.norm = nn.BatchNorm1d(latent, affine=False)
+        self.head = nn.Linear(latent, classes)
+        self.flow = zuko.flows.MAF(features=latent, transforms=transforms, hidden_features=[hidden // 2] * 2)
+
+    def forward(self, x):
+        z = self.norm(self.encoder(x))
+        return z, self.flow().log_prob(z), self.head(z)
+
+
+class NatPN(ScoreMethod):
+    name = "NatPN"
+
+    def _build(self) -> None:
+        self.nets["net"] = NatPNNet(
+            self.dims[0], self.hp("latent_dim", 16), self.state["classes"], self.hp("hidden", 128), self.hp("transforms", 4)
+        )
+
+    def _fit(self, obs, actions) -> None:
+        scaler = Standardizer().fit(obs)
+        self.state["scaler"] = scaler.state()
+        xs = scaler(obs)
+        k = int(min(self.hp("clusters", 64), max(2, len(obs) // 10)))
+        labels = KMeans(k, n_init=3, random_state=self.seed).fit_predict(xs)
+        self.state["classes"] = k
+        self._build()
+        x, y = torch.from_numpy(xs), torch.from_numpy(labels.astype(np.int64))
+        net = self.nets["net"]
+        log_budget = math.log(len(obs))  # evidence scale N_H, the number of training samples
+        entropy_reg = self.hp("entropy_reg", 1e-5)
+
+        def loss(idx, gen):
+            z, log_q, logits = net(x[idx])
+            alpha = 1.0 + torch.exp((log_q + log_budget).clamp(max=30.0))[:, None] * torch.softmax(logits, -1)
+            a0 = alpha.sum(-1)
+            expected_ll = torch.digamma(alpha.gather(1, y[idx][:, None]).squeeze(1)) - torch.digamma(a0)
+            ent = torch.distributions.Dirichlet(alpha).entropy()
+            # a small flow NLL term keeps the density well-trained where the Bayesian loss is flat
+            return (-expected_ll - entropy_reg * ent).mean() - 0.01 * log_q.mean()
+
+        self.state["loss"] = train_loop(
+            net.parameters(), loss, len(x), self.hp("epochs", 50), self.hp("batch_size", 256), self.hp("lr", 1e-3), self.seed
+        )[-1]
+
+    def _score(self, obs, actions, **_):
+        x = torch.from_numpy(Standardizer.from_state(self.state["scaler"])(obs))
+        _, log_q, _ = self.nets["net"](x)
+        return (-log_q).numpy()

@@ -1,0 +1,35 @@
+"""STAC (Agia et al.): statistical temporal action consistency. Post-hoc: the per-call MMD^2
+divergences are recorded online by the rollouts (they need B sampled chunks per call); the
+score at call k is their cumulative sum over calls 0..k of the same episode."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.errors import PipelineError
+from pipeline.scores.base import ScoreMethod
+
+
+def cumulative_by_episode(values: np.ndarray, episode_index: np.ndarray) -> np.ndarray:
+    """Cumulative sum of `values` restarting at each episode (rows grouped by episode)."""
+    values = np.asarray(values, dtype=np.float64)
+    episode_index = np.asarray(episode_index)
+    out = np.cumsum(values)
+    starts = np.r_[0, np.nonzero(np.diff(episode_index))[0] + 1]
+    offsets = np.r_[0.0, out[starts[1:] - 1]]
+    return out - np.repeat(offsets, np.diff(np.r_[starts, len(values)]))
+
+
+class STAC(ScoreMethod):
+    name = "STAC"
+    uses = "divergence"
+
+    def _fit(self, obs, actions) -> None:
+        self.state["fit_samples"] = len(obs)  # nothing to learn; calibration is in evaluate
+
+    def _score(self, obs, actions, stac=None, episode_index=None, **_):
+        if stac is None or episode_index is None:
+            raise PipelineError("STAC scores need the recorded per-call divergences (`stac`) and `episode_index`")
+        if len(stac) != len(obs):
+            raise PipelineError(f"STAC: {len(stac)} divergences for {len(obs)} calls")
+        return cumulative_by_episode(stac, episode_index)

@@ -1,0 +1,60 @@
+"""embed-demos: demo windows through the trained policy's encoder (eval mode) ->
+data/features/<task>-<policy>.zarr: O_t [N, d_O] and the normalized action window A_t [N, H, Da]."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pipeline.io import atomic_path
+from pipeline.params import check_choice, load_params
+from pipeline.policy.dataset import window_indices
+from pipeline.policy.model import KINDS, Policy
+from pipeline.progress import console, progress
+from pipeline.sim import TASKS
+from pipeline.stages.collect_demos import demos_path
+from pipeline.stages.train_policy import policy_dir
+from pipeline.store import EpisodeStore, EpisodeStoreWriter
+
+PARAMS: list[str] = []  # everything it needs comes from the demos and the policy artifact
+
+
+def features_path(task: str, policy: str) -> Path:
+    return Path("data/features") / f"{task}-{policy}.zarr"
+
+
+def embed(policy: Policy, store: EpisodeStore, batch: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    cfg = policy.cfg
+    obs_idx, act_idx = window_indices(store.episode_ends, cfg.obs_horizon, cfg.pred_horizon)
+    images = {c: np.asarray(store.array(f"{c}_image")[:]) for c in policy.cameras}
+    proprio = np.asarray(store.array("proprio")[:], dtype=np.float32)
+    actions = policy.action_norm.normalize(np.asarray(store.array("action")[:], dtype=np.float32))
+    feats = []
+    with torch.no_grad(), progress() as bar:
+        job = bar.add_task("embed demos", total=len(obs_idx), info="")
+        for i in range(0, len(obs_idx), batch):
+            o = obs_idx[i : i + batch]
+            imgs = {c: torch.from_numpy(images[c][o]) for c in policy.cameras}
+            feats.append(policy.encode(imgs, torch.from_numpy(proprio[o])).numpy())
+            bar.update(job, advance=len(o))
+    return np.concatenate(feats).astype(np.float32), actions[act_idx].astype(np.float32)
+
+
+def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
+    load_params(params, PARAMS)
+    check_choice("task", task, TASKS)
+    check_choice("policy", policy, KINDS)
+    torch.set_num_threads(2)
+    pol = Policy.load(policy_dir(task, policy))
+    store = EpisodeStore(demos_path(task))
+    obs, act = embed(pol, store)
+    out = features_path(task, policy)
+    with atomic_path(out) as tmp:
+        w = EpisodeStoreWriter(tmp, chunk_len=4096, attrs={"task": task, "policy": policy, "kind": "features"})
+        for i in range(store.n_episodes):
+            a, b = store.bounds(i)
+            w.add({"obs": obs[a:b], "action": act[a:b]}, {"episode_id": i})
+        w.close()
+    console.print(f"[green]{task}-{policy}: {len(obs)} demo features, d_O = {obs.shape[1]} -> {out}")

@@ -1,0 +1,59 @@
+"""score: every recorded policy call of every rollout (all conditions) through one score
+method -> data/scores/<task>-<policy>-<method>.parquet (episode_id, condition, call, t_env, score)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+import torch
+
+from pipeline.io import atomic_path
+from pipeline.params import check_choice, load_params
+from pipeline.policy.model import KINDS
+from pipeline.progress import console
+from pipeline.scores import METHOD_NAMES
+from pipeline.scores.base import ScoreMethod
+from pipeline.sim import TASKS
+from pipeline.stages.rollouts import rollouts_path
+from pipeline.stages.train_score import score_model_dir
+from pipeline.store import EpisodeStore
+
+PARAMS = ["conditions"]
+
+
+def scores_path(task: str, policy: str, method: str) -> Path:
+    return Path("data/scores") / f"{task}-{policy}-{method}.parquet"
+
+
+def score_store(model: ScoreMethod, store: EpisodeStore, condition: str) -> pl.DataFrame:
+    obs, act = np.asarray(store.array("obs")[:]), np.asarray(store.array("action")[:])
+    ep = store.episode_index()
+    scores = model.score(obs, act, stac=np.asarray(store.array("stac")[:]), episode_index=ep)
+    starts = np.r_[0, store.episode_ends[:-1]]
+    return pl.DataFrame(
+        {
+            "episode_id": store.episodes["episode_id"].to_numpy()[ep],
+            "condition": [condition] * len(ep),
+            "call": np.arange(len(ep)) - starts[ep],
+            "t_env": np.asarray(store.array("t_env")[:]),
+            "score": scores,
+        },
+        schema={"episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64, "t_env": pl.Int64, "score": pl.Float64},
+    )
+
+
+def run(task: str, policy: str, method: str, params: Path = Path("params.yaml")) -> None:
+    check_choice("task", task, TASKS)
+    check_choice("policy", policy, KINDS)
+    check_choice("method", method, METHOD_NAMES)
+    p = load_params(params, PARAMS)
+    torch.set_num_threads(2)
+    model = ScoreMethod.load(score_model_dir(task, policy, method))
+    frames = [score_store(model, EpisodeStore(rollouts_path(task, policy, c)), c) for c in p["conditions"]]
+    df = pl.concat(frames)
+    out = scores_path(task, policy, method)
+    with atomic_path(out) as tmp:
+        df.write_parquet(tmp)
+    console.print(f"[green]{task}-{policy}-{method}: {len(df)} scored calls -> {out}")

@@ -1,0 +1,38 @@
+"""split: calibration roles for every rollout and split seed -> data/splits/<task>-<policy>.parquet."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import polars as pl
+
+from pipeline.config import CalibrationConfig
+from pipeline.io import atomic_path
+from pipeline.params import check_choice, load_params, validate
+from pipeline.policy.model import KINDS
+from pipeline.progress import console
+from pipeline.sim import TASKS
+from pipeline.splits import make_splits
+from pipeline.stages.rollouts import rollouts_path
+from pipeline.store import EpisodeStore
+
+PARAMS = ["conditions", "calibration"]
+
+
+def splits_path(task: str, policy: str) -> Path:
+    return Path("data/splits") / f"{task}-{policy}.parquet"
+
+
+def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
+    check_choice("task", task, TASKS)
+    check_choice("policy", policy, KINDS)
+    p = load_params(params, PARAMS)
+    cfg = validate(CalibrationConfig, p["calibration"], "calibration")
+    tables = {c: EpisodeStore(rollouts_path(task, policy, c)).episodes for c in p["conditions"]}
+    df = make_splits(tables, cfg.n_pool, cfg.mean_fraction, cfg.ood_pool_fraction, cfg.split_seeds)
+    out = splits_path(task, policy)
+    with atomic_path(out) as tmp:
+        df.write_parquet(tmp)
+    counts = df.filter((pl.col("band") == "id_only") & (pl.col("condition") == "id")).group_by("split_seed", "role").len()
+    console.print(f"[green]{task}-{policy}: splits for {len(cfg.split_seeds)} seeds -> {out}")
+    console.print(counts.pivot(on="role", index="split_seed", values="len").sort("split_seed"))

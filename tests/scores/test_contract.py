@@ -1,0 +1,84 @@
+"""One shared contract for every score method on a synthetic ID distribution.
+
+O: a correlated Gaussian (d_O = 64). A: a smooth function of O over the horizon plus noise.
+OOD: a mean shift of O (for methods that see O), or jerky chunks inconsistent with O (for
+SPARC, which sees only A). AUROC thresholds: >= 0.9 for learned density / one-class methods,
+>= 0.7 for the others. STAC's score depends on recorded divergences, tested in test_stac.py.
+"""
+
+import numpy as np
+import pytest
+import torch
+from sklearn.metrics import roc_auc_score
+
+from pipeline.errors import PipelineError
+from pipeline.scores import METHOD_NAMES, get_method, make_method
+
+D, H, DA = 64, 16, 7
+FAST = {"epochs": 15, "hidden": 128, "batch_size": 128}
+HPARAMS = {
+    "logpZO": FAST, "logpO": FAST, "CFM": FAST, "RND": FAST, "DER": FAST,
+    "NatPN": {**FAST, "clusters": 16}, "SPARC": {}, "PCA_kmeans": {"clusters": 16},
+}
+THRESHOLD = {"logpZO": 0.9, "logpO": 0.9, "CFM": 0.9, "RND": 0.9, "NatPN": 0.9, "PCA_kmeans": 0.9, "DER": 0.7, "SPARC": 0.7}
+AUROC: dict[str, float] = {}
+
+
+def synthetic(n, rng, shift=0.0, jerky=False):
+    mix = np.random.default_rng(123).normal(size=(D, D)) / np.sqrt(D)
+    w = np.random.default_rng(321).normal(size=(D, DA)) / np.sqrt(D)
+    o = rng.normal(size=(n, D)) @ mix + shift
+    base = np.tanh(o @ w)  # [n, DA]
+    ramp = np.linspace(0, 1, H)[None, :, None]
+    a = base[:, None, :] * (0.5 + 0.5 * ramp) + 0.02 * rng.normal(size=(n, H, DA))
+    if jerky:
+        a = rng.uniform(-1, 1, size=(n, H, DA))
+    return o.astype(np.float32), a.astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def data():
+    rng = np.random.default_rng(0)
+    return {
+        "train": synthetic(3000, rng),
+        "id": synthetic(300, rng),
+        "shift": synthetic(300, rng, shift=0.8),
+        "jerky": synthetic(300, rng, jerky=True),
+    }
+
+
+@pytest.mark.parametrize("name", [m for m in METHOD_NAMES if m != "STAC"])
+def test_contract(name, data, tmp_path):
+    torch.set_num_threads(1)
+    m = make_method(name, seed=0, **HPARAMS[name]).fit(*data["train"])
+    ood = data["jerky"] if get_method(name).uses == "action" else data["shift"]
+    s_id, s_ood = m.score(*data["id"]), m.score(*ood)
+    assert s_id.shape == (300,) and np.isfinite(s_id).all() and np.isfinite(s_ood).all()
+    auroc = roc_auc_score(np.r_[np.zeros(300), np.ones(300)], np.r_[s_id, s_ood])
+    AUROC[name] = auroc
+    print(f"{name}: AUROC {auroc:.3f}")
+    assert auroc >= THRESHOLD[name], auroc
+    # save/load round-trip gives identical scores
+    m.save(tmp_path / name)
+    again = get_method(name).load(tmp_path / name)
+    np.testing.assert_array_equal(again.score(*data["id"]), s_id)
+    # dimension mismatch is a clear error
+    o, a = data["id"]
+    with pytest.raises(PipelineError, match="do not match"):
+        again.score(o[:, :10], a)
+
+
+def test_logpo_ode_mode_orders_like_one_step(data):
+    m = make_method("logpO", seed=0, mode="ode", ode_steps=4, **FAST).fit(*data["train"])
+    s_id, s_ood = m.score(*data["id"][:1], data["id"][1]), m.score(*data["shift"])
+    assert roc_auc_score(np.r_[np.zeros(300), np.ones(300)], np.r_[s_id, s_ood]) >= 0.9
+
+
+def test_unknown_method_and_bad_shapes():
+    with pytest.raises(PipelineError, match="unknown score method"):
+        get_method("Mahalanobis")
+    m = make_method("SPARC")
+    with pytest.raises(PipelineError, match="observations but"):
+        m.fit(np.zeros((5, 3)), np.zeros((4, 16, 7)))
+    with pytest.raises(PipelineError, match=r"\[N, H, Da\]"):
+        m.fit(np.zeros((5, 3)), np.zeros((5, 16)))

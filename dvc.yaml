@@ -9,7 +9,6 @@ stages:
         - pipeline/sim
         - pipeline/stages/collect_demos.py
         - pipeline/store.py
-        - pipeline/config.py
       params:
         - sim
         - demos
@@ -52,3 +51,120 @@ stages:
       - rollouts
     outs:
       - data/rollouts/${item.task}-${item.policy}-${item.condition}.zarr
+
+  embed-demos:
+    matrix:
+      task: ${tasks}
+      policy: ${policies}
+    cmd: python -m pipeline embed-demos --task ${item.task} --policy ${item.policy}
+    deps:
+      - data/demos/${item.task}.zarr
+      - models/policy/${item.task}-${item.policy}
+      - pipeline/stages/embed_demos.py
+    outs:
+      - data/features/${item.task}-${item.policy}.zarr
+
+  train-score:
+    matrix:
+      task: ${tasks}
+      policy: ${policies}
+      method: ${methods}
+    cmd: python -m pipeline train-score --task ${item.task} --policy ${item.policy} --method ${item.method}
+    deps:
+      - data/features/${item.task}-${item.policy}.zarr
+      - pipeline/scores
+      - pipeline/stages/train_score.py
+    params:
+      - seed
+      - scores.${item.method}
+    outs:
+      - models/scores/${item.task}-${item.policy}-${item.method}
+
+  score:
+    matrix:
+      task: ${tasks}
+      policy: ${policies}
+      method: ${methods}
+    cmd: python -m pipeline score --task ${item.task} --policy ${item.policy} --method ${item.method}
+    deps:
+      - models/scores/${item.task}-${item.policy}-${item.method}
+      - data/rollouts/${item.task}-${item.policy}-id.zarr
+      - data/rollouts/${item.task}-${item.policy}-ood.zarr
+      - pipeline/stages/score.py
+    params:
+      - conditions
+    outs:
+      - data/scores/${item.task}-${item.policy}-${item.method}.parquet
+
+  split:
+    matrix:
+      task: ${tasks}
+      policy: ${policies}
+    cmd: python -m pipeline split --task ${item.task} --policy ${item.policy}
+    deps:
+      - data/rollouts/${item.task}-${item.policy}-id.zarr
+      - data/rollouts/${item.task}-${item.policy}-ood.zarr
+      - pipeline/splits.py
+      - pipeline/stages/split.py
+    params:
+      - conditions
+      - calibration
+    outs:
+      - data/splits/${item.task}-${item.policy}.parquet
+
+  evaluate:
+    matrix:
+      task: ${tasks}
+      policy: ${policies}
+      method: ${methods}
+    cmd: python -m pipeline evaluate --task ${item.task} --policy ${item.policy} --method ${item.method}
+    deps:
+      - data/scores/${item.task}-${item.policy}-${item.method}.parquet
+      - data/splits/${item.task}-${item.policy}.parquet
+      - pipeline/conformal.py
+      - pipeline/metrics.py
+      - pipeline/evaluate.py
+      - pipeline/stages/evaluate.py
+    params:
+      - conformal
+    outs:
+      - reports/eval/${item.task}-${item.policy}-${item.method}.parquet
+      - reports/bands/${item.task}-${item.policy}-${item.method}.json
+
+  report:
+    cmd: python -m pipeline report
+    deps:
+      - reports/eval
+      - reports/bands
+      - data/scores
+      - data/splits
+      - data/rollouts
+      - pipeline/report
+      - pipeline/stages/report.py
+    params:
+      - tasks
+      - policies
+      - conditions
+      - methods
+      - conformal
+      - report
+    outs:
+      - reports/site
+    metrics:
+      - reports/metrics.json:
+          cache: false
+    plots:
+      - reports/plots/metrics.csv:
+          cache: false
+          template: bar_horizontal
+          x: balanced_accuracy
+          y: method
+      - reports/plots/alpha_ablation.csv:
+          cache: false
+          x: alpha
+          y: tpr
+      - reports/plots/success_rate.csv:
+          cache: false
+          template: bar_horizontal
+          x: success_rate
+          y: condition

@@ -36,3 +36,33 @@ rollouts:
   perturbations:
     ood: {name: camera_bump, offset: [0.0, 0.0, 0.10], trigger_step: 16}
     light: {name: dim_lights, factor: 0.35}
+
+scores:
+  logpZO: {hidden: 32, layers: 2, epochs: 2, batch_size: 64}
+  logpO: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, mode: one_step, probes: 2}
+  RND: {hidden: 32, embed_dim: 16, epochs: 2, batch_size: 64}
+  CFM: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, path_points: 4}
+  DER: {hidden: 32, epochs: 2, batch_size: 64}
+  NatPN: {latent_dim: 4, clusters: 4, hidden: 32, transforms: 1, epochs: 2, batch_size: 64}
+  SPARC: {}
+  STAC: {}
+  PCA_kmeans: {variance: 0.99, clusters: 4, n_init: 1}
+
+calibration:
+  split_seeds: [0, 1]
+  n_pool: 3
+  mean_fraction: 0.34
+  ood_pool_fraction: 0.5
+
+conformal:
+  alpha: 0.2
+  alphas: [0.2, 0.5]
+  modulations: [tfunc, const]
+  min_active: 1
+  quantile: rank
+  legacy_sign: false
+
+report:
+  main_modulation: tfunc
+  physical_examples: 2
+  bar_metrics: [balanced_accuracy, weighted_accuracy, tpr, tnr, detection_time]

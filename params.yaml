@@ -37,3 +37,33 @@ rollouts:
   perturbations:
     ood: {name: camera_bump, offset: [0.0, 0.0, 0.10]}   # trigger: paper default per task (15 for can)
     light: {name: dim_lights, factor: 0.35}
+
+scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the paper's)
+  logpZO: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3}
+  logpO: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, mode: one_step, probes: 4, ode_steps: 8}
+  RND: {hidden: 256, embed_dim: 64, epochs: 30, batch_size: 256, lr: 1.0e-3}
+  CFM: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, consistency: 1.0, path_points: 8}
+  DER: {hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh}
+  NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3}
+  SPARC: {fs: 20.0, dims: [0, 1, 2]}
+  STAC: {}
+  PCA_kmeans: {variance: 0.99, clusters: 64, n_init: 3}
+
+calibration:
+  split_seeds: [0, 1, 2, 3, 4]
+  n_pool: 60               # ID rollouts per calibration pool; the other 40 are ID test rollouts
+  mean_fraction: 0.3
+  ood_pool_fraction: 0.5   # setting-dependent bands calibrate on half of each shifted condition
+
+conformal:
+  alpha: 0.05
+  alphas: [0.01, 0.025, 0.05, 0.1, 0.2, 0.3]
+  modulations: [tfunc, const]
+  min_active: 3
+  quantile: rank           # `linear` reproduces the authors' np.quantile
+  legacy_sign: false       # `true` reproduces the authors' mu - D nonconformity
+
+report:
+  main_modulation: tfunc
+  physical_examples: 3
+  bar_metrics: [balanced_accuracy, weighted_accuracy, tpr, tnr, detection_time]

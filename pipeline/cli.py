@@ -83,6 +83,24 @@ def score(task: str = TaskOpt, policy: str = PolicyOpt, method: str = MethodOpt,
     _run("score", task=task, policy=policy, method=method, params=params)
 
 
+@app.command("split")
+def split(task: str = TaskOpt, policy: str = PolicyOpt, params: Path = ParamsOpt) -> None:
+    """Calibration roles per split seed -> data/splits/<task>-<policy>.parquet."""
+    _run("split", task=task, policy=policy, params=params)
+
+
+@app.command("evaluate")
+def evaluate(task: str = TaskOpt, policy: str = PolicyOpt, method: str = MethodOpt, params: Path = ParamsOpt) -> None:
+    """Conformal decisions and metrics -> reports/eval/<task>-<policy>-<method>.parquet."""
+    _run("evaluate", task=task, policy=policy, method=method, params=params)
+
+
+@app.command("report")
+def report(params: Path = ParamsOpt) -> None:
+    """Figures, tables and HTML -> reports/site/index.html, reports/metrics.json."""
+    _run("report", params=params)
+
+
 def main(argv: Optional[list[str]] = None) -> None:
     app(args=argv if argv is not None else sys.argv[1:], prog_name="pipeline")
 

@@ -151,3 +151,9 @@ class ConformalConfig(Strict):
 
     def all_alphas(self) -> list[float]:
         return sorted(set(self.alphas) | {self.alpha})
+
+
+class ReportConfig(Strict):
+    main_modulation: str = Field("tfunc", pattern="^(tfunc|const)$")
+    physical_examples: int = Field(3, ge=0)
+    bar_metrics: list[str] = ["balanced_accuracy", "weighted_accuracy", "tpr", "tnr", "detection_time"]

@@ -6,15 +6,19 @@ import yaml
 
 from tests.conftest import ROOT
 
-MODULES = {"collect-demos": "collect_demos", "train-policy": "train_policy", "rollouts": "rollouts"}
+MODULES = {
+    "collect-demos": "collect_demos", "train-policy": "train_policy", "rollouts": "rollouts",
+    "embed-demos": "embed_demos", "train-score": "train_score", "score": "score", "split": "split",
+    "evaluate": "evaluate", "report": "report",
+}
 
 
 def test_stage_params_match_declarations():
     stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
     for name, module in MODULES.items():
         body = stages[name].get("do", stages[name])
-        declared = importlib.import_module(f"pipeline.stages.{module}").PARAMS
-        assert body["params"] == declared, name
+        declared = [k.replace("{method}", "${item.method}") for k in importlib.import_module(f"pipeline.stages.{module}").PARAMS]
+        assert body.get("params", []) == declared, name
 
 
 def test_every_stage_has_a_cli_command():

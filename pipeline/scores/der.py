@@ -1,7 +1,10 @@
 """DER: multivariate deep evidential regression of A_t | O_t with a Normal-Inverse-Wishart
 head (Meinert & Lavin), with the true dimension p = H * Da (the official code's trap is a
 wrong p). Psi is diagonal. Predictive: Student-t with nu - p + 1 dof, scale
-Psi (kappa + 1) / (kappa (nu - p + 1)). Score = epistemic trace tr(Psi) / (kappa (nu - p - 1))."""
+Psi (kappa + 1) / (kappa (nu - p + 1)). Score = epistemic trace tr(Psi) / (kappa (nu - p - 1)).
+
+The body uses tanh: with SiLU the evidence outputs grow linearly off the training manifold,
+so shifted inputs looked *more* certain (AUROC 0.31 on the synthetic contract vs 0.88 with tanh)."""
 
 from __future__ import annotations
 
@@ -15,10 +18,10 @@ from pipeline.scores.base import ScoreMethod, Standardizer, flat_actions, mlp, t
 
 
 class NIWHead(nn.Module):
-    def __init__(self, din: int, p: int, hidden: int):
+    def __init__(self, din: int, p: int, hidden: int, act: str = "silu"):
         super().__init__()
         self.p = p
-        self.body = mlp(din, hidden, hidden, 2)
+        self.body = mlp(din, hidden, hidden, 2, act=nn.Tanh if act == "tanh" else nn.SiLU)
         self.out = nn.Linear(hidden, 2 * p + 2)
 
     def forward(self, x):
@@ -49,7 +52,7 @@ class DER(ScoreMethod):
     uses = "obs"  # trained on (O, A); the epistemic score is a function of O
 
     def _build(self) -> None:
-        self.nets["head"] = NIWHead(self.dims[0], self.dims[1] * self.dims[2], self.hp("hidden", 256))
+        self.nets["head"] = NIWHead(self.dims[0], self.dims[1] * self.dims[2], self.hp("hidden", 256), self.hp("activation", "tanh"))
 
     def _fit(self, obs, actions) -> None:
         scaler = Standardizer().fit(obs)

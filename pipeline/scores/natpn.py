@@ -1,7 +1,12 @@
 """NatPN (Charpentier et al.): k-means labels on O give pseudo-classes; an encoder maps O to
 a latent z, a normalizing flow (zuko MAF) models p(z) and a linear head gives class
 probabilities. Training uses the Bayesian loss on the Dirichlet posterior
-alpha = 1 + N p(z) softmax(W z). Score = -log p(z)."""
+alpha = 1 + N p(z) softmax(W z). Score = -log p(z).
+
+The default encoder is linear (`encoder: linear`): an MLP encoder collapsed the directions
+the k-means pseudo-labels ignore, so shifted inputs landed in dense latent regions (AUROC
+0.58 on the synthetic contract vs 0.96 linear). `encoder: mlp` adds the MLP on top of the
+linear skip."""
 
 from __future__ import annotations
 
@@ -17,16 +22,25 @@ from pipeline.scores.base import ScoreMethod, Standardizer, mlp, train_loop
 
 
 class NatPNNet(nn.Module):
-    def __init__(self, din: int, latent: int, classes: int, hidden: int, transforms: int):
+    """Encoder with a linear skip (so the latent keeps directions the pseudo-labels ignore,
+    limiting NatPN's feature collapse), a class head and a density flow on the latent."""
+
+    def __init__(self, din: int, latent: int, classes: int, hidden: int, transforms: int, nonlinear: bool = True):
         super().__init__()
+        self.nonlinear = nonlinear
+        self.linear = nn.Linear(din, latent)
         self.encoder = mlp(din, hidden, latent, 2)
         self.norm = nn.BatchNorm1d(latent, affine=False)
         self.head = nn.Linear(latent, classes)
         self.flow = zuko.flows.MAF(features=latent, transforms=transforms, hidden_features=[hidden // 2] * 2)
 
     def forward(self, x):
-        z = self.norm(self.encoder(x))
+        z = self.linear(x) + (self.encoder(x) if self.nonlinear else 0.0)
+        z = self.norm(z)
         return z, self.flow().log_prob(z), self.head(z)
+
+    def density(self, z):
+        return self.flow().log_prob(z)
 
 
 class NatPN(ScoreMethod):
@@ -34,7 +48,8 @@ class NatPN(ScoreMethod):
 
     def _build(self) -> None:
         self.nets["net"] = NatPNNet(
-            self.dims[0], self.hp("latent_dim", 16), self.state["classes"], self.hp("hidden", 128), self.hp("transforms", 4)
+            self.dims[0], self.hp("latent_dim", 16), self.state["classes"], self.hp("hidden", 128), self.hp("transforms", 4),
+            self.hp("encoder", "linear") == "mlp",
         )
 
     def _fit(self, obs, actions) -> None:
@@ -52,12 +67,13 @@ class NatPN(ScoreMethod):
 
         def loss(idx, gen):
             z, log_q, logits = net(x[idx])
+            nll_flow = -net.density(z.detach()).mean()  # the flow fits the latent; it cannot move it
             alpha = 1.0 + torch.exp((log_q + log_budget).clamp(max=30.0))[:, None] * torch.softmax(logits, -1)
             a0 = alpha.sum(-1)
             expected_ll = torch.digamma(alpha.gather(1, y[idx][:, None]).squeeze(1)) - torch.digamma(a0)
             ent = torch.distributions.Dirichlet(alpha).entropy()
             # a small flow NLL term keeps the density well-trained where the Bayesian loss is flat
-            return (-expected_ll - entropy_reg * ent).mean() - 0.01 * log_q.mean()
+            return (-expected_ll - entropy_reg * ent).mean() + self.hp("flow_weight", 1.0) * nll_flow
 
         self.state["loss"] = train_loop(
             net.parameters(), loss, len(x), self.hp("epochs", 50), self.hp("batch_size", 256), self.hp("lr", 1e-3), self.seed

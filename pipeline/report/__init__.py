@@ -1,0 +1,1 @@
+"""Report: data -> matplotlib figures -> a self-contained HTML page."""

@@ -1,0 +1,212 @@
+"""Assemble the report from evaluation tables, bands, scores and rollout metadata."""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+
+from pipeline.conformal import Band, first_exceedance
+from pipeline.metrics import METRICS
+from pipeline.report import figures
+from pipeline.report.ranking import ordered_methods, rank_methods
+
+
+@dataclass
+class ReportInputs:
+    tasks: list[str]
+    policies: list[str]
+    conditions: list[str]
+    methods: list[str]
+    alpha: float
+    modulation: str
+    eval: dict[tuple[str, str, str], pl.DataFrame]  # (task, policy, method) -> eval table
+    bands: dict[tuple[str, str, str], dict]
+    scores: dict[tuple[str, str, str], pl.DataFrame]
+    splits: dict[tuple[str, str], pl.DataFrame]
+    episodes: dict[tuple[str, str, str], pl.DataFrame]  # (task, policy, condition) -> rollout episodes
+    frames: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray, list[int]]] = field(default_factory=dict)
+    latency: pl.DataFrame | None = None
+    physical_examples: int = 3
+    bar_metrics: list[str] = field(default_factory=lambda: ["balanced_accuracy", "weighted_accuracy", "tpr", "tnr", "detection_time"])
+
+
+def summarize(df: pl.DataFrame, alpha: float, modulation: str, band: str = "id_only") -> pl.DataFrame:
+    """Mean and SE over split seeds per (method, condition) at one alpha/modulation/band."""
+    sel = df.filter((pl.col("alpha") == alpha) & (pl.col("modulation") == modulation) & (pl.col("band") == band))
+    aggs = []
+    for m in METRICS:
+        v = pl.col(m).filter(pl.col(m).is_not_nan())
+        aggs += [v.mean().alias(m), (v.std(ddof=1) / v.count().sqrt()).alias(f"{m}_se")]
+    return sel.group_by("method", "condition", maintain_order=True).agg(*aggs, pl.col("n_mean").mean(), pl.col("n_width").mean())
+
+
+def _clean(x):
+    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
+
+
+def metrics_json(inp: ReportInputs) -> dict:
+    out: dict = {}
+    for task in inp.tasks:
+        for policy in inp.policies:
+            for method in inp.methods:
+                s = summarize(inp.eval[(task, policy, method)], inp.alpha, inp.modulation)
+                for r in s.iter_rows(named=True):
+                    node = out.setdefault(task, {}).setdefault(policy, {}).setdefault(r["condition"], {})
+                    node[method] = {m: _clean(r[m]) for m in METRICS}
+    return out
+
+
+def _upper(band: dict | None) -> tuple[np.ndarray | None, Band | None]:
+    return (None, None) if band is None else (None, Band.from_dict(band))
+
+
+def build(inp: ReportInputs, out: Path) -> dict:
+    """Write figures/, plots/, index.html and return metrics.json's content."""
+    fig_dir, pdf_dir, plot_dir = out / "figures", out / "pdf", out / "plots"
+    plot_dir.mkdir(parents=True, exist_ok=True)
+    sections: list[str] = []
+    tables: list[str] = []
+    topcount: dict[str, list[int]] = {m: [0, 0] for m in inp.methods}
+    n_settings = 0
+    # -- success rates -----------------------------------------------------------------
+    rows = []
+    for (task, policy, cond), ep in inp.episodes.items():
+        rows.append({"task": task, "policy": policy, "condition": cond, "rollouts": len(ep), "success_rate": float(ep["success"].mean())})
+    success = pl.DataFrame(rows)
+    success.write_csv(plot_dir / "success_rate.csv")
+    tables.append(_table("Success rate (Table success_rate)", success))
+    alpha_rows, bar_rows, calib_rows = [], [], []
+    for task in inp.tasks:
+        for policy in inp.policies:
+            sums = {m: summarize(inp.eval[(task, policy, m)], inp.alpha, inp.modulation) for m in inp.methods}
+            for cond in inp.conditions:
+                setting = f"{task}-{policy}-{cond}"
+                summary = pl.concat([s.filter(pl.col("condition") == cond) for s in sums.values()])
+                ep = inp.episodes[(task, policy, cond)]
+                lens = ep.filter(pl.col("success"))["length"].to_numpy().astype(float)
+                sl = (float(lens.mean()), float(lens.std(ddof=1) / np.sqrt(len(lens))) if len(lens) > 1 else float("nan")) if len(lens) else None
+                figures.barplots(summary, inp.bar_metrics, setting, fig_dir / f"bars-{setting}.png", sl, pdf_dir)
+                for r in summary.iter_rows(named=True):
+                    bar_rows.append({"setting": setting, **{k: r[k] for k in ["method", *METRICS]}})
+                n_settings += 1
+                ranks = rank_methods({r["method"]: r["balanced_accuracy"] for r in summary.iter_rows(named=True)})
+                for m, rk in ranks.items():
+                    topcount[m][0] += rk == 1
+                    topcount[m][1] += rk <= 3
+                sections.append(_fig(f"Metrics, {setting}", f"figures/bars-{setting}.png"))
+                # score curves with the band (split seed 0, test rollouts)
+                curves, uppers = {}, {}
+                for m in inp.methods:
+                    sp = inp.splits[(task, policy)]
+                    seed0 = sp["split_seed"].min()
+                    test = sp.filter((pl.col("split_seed") == seed0) & (pl.col("band") == "id_only") & (pl.col("condition") == cond) & (pl.col("role") == "test"))
+                    sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
+                    fails = dict(zip(test["episode_id"].to_list(), (~test["success"]).to_list()))
+                    curves[m] = [
+                        (g["t_env"].to_numpy(), g["score"].to_numpy(), fails[int(eid)])
+                        for (eid,), g in sc.filter(pl.col("episode_id").is_in(list(fails))).sort("episode_id", "call").group_by(["episode_id"], maintain_order=True)
+                    ]
+                    b = inp.bands[(task, policy, m)].get(f"id_only/id/{inp.modulation}")
+                    uppers[m] = _band_upper(b, inp.alpha)
+                figures.score_curves(curves, uppers, setting, fig_dir / f"scores-{setting}.png", pdf_dir)
+                sections.append(_fig(f"Score curves with the CP band, {setting} (alpha={inp.alpha}, ID-only band)", f"figures/scores-{setting}.png"))
+            for m in inp.methods:
+                df = inp.eval[(task, policy, m)].filter((pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation))
+                g = df.group_by("condition", "alpha").agg(pl.col("tpr").mean(), pl.col("tnr").mean())
+                alpha_rows += [{"task": task, "policy": policy, "method": m, **r} for r in g.iter_rows(named=True)]
+                c = df.filter(pl.col("alpha") == inp.alpha).group_by("condition").agg(pl.col("n_mean").mean(), pl.col("n_width").mean())
+                if m == inp.methods[0]:
+                    calib_rows += [{"task": task, "policy": policy, **r} for r in c.iter_rows(named=True)]
+            at = pl.DataFrame(alpha_rows).filter((pl.col("task") == task) & (pl.col("policy") == policy))
+            figures.alpha_ablation(at, fig_dir / f"alpha-{task}-{policy}.png", pdf_dir=pdf_dir)
+            sections.append(_fig(f"Alpha ablation, {task}-{policy} (logpZO highlighted)", f"figures/alpha-{task}-{policy}.png"))
+            examples = _physical_examples(inp, task, policy)
+            figures.physical(examples, fig_dir / f"physical-{task}-{policy}.png", pdf_dir)
+            sections.append(_fig(f"Physical interpretation, {task}-{policy}: logpZO at the detection time", f"figures/physical-{task}-{policy}.png"))
+    pl.DataFrame(bar_rows).write_csv(plot_dir / "metrics.csv")
+    pl.DataFrame(alpha_rows).sort("task", "policy", "method", "condition", "alpha").write_csv(plot_dir / "alpha_ablation.csv")
+    tables.append(_table("Calibration counts (mean-set and width-set sizes, mean over split seeds)", pl.DataFrame(calib_rows)))
+    top = pl.DataFrame([{"method": m, "top1": v[0], "top3": v[1], "settings": n_settings} for m, v in topcount.items()])
+    tables.append(_table("Top-1 / top-3 counts by balanced accuracy", top.sort("top1", "top3", descending=True)))
+    if inp.latency is not None:
+        tables.append(_table("Per-step scoring latency (benchmarks/latency.py)", inp.latency))
+    else:
+        tables.append("<h2>Per-step scoring latency</h2><p>Not measured yet: run <code>python benchmarks/latency.py</code>.</p>")
+    page = _page(inp, tables, sections)
+    (out / "index.html").write_text(page)
+    return metrics_json(inp)
+
+
+def _band_upper(band: dict | None, alpha: float) -> np.ndarray | None:
+    if band is None:
+        return None
+    alphas = list(band["alphas"])
+    i = alphas.index(alpha) if alpha in alphas else 0
+    if "threshold" in band:
+        thr = band["threshold"][i]
+        return None if thr is None else np.array([thr])
+    b = Band.from_dict(band)
+    up = b.upper()[i]
+    return up if np.isfinite(up).all() else None
+
+
+def _physical_examples(inp: ReportInputs, task: str, policy: str) -> list[dict]:
+    method = "logpZO" if "logpZO" in inp.methods else inp.methods[0]
+    band = inp.bands[(task, policy, method)].get(f"id_only/id/{inp.modulation}")
+    up = _band_upper(band, inp.alpha)
+    out = []
+    for cond in inp.conditions:
+        if (task, policy, cond) not in inp.frames:
+            continue
+        frames, ends, eids = inp.frames[(task, policy, cond)]
+        ep = inp.episodes[(task, policy, cond)]
+        failed = dict(zip(ep["episode_id"].to_list(), (~ep["success"]).to_list()))
+        sc = inp.scores[(task, policy, method)].filter(pl.col("condition") == cond)
+        for j, eid in enumerate(eids):
+            if len(out) >= inp.physical_examples or not failed.get(eid):
+                continue
+            g = sc.filter(pl.col("episode_id") == eid).sort("call")
+            s, t = g["score"].to_numpy(), g["t_env"].to_numpy()
+            k = int(first_exceedance(s[None], up)[0]) if up is not None else -1
+            start = int(ends[j - 1]) if j else 0
+            frame = frames[start + (k if k >= 0 else len(s) - 1)]
+            out.append({"t_env": t, "score": s, "upper": up, "flag_index": k, "frame": frame, "title": f"{cond} episode {eid} (failure)"})
+    return out
+
+
+def _fig(title: str, src: str) -> str:
+    return f'<section><h3>{html.escape(title)}</h3><img src="{html.escape(src)}" alt="{html.escape(title)}"></section>'
+
+
+def _table(title: str, df: pl.DataFrame) -> str:
+    if df.is_empty():
+        return f"<h2>{html.escape(title)}</h2><p>(empty)</p>"
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in df.columns)
+
+    def cell(v):
+        if isinstance(v, float):
+            return "nan" if not math.isfinite(v) else f"{v:.3f}"
+        return html.escape(str(v))
+
+    body = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in r) + "</tr>" for r in df.iter_rows())
+    return f"<h2>{html.escape(title)}</h2><table><tr>{head}</tr>{body}</table>"
+
+
+def _page(inp: ReportInputs, tables: list[str], sections: list[str]) -> str:
+    style = "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}img{max-width:100%}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-size:12px}"
+    return (
+        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>FAIL-Detect report</title>"
+        f"<style>{style}</style></head><body><h1>FAIL-Detect report</h1>"
+        f"<p>tasks: {', '.join(inp.tasks)}; policies: {', '.join(inp.policies)}; conditions: {', '.join(inp.conditions)}; "
+        f"main alpha = {inp.alpha}, modulation = {inp.modulation}, ID-only band unless noted.</p>"
+        + "".join(tables) + "<h2>Figures</h2>" + "".join(sections) + "</body></html>\n"
+    )
+
+
+__all__ = ["ReportInputs", "build", "summarize", "metrics_json", "json"]

@@ -1,0 +1,32 @@
+"""Top-k marking of methods, as in the paper's bar plots (top 1/2/3 red/cyan/green)."""
+
+from __future__ import annotations
+
+import math
+
+TOP_COLORS = ("red", "cyan", "green")
+GROUPS = {
+    "post-hoc": ("STAC", "PCA_kmeans", "SPARC"),
+    "density": ("logpO", "logpZO"),
+    "second-order": ("DER", "NatPN"),
+    "one-class": ("CFM", "RND"),
+}
+
+
+def rank_methods(values: dict[str, float], higher_is_better: bool = True) -> dict[str, int]:
+    """Dense rank (1 = best) of the methods with a finite value; ties share a rank."""
+    finite = {m: v for m, v in values.items() if v is not None and math.isfinite(v)}
+    distinct = sorted(set(finite.values()), reverse=higher_is_better)
+    return {m: distinct.index(v) + 1 for m, v in finite.items()}
+
+
+def top_colors(values: dict[str, float], higher_is_better: bool = True) -> dict[str, str]:
+    """Method -> bar colour: top 1/2/3 red/cyan/green, others grey."""
+    ranks = rank_methods(values, higher_is_better)
+    return {m: (TOP_COLORS[ranks[m] - 1] if ranks.get(m, 99) <= 3 else "lightgrey") for m in values}
+
+
+def ordered_methods(methods: list[str]) -> list[str]:
+    """Methods in the paper's group order; unknown names last."""
+    order = [m for g in GROUPS.values() for m in g]
+    return sorted(methods, key=lambda m: order.index(m) if m in order else len(order))

@@ -1,0 +1,86 @@
+import re
+
+import numpy as np
+import polars as pl
+from PIL import Image
+
+from pipeline.config import ConformalConfig
+from pipeline.evaluate import evaluate_method
+from pipeline.report.build import ReportInputs, build
+from pipeline.report.ranking import rank_methods, top_colors
+from pipeline.splits import make_splits
+
+METHODS = ["logpZO", "STAC", "RND"]
+
+
+def synthetic_inputs():
+    rng = np.random.default_rng(0)
+    episodes, scores = {}, {m: [] for m in METHODS}
+    for cond, n, p_fail in (("id", 40, 0.25), ("ood", 30, 0.6)):
+        fail = rng.random(n) < p_fail
+        lengths = np.where(fail, 30, rng.integers(15, 25, n))
+        episodes[cond] = pl.DataFrame({"episode_id": range(n), "success": ~fail, "length": lengths * 8})
+        for e in range(n):
+            k = np.arange(lengths[e])
+            for m in METHODS:
+                drift = 0.15 * k if fail[e] else 0.0
+                s = np.abs(rng.normal(size=len(k))) + drift
+                if m == "STAC":
+                    s = np.cumsum(s)
+                scores[m].append(pl.DataFrame({"episode_id": e, "condition": cond, "call": k, "t_env": k * 8, "score": s}))
+    scores = {m: pl.concat(v) for m, v in scores.items()}
+    splits = make_splits(episodes, 25, 0.3, 0.5, [0, 1, 2])
+    cfg = ConformalConfig(alpha=0.1, alphas=[0.05, 0.1, 0.2], min_active=2)
+    inp = ReportInputs(["lift"], ["flow"], ["id", "ood"], METHODS, 0.1, "tfunc", {}, {}, {}, {("lift", "flow"): splits}, {})
+    for m in METHODS:
+        df, bands = evaluate_method(m, scores[m], splits, cfg)
+        inp.eval[("lift", "flow", m)], inp.bands[("lift", "flow", m)] = df, bands
+        inp.scores[("lift", "flow", m)] = scores[m]
+    for cond, ep in episodes.items():
+        inp.episodes[("lift", "flow", cond)] = ep
+    frames = rng.integers(0, 255, size=(60, 16, 16, 3), dtype=np.uint8)
+    fail_ids = [int(e) for e in episodes["ood"].filter(~pl.col("success"))["episode_id"][:2]]
+    inp.frames[("lift", "flow", "ood")] = (frames, np.array([30, 60]), fail_ids)
+    return inp
+
+
+def test_evaluate_table_shape():
+    inp = synthetic_inputs()
+    df = inp.eval[("lift", "flow", "logpZO")]
+    # 3 seeds x 2 bands x 2 conditions x 2 modulations x 3 alphas
+    assert len(df) == 3 * 2 * 2 * 2 * 3
+    main = df.filter((pl.col("alpha") == 0.1) & (pl.col("band") == "id_only") & (pl.col("condition") == "ood"))
+    assert main["tpr"].mean() > 0.5  # drifting failures are caught
+
+
+def test_report_builds(tmp_path):
+    inp = synthetic_inputs()
+    metrics = build(inp, tmp_path)
+    assert set(metrics["lift"]["flow"]) == {"id", "ood"}
+    assert set(metrics["lift"]["flow"]["id"]["logpZO"]) >= {"tpr", "tnr", "balanced_accuracy", "weighted_accuracy", "detection_time", "auroc", "fpr_test_successes"}
+    expected = ["bars-lift-flow-id", "bars-lift-flow-ood", "scores-lift-flow-id", "scores-lift-flow-ood", "alpha-lift-flow", "physical-lift-flow"]
+    for name in expected:
+        img = np.asarray(Image.open(tmp_path / "figures" / f"{name}.png").convert("L"), dtype=float)
+        assert img.shape[0] > 100 and img.std() > 5, name  # non-trivial content
+        assert (tmp_path / "pdf" / f"{name}.pdf").exists()
+    page = (tmp_path / "index.html").read_text()
+    refs = re.findall(r'(?:src|href)="([^"]+)"', page)
+    assert refs and all(not re.match(r"^[a-z]+://|^//", r) for r in refs)
+    assert all((tmp_path / r).exists() for r in refs)
+    for table in ("Success rate", "Calibration counts", "Top-1 / top-3"):
+        assert table in page
+
+
+def test_report_is_byte_deterministic(tmp_path):
+    build(synthetic_inputs(), tmp_path / "a")
+    build(synthetic_inputs(), tmp_path / "b")
+    for f in sorted((tmp_path / "a").rglob("*.*")):
+        assert f.read_bytes() == (tmp_path / "b" / f.relative_to(tmp_path / "a")).read_bytes(), f.name
+
+
+def test_top_k_colouring_hand_example():
+    vals = {"A": 0.9, "B": 0.7, "C": 0.8, "D": 0.8, "E": 0.1, "F": float("nan")}
+    assert rank_methods(vals) == {"A": 1, "C": 2, "D": 2, "B": 3, "E": 4}
+    assert top_colors(vals) == {"A": "red", "C": "cyan", "D": "cyan", "B": "green", "E": "lightgrey", "F": "lightgrey"}
+    # detection time: lower is better
+    assert top_colors({"x": 10.0, "y": 20.0}, higher_is_better=False) == {"x": "red", "y": "cyan"}

@@ -1,0 +1,110 @@
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from pipeline.conformal import (
+    Band, conformal_quantile, first_exceedance, functional_band, min_width_set, pad_curves, stac_threshold,
+)
+from pipeline.errors import PipelineError
+
+
+def test_order_statistic_and_infinite_band():
+    s = np.array([5.0, 1.0, 3.0, 2.0, 4.0])
+    # n=5, alpha=0.2: rank ceil(6*0.8)=5 -> 5.0; alpha=0.5: ceil(3)=3 -> 3.0
+    np.testing.assert_array_equal(conformal_quantile(s, np.array([0.2, 0.5])), [5.0, 3.0])
+    with pytest.warns(UserWarning, match="need at least 19 width-set successes for alpha=0.05, found 5"):
+        assert conformal_quantile(s, np.array([0.05]))[0] == math.inf
+    assert min_width_set(0.05) == 19 and min_width_set(0.1) == 9 and min_width_set(0.2) == 4
+
+
+def test_band_hand_computed():
+    mean = np.array([[0.0, 2.0, 4.0], [2.0, 4.0, 6.0]])  # mu = [1, 3, 5], tfunc s = [1, 1, 1]
+    width = np.array([[1.0, 5.0, 5.0], [3.0, 3.0, 3.0], [0.0, 0.0, 9.0], [1.0, 3.0, 5.0]])
+    b = functional_band(mean, width, [0.2], modulation="tfunc")
+    np.testing.assert_allclose(b.mu, [1, 3, 5])
+    np.testing.assert_allclose(b.s, [1, 1, 1])
+    # S = max_t (D - mu)/s = [2, 2, 4, 0]; n2=4, alpha=0.2: rank ceil(5*0.8)=4 -> 4
+    assert b.h[0] == 4.0
+    np.testing.assert_allclose(b.upper()[0], [5, 7, 9])
+    # const modulation: s = 1 as well here; a scaled mean set changes tfunc only
+    b2 = functional_band(mean * [[1, 2, 1]], width, [0.2], modulation="tfunc")
+    assert b2.s[1] > b2.s[0]
+
+
+def test_variable_lengths_and_hold():
+    nan = np.nan
+    mean = np.array([[1.0, 1.0, 1.0, 1.0], [3.0, 3.0, nan, nan], [2.0, nan, nan, nan]])
+    b = functional_band(mean, np.array([[2.0, 2.0, 2.0, 2.0, 2.0]]), [0.5], modulation="const", min_active=2)
+    # call 0: 3 active, call 1: 2 active, calls 2-3: 1 active -> band ends after call 1
+    np.testing.assert_allclose(b.mu, [2.0, 2.0])
+    np.testing.assert_array_equal(b.active, [3, 2])
+    assert len(b.upper(6)[0]) == 6 and np.all(b.upper(6)[0][2:] == b.upper(6)[0][1])
+
+
+def test_first_exceedance():
+    curves = pad_curves([np.array([0.0, 2.0, 5.0]), np.array([0.0, 0.0]), np.array([9.0])])
+    np.testing.assert_array_equal(first_exceedance(curves, np.array([1.0, 3.0, 4.0])), [2, -1, 0])
+    both = first_exceedance(curves, np.array([[1.0, 1.0, 1.0], [10.0, 10.0, 10.0]]))
+    np.testing.assert_array_equal(both, [[1, -1, 0], [-1, -1, -1]])
+
+
+def test_legacy_switches_reproduce_authors_formulas():
+    rng = np.random.default_rng(0)
+    mean, width = rng.normal(size=(6, 5)), rng.normal(size=(12, 5))
+    b = functional_band(mean, width, [0.1], modulation="const", quantile="linear", legacy_sign=True)
+    mu = mean.mean(0)
+    expected = np.quantile(np.max(mu - width, axis=1), 0.9)  # np.quantile of (mu - D)
+    assert b.h[0] == pytest.approx(expected)
+    ours = functional_band(mean, width, [0.1], modulation="const")
+    assert ours.h[0] == pytest.approx(np.sort(np.max(width - mu, axis=1))[math.ceil(13 * 0.9) - 1])
+
+
+def test_bad_inputs():
+    with pytest.raises(PipelineError, match=r"alpha must be in \(0, 1\), got 1.5"):
+        functional_band(np.ones((2, 3)), np.ones((2, 3)), [1.5])
+    with pytest.raises(PipelineError, match="width set is empty"):
+        functional_band(np.ones((2, 3)), np.zeros((0, 3)), [0.1])
+    with pytest.raises(PipelineError, match="mean set is empty"):
+        functional_band(np.zeros((0, 3)), np.ones((2, 3)), [0.1])
+    with pytest.raises(PipelineError, match="modulation"):
+        functional_band(np.ones((2, 3)), np.ones((2, 3)), [0.1], modulation="wide")
+    with pytest.raises(PipelineError, match="no calibration successes"):
+        stac_threshold(np.array([]), [0.1])
+
+
+def test_band_round_trip():
+    b = functional_band(np.random.default_rng(1).normal(size=(4, 6)), np.random.default_rng(2).normal(size=(3, 6)), [0.3, 0.01])
+    c = Band.from_dict(b.to_dict())
+    np.testing.assert_array_equal(c.upper(), b.upper())
+    assert math.isinf(c.h[1])
+
+
+@pytest.mark.parametrize("modulation", ["tfunc", "const"])
+def test_coverage_property(modulation):
+    """Over 1000 seeded trials of exchangeable curves (GP-like, random lengths), the FPR on
+    fresh successes lies within alpha +- 1/(N2+1) on average (continuous scores: no ties)."""
+    n1, n2, n_test = 10, 39, 40
+    alphas = np.array([0.05, 0.1, 0.2])
+    rng = np.random.default_rng(0)
+    ts = np.arange(30)
+    kernel = np.exp(-((ts[:, None] - ts[None]) ** 2) / (2 * 5.0**2)) + 1e-6 * np.eye(30)
+    chol = np.linalg.cholesky(kernel)
+    fpr = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(1000):
+            n = n1 + n2 + n_test
+            curves = (chol @ rng.normal(size=(30, n))).T + np.sin(ts / 5.0)
+            lengths = rng.integers(12, 31, size=n)
+            mat = curves.copy()
+            for i, L in enumerate(lengths):
+                mat[i, L:] = np.nan
+            b = functional_band(mat[:n1], mat[n1 : n1 + n2], alphas, modulation=modulation, min_active=1)
+            flags = first_exceedance(mat[n1 + n2 :], b.upper(30)) >= 0
+            fpr.append(flags.mean(axis=1))
+    fpr = np.mean(fpr, axis=0)
+    tol = 1.0 / (n2 + 1)
+    assert np.all(fpr <= alphas + tol), fpr
+    assert np.all(fpr >= alphas - tol), fpr

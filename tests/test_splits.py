@@ -1,0 +1,39 @@
+import polars as pl
+import pytest
+
+from pipeline.errors import PipelineError
+from pipeline.splits import make_splits, split_condition
+
+
+def table(n, succ_every=3):
+    return pl.DataFrame({"episode_id": list(range(n)), "success": [i % succ_every != 0 for i in range(n)]})
+
+
+def test_roles_partition_and_fractions():
+    t = table(30)
+    roles = split_condition(t, 20, 0.3, seed=0)
+    assert len(roles) == 30 and roles.count("test") == 10
+    pool = [i for i, r in enumerate(roles) if r != "test"]
+    succ = [i for i in pool if t["success"][i]]
+    assert roles.count("cal_mean") == round(0.3 * len(succ))
+    assert roles.count("cal_mean") + roles.count("cal_width") == len(succ)
+    assert all(not t["success"][i] for i, r in enumerate(roles) if r == "cal_unused")
+    assert split_condition(t, 20, 0.3, seed=0) == roles and split_condition(t, 20, 0.3, seed=1) != roles
+
+
+def test_make_splits_band_kinds():
+    df = make_splits({"id": table(30), "ood": table(20)}, 20, 0.3, 0.5, [0, 1])
+    assert set(df["band"]) == {"id_only", "setting_dependent"}
+    ood_id_only = df.filter((pl.col("condition") == "ood") & (pl.col("band") == "id_only"))
+    assert set(ood_id_only["role"]) == {"test"}
+    ood_sd = df.filter((pl.col("condition") == "ood") & (pl.col("band") == "setting_dependent") & (pl.col("split_seed") == 0))
+    assert ood_sd["role"].to_list().count("test") == 10
+    # one role per episode, condition, seed and band
+    assert df.group_by("episode_id", "condition", "split_seed", "band").len()["len"].max() == 1
+
+
+def test_errors():
+    with pytest.raises(PipelineError, match="smaller than"):
+        split_condition(table(5), 5, 0.3, 0)
+    with pytest.raises(PipelineError, match="in-distribution"):
+        make_splits({"ood": table(5)}, 2, 0.3, 0.5, [0])

@@ -1,0 +1,79 @@
+"""Rollouts on lift with a tiny untrained policy: store contract, bump, resume, determinism."""
+
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from pipeline.errors import PipelineError
+from pipeline.stages import rollouts
+from pipeline.store import EpisodeStore
+from tests.policy.test_model import tiny_policy
+
+PARAMS = {
+    "sim": {"image_size": 32, "max_steps": {"lift": 40}},
+    "rollouts": {
+        "n": {"id": 3, "ood": 2}, "workers": 1, "stop_on_success": True, "stac_samples": 4,
+        "frames_for": 2, "checkpoint_every": 1,
+        "perturbations": {"ood": {"name": "camera_bump", "offset": [0.0, 0.0, 0.1], "trigger_step": 16}},
+    },
+}
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    tiny_policy("flow").eval().save(tmp_path / "models/policy/lift-flow")
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(PARAMS))
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def arrays(store):
+    return {k: store.array(k)[:] for k in store.keys}
+
+
+@pytest.mark.slow
+def test_rollout_store_bump_and_resume(workdir, monkeypatch):
+    rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
+    s = EpisodeStore(workdir / "data/rollouts/lift-flow-ood.zarr")
+    assert s.n_episodes == 2 and s.keys == ["action", "obs", "stac", "t_env"]
+    ep = s.episodes
+    assert ep["bump_step"].to_list() == [16, 16] and ep["condition"].to_list() == ["ood", "ood"]
+    for i in range(2):
+        t = s.episode(i, "t_env")
+        np.testing.assert_array_equal(t, np.arange(len(t)) * 8)  # one call every H' = 8 steps
+        assert s.episode(i, "action").shape == (len(t), 16, 7) and s.episode(i, "stac")[0] == 0.0
+    assert list(s.lengths()) == [5, 5] and ep["length"].to_list() == [40, 40]
+    frames = EpisodeStore(s.path / "frames").episode(0, "agentview")
+    assert np.abs(frames[2].astype(int) - frames[1]).mean() > 3 * np.abs(frames[1].astype(int) - frames[0]).mean()
+    reference = arrays(s)
+    # a run killed before the merge leaves its chunks; a restart redoes only missing ones
+    shutil.rmtree(s.path)
+
+    def killed(*a, **k):
+        raise KeyboardInterrupt
+
+    merge = rollouts._merge
+    monkeypatch.setattr(rollouts, "_merge", killed)
+    with pytest.raises(KeyboardInterrupt):
+        rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
+    partial = workdir / "data/rollouts/.lift-flow-ood.zarr.partial"
+    chunks = sorted(partial.glob("chunk-*.zarr"))
+    assert len(chunks) == 2
+    shutil.rmtree(chunks[1])
+    monkeypatch.setattr(rollouts, "_merge", merge)  # (not undo(): that would also undo chdir)
+    calls = []
+    orig = rollouts.run_rollouts
+    monkeypatch.setattr(rollouts, "run_rollouts", lambda spec, jobs, w: calls.append(jobs) or orig(spec, jobs, w))
+    rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
+    assert [s for s, _ in calls[0]] == [200001]  # only the missing episode ran again
+    again = arrays(EpisodeStore(workdir / "data/rollouts/lift-flow-ood.zarr"))
+    for k in reference:
+        np.testing.assert_array_equal(again[k], reference[k])
+    assert not partial.exists()
+
+
+def test_unknown_condition_is_clear(workdir):
+    with pytest.raises(PipelineError, match="no entry in rollouts.perturbations"):
+        rollouts.run("lift", "flow", "snow", workdir / "params.yaml")

@@ -118,9 +118,9 @@ def build(inp: ReportInputs, out: Path) -> dict:
                 sections.append(_fig(f"Score curves with the CP band, {setting} (alpha={inp.alpha}, ID-only band)", f"figures/scores-{setting}.png"))
             for m in inp.methods:
                 df = inp.eval[(task, policy, m)].filter((pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation))
-                g = df.group_by("condition", "alpha").agg(pl.col("tpr").mean(), pl.col("tnr").mean())
+                g = df.group_by("condition", "alpha").agg(pl.col("tpr").mean(), pl.col("tnr").mean()).sort("condition", "alpha")
                 alpha_rows += [{"task": task, "policy": policy, "method": m, **r} for r in g.iter_rows(named=True)]
-                c = df.filter(pl.col("alpha") == inp.alpha).group_by("condition").agg(pl.col("n_mean").mean(), pl.col("n_width").mean())
+                c = df.filter(pl.col("alpha") == inp.alpha).group_by("condition").agg(pl.col("n_mean").mean(), pl.col("n_width").mean()).sort("condition")
                 if m == inp.methods[0]:
                     calib_rows += [{"task": task, "policy": policy, **r} for r in c.iter_rows(named=True)]
             at = pl.DataFrame(alpha_rows).filter((pl.col("task") == task) & (pl.col("policy") == policy))
@@ -133,7 +133,7 @@ def build(inp: ReportInputs, out: Path) -> dict:
     pl.DataFrame(alpha_rows).sort("task", "policy", "method", "condition", "alpha").write_csv(plot_dir / "alpha_ablation.csv")
     tables.append(_table("Calibration counts (mean-set and width-set sizes, mean over split seeds)", pl.DataFrame(calib_rows)))
     top = pl.DataFrame([{"method": m, "top1": v[0], "top3": v[1], "settings": n_settings} for m, v in topcount.items()])
-    tables.append(_table("Top-1 / top-3 counts by balanced accuracy", top.sort("top1", "top3", descending=True)))
+    tables.append(_table("Top-1 / top-3 counts by balanced accuracy", top.sort("top1", "top3", descending=True, maintain_order=True)))
     if inp.latency is not None:
         tables.append(_table("Per-step scoring latency (benchmarks/latency.py)", inp.latency))
     else:

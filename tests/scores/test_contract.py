@@ -17,7 +17,7 @@ from pipeline.scores import METHOD_NAMES, get_method, make_method
 D, H, DA = 64, 16, 7
 FAST = {"epochs": 10, "hidden": 128, "batch_size": 128}
 HPARAMS = {
-    "logpZO": FAST, "logpO": FAST, "CFM": FAST, "RND": FAST, "DER": FAST,
+    "logpZO": FAST, "logpO": FAST, "CFM": {**FAST, "epochs": 25}, "RND": FAST, "DER": FAST,
     "NatPN": {**FAST, "clusters": 16, "transforms": 2}, "SPARC": {}, "PCA_kmeans": {"clusters": 16},
 }
 # density (logpZO, logpO) and one-class (RND, CFM) methods need 0.9; second-order (DER, NatPN)

@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 from sklearn.metrics import roc_auc_score
 
+from pipeline.errors import PipelineError
+
 METRICS = ("tpr", "tnr", "balanced_accuracy", "weighted_accuracy", "detection_time", "auroc", "fpr_test_successes")
 
 
@@ -17,6 +19,9 @@ def detection_metrics(flagged: np.ndarray, failed: np.ndarray, flag_t_env: np.nd
     flagged = np.asarray(flagged, dtype=bool)
     failed = np.asarray(failed, dtype=bool)
     n = len(failed)
+    lengths = {"flagged": len(flagged), "failed": n, "flag_t_env": len(flag_t_env), "max_score": len(max_score)}
+    if len(set(lengths.values())) != 1:
+        raise PipelineError(f"metric inputs differ in length: {lengths}")
     n_fail, n_succ = int(failed.sum()), int((~failed).sum())
     notes = []
     tp = int((flagged & failed).sum())

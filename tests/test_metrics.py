@@ -3,6 +3,7 @@ import math
 import numpy as np
 import pytest
 
+from pipeline.errors import PipelineError
 from pipeline.metrics import detection_metrics, mean_se
 
 
@@ -29,6 +30,11 @@ def test_edge_cases_give_nan_with_notes():
     assert m["tpr"] == 0.0 and math.isnan(m["tnr"]) and "no successes" in m["note"]
     m = detection_metrics(np.zeros(0, bool), np.zeros(0, bool), np.zeros(0), np.zeros(0))
     assert math.isnan(m["tpr"]) and math.isnan(m["weighted_accuracy"])
+
+
+def test_mismatched_lengths():
+    with pytest.raises(PipelineError, match="differ in length"):
+        detection_metrics(np.zeros(3, bool), np.zeros(2, bool), np.zeros(3), np.zeros(3))
 
 
 def test_mean_se():

@@ -4,7 +4,7 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
-APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libosmesa6 libglu1-mesa
+APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libosmesa6 libglu1-mesa chromium
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
@@ -13,7 +13,8 @@ export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
 setup: apt install
 
-# Debian GL packages for headless MuJoCo rendering; skipped when all are installed.
+# Debian GL packages for headless MuJoCo rendering and chromium for the report test;
+# skipped when all are installed.
 apt:
 	@if dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
 		echo "apt: GL packages present"; \

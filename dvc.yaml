@@ -149,7 +149,9 @@ stages:
       - conformal
       - report
     outs:
-      - reports/site
+      - reports/index.html
+      - reports/figures
+      - reports/pdf
     metrics:
       - reports/metrics.json:
           cache: false

@@ -97,7 +97,7 @@ def evaluate(task: str = TaskOpt, policy: str = PolicyOpt, method: str = MethodO
 
 @app.command("report")
 def report(params: Path = ParamsOpt) -> None:
-    """Figures, tables and HTML -> reports/site/index.html, reports/metrics.json."""
+    """Figures, tables and HTML -> reports/index.html, reports/figures/, reports/metrics.json."""
     _run("report", params=params)
 
 

@@ -38,7 +38,7 @@ def test_dvc_repro_smoke_and_invalidation(project):
                 assert (project / f"reports/eval/{task}-{pol}-{m}.parquet").exists()
     metrics = json.loads((project / "reports/metrics.json").read_text())
     assert set(metrics[p["tasks"][0]][p["policies"][0]]["id"]) == set(p["methods"])
-    assert (project / "reports/site/index.html").exists()
+    assert (project / "reports/index.html").exists()
 
     original = (project / "params.yaml").read_text()
     p["conformal"]["alpha"] = 0.5

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +24,8 @@ from pipeline.stages.split import splits_path
 from pipeline.store import EpisodeStore
 
 PARAMS = ["tasks", "policies", "conditions", "methods", "conformal", "report"]
-REPORT_DIR = Path("reports/site")
+REPORTS = Path("reports")
+OUTPUTS = ("index.html", "figures", "pdf", "plots")  # each replaced atomically
 LATENCY = Path("reports/latency.csv")
 
 
@@ -57,11 +58,11 @@ def run(params: Path = Path("params.yaml")) -> None:
     os.environ["SOURCE_DATE_EPOCH"] = "0"
     p = load_params(params, PARAMS)
     inp = gather(p)
-    with atomic_path(REPORT_DIR) as tmp:
-        tmp.mkdir()
-        metrics = build(inp, tmp)
-    plots = Path("reports/plots")
-    with atomic_path(plots) as tmp:
-        shutil.copytree(REPORT_DIR / "plots", tmp)
-    write_text_atomic(Path("reports/metrics.json"), json.dumps(metrics, indent=1, sort_keys=True) + "\n")
-    console.print(f"[green]report -> {REPORT_DIR / 'index.html'}, reports/metrics.json")
+    REPORTS.mkdir(exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=REPORTS, prefix=".report-") as staging:
+        metrics = build(inp, Path(staging))
+        for name in OUTPUTS:
+            with atomic_path(REPORTS / name) as tmp:
+                os.replace(Path(staging) / name, tmp)
+    write_text_atomic(REPORTS / "metrics.json", json.dumps(metrics, indent=1, sort_keys=True) + "\n")
+    console.print(f"[green]report -> {REPORTS / 'index.html'}, {REPORTS / 'figures'}, {REPORTS / 'metrics.json'}")

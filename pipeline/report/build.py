@@ -137,7 +137,7 @@ def build(inp: ReportInputs, out: Path) -> dict:
     if inp.latency is not None:
         tables.append(_table("Per-call scoring latency (benchmarks/score_latency.py)", inp.latency))
     else:
-        tables.append("<h2>Per-step scoring latency</h2><p>Not measured yet: run <code>python benchmarks/score_latency.py</code> (writes reports/latency.csv), then <code>dvc repro report</code>.</p>")
+        tables.append("<h2>Per-step scoring latency</h2><p>Not measured yet: run <code>python benchmarks/score_latency.py</code> (writes reports/latency.csv), then <code>dvc repro --force report</code> (it is not a DVC dependency, since it is optional).</p>")
     page = _page(inp, tables, sections)
     (out / "index.html").write_text(page)
     return metrics_json(inp)

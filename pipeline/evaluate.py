@@ -69,15 +69,16 @@ def evaluate_method(method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg
                                 method, [curves[cal_cond][e][0] for e in mean_ids], [curves[cal_cond][e][0] for e in width_ids],
                                 test_curves, alphas, modulation, cfg)
                     except PipelineError as exc:
-                        for a in alphas:
-                            m = detection_metrics(np.zeros(len(test_ids), bool), failed, np.zeros(len(test_ids)), max_score)
-                            m = {k: (float("nan") if isinstance(v, float) and k != "auroc" else v) for k, v in m.items()}
-                            rows.append({**base, "alpha": float(a), "h": float("nan"), **m, "note": f"no band: {exc}"})
+                        # no decision is possible: decision metrics are NaN, AUROC needs no band
+                        m = detection_metrics(np.zeros(len(test_ids), bool), failed, np.zeros(len(test_ids)), max_score)
+                        m = {k: (float("nan") if isinstance(v, float) and k != "auroc" else v) for k, v in m.items()}
+                        rows += [{**base, "alpha": float(a), "h": float("nan"), **m, "note": f"no band: {exc}"} for a in alphas]
                         continue
-                    if seed == splits["split_seed"][0] and cond == cal_cond and band is not None:
-                        bands[f"{band_kind}/{cond}/{modulation}"] = band.to_dict()
-                    if seed == splits["split_seed"][0] and cond == cal_cond and band is None:
-                        bands[f"{band_kind}/{cond}/{modulation}"] = {"threshold": [None if not np.isfinite(x) else float(x) for x in h], "alphas": alphas.tolist()}
+                    if seed == splits["split_seed"][0] and cond == cal_cond:  # bands of the first split, for figures
+                        bands[f"{band_kind}/{cond}/{modulation}"] = (
+                            band.to_dict() if band is not None
+                            else {"threshold": [float(x) if np.isfinite(x) else None for x in h], "alphas": alphas.tolist()}
+                        )
                     for i, a in enumerate(alphas):
                         flagged = first[i] >= 0
                         t_flag = np.array([t[k] if k >= 0 else -1 for t, k in zip(test_t, first[i])], dtype=np.float64)

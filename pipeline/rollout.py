@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Iterator
 
 import numpy as np
@@ -134,4 +133,4 @@ def run_rollouts(spec: RolloutSpec, jobs: list[tuple[int, bool]], workers: int) 
         yield from pool.imap(_work, jobs, chunksize=1)
 
 
-__all__ = ["RolloutSpec", "run_episode", "run_rollouts", "Path"]
+__all__ = ["RolloutSpec", "run_episode", "run_rollouts"]

@@ -62,10 +62,6 @@ def metrics_json(inp: ReportInputs) -> dict:
     return out
 
 
-def _upper(band: dict | None) -> tuple[np.ndarray | None, Band | None]:
-    return (None, None) if band is None else (None, Band.from_dict(band))
-
-
 def build(inp: ReportInputs, out: Path) -> dict:
     """Write figures/, plots/, index.html and return metrics.json's content."""
     fig_dir, pdf_dir, plot_dir = out / "figures", out / "pdf", out / "plots"

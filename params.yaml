@@ -17,13 +17,13 @@ demos:
 
 policy:
   cameras: [agentview, robot0_eye_in_hand]
-  camera_dropout: {robot0_eye_in_hand: 0.4}   # modality dropout (tried to make agentview matter; the camera bump still does not lower success)
-  obs_horizon: 2       # T_O
+  camera_dropout: {robot0_eye_in_hand: 0.4}   # modality dropout: some samples must act from agentview alone
+  obs_horizon: 1       # T_O (2 in the paper): one frame halves renders per call and encoder cost
   pred_horizon: 16     # H
   action_horizon: 8    # H' (executed)
-  crop: 56
+  crop: 64             # = image_size: no random-crop shift augmentation, which made the policy blind to the camera bump
   encoder: {channels: [16, 32, 32], blocks: 1, keypoints: 32, feature_dim: 64}
-  unet: {down_dims: [64, 128, 256], kernel_size: 5, time_emb_dim: 64}
+  unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
   flow: {sample_steps: 5}
   diffusion: {train_steps: 100, sample_steps: 10, sampler: ddim}
   train: {epochs: 16, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, threads: 2, max_steps: null}
@@ -33,7 +33,7 @@ rollouts:
   workers: 2
   stop_on_success: true
   stac_samples: 8          # B; the paper uses 256 on a GPU (CPU cost: ~0.1 s per call at B=8)
-  max_steps: {can: 300}    # rollout horizon (successes take ~140-190 steps); demos use sim.max_steps
+  max_steps: {can: 250}    # rollout horizon (successes take ~140-190 steps); demos use sim.max_steps
   frames_for: 10
   checkpoint_every: 10
   perturbations:

@@ -2,8 +2,10 @@
 
 Rendering two cameras is ~70 % of a rollout's cost on the CPU, so the env never renders
 inside `step`: callers ask for frames with `render()` only at the steps a policy observes.
-Reflections are switched off and `hard_reset=False` keeps one model and GL context alive
-across episodes (DESIGN.md, measured facts). Demos and rollouts must share these settings.
+Fast settings: reflections off, no multisampling (MSAA 4x doubled the cost of a 64 px frame
+on llvmpipe: 42 -> 23 ms), one llvmpipe thread per process (the workers already use every
+core), and `hard_reset=False` keeps one model and GL context alive across episodes
+(DESIGN.md, measured facts). Demos and rollouts must share these settings.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import os
 from dataclasses import dataclass, field
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe: read when the GL driver loads
 
 import numpy as np
 
@@ -99,8 +102,15 @@ class TaskEnv:
 
     def _fast_render(self) -> None:
         ctx = self.sim._render_context_offscreen
-        if ctx is not None:
-            ctx.scn.flags[self._mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        if ctx is None:
+            return
+        ctx.scn.flags[self._mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        if ctx.con.offSamples != 0:  # rebuild the offscreen buffer without multisampling
+            vis = self.sim.model._model.vis
+            vis.quality.offsamples = 0
+            ctx.gl_ctx.make_current()
+            ctx.con.free()
+            ctx._set_mujoco_context_and_buffers()
 
     # -- episode control -------------------------------------------------------------
     def reset(self, seed: int) -> dict[str, np.ndarray]:

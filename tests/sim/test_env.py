@@ -36,3 +36,15 @@ def test_bad_config_errors():
         EnvConfig(task="stack")
     with pytest.raises(PipelineError, match="image_size"):
         EnvConfig(task="lift", image_size=4)
+
+
+def test_fast_render_settings_survive_reset(lift_env):
+    """No multisampling and no reflections, also after resets (hard_reset=False keeps the context)."""
+    import mujoco
+
+    for seed in (0, 1):
+        lift_env.reset(seed)
+        ctx = lift_env.sim._render_context_offscreen
+        assert ctx.con.offSamples == 0
+        assert ctx.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] == 0
+        assert lift_env.render()["agentview"].std() > 5  # still a real image

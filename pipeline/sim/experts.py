@@ -138,11 +138,33 @@ class CanExpert(Expert):
 
 class SquareExpert(Expert):
     """Grasp the nut handle, yaw it to a multiple of 90 degrees (not 0), centre over peg1,
-    lower, release, retreat. Clearance on the peg is ~7 mm, so alignment phases are precise."""
+    lower, release. Clearance on the peg is ~7 mm, so alignment phases are precise.
+
+    Two recoveries, both on privileged state, lift success from ~0.86 to ~0.98:
+    - a lift that left the handle on the table (the fingers landed beside it) re-grasps;
+    - a nut that jammed tilted on the peg top (its rim catches the peg while lowering and
+      it tips 20-35 deg in the grasp) is pressed down on its high side after the release.
+    """
 
     precise_phases = frozenset({4, 5})
     grasp_out = 0.01  # metres beyond the handle site, along the handle
     grasp_depth = -0.005  # metres relative to the handle site
+    max_regrasps = 2
+    max_presses = 2
+    # phases
+    ALIGN, DESCEND, GRASP, LIFT, CENTRE, LOWER, RELEASE, CHECK, ABOVE_HIGH, PRESS, RISE, RETREAT = range(12)
+
+    def __init__(self, noise: float = 0.0, rng: np.random.Generator | None = None):
+        super().__init__(noise, rng)
+        self.regrasps = self.presses = 0
+
+    def reset(self, rng: np.random.Generator) -> None:
+        super().reset(rng)
+        self.regrasps = self.presses = 0
+
+    def _goto(self, phase: int) -> None:
+        self.phase = phase
+        self.timer = 0
 
     def _nut(self, env):
         e = env.env
@@ -164,42 +186,69 @@ class SquareExpert(Expert):
         # yaw of the nut axis (centre -> handle) and the gripper yaw
         nut_yaw = float(np.arctan2(out[1], out[0]))
         grip_yaw = _yaw_of_quat_xyzw(np.asarray(env.obs["robot0_eef_quat"]))
-        if self.phase == 0:  # align gripper yaw perpendicular to the handle, above it
+        if self.phase == self.ALIGN:  # align gripper yaw perpendicular to the handle, above it
             want = _wrap(nut_yaw - grip_yaw)
             want = _wrap(want + np.pi) if abs(want) > np.pi / 2 else want
-            self._grip_off = 0.0
             a, err = self._move(env, grasp + [0, 0, 0.08], OPEN, yaw=want)
             if (err < 0.012 and abs(want) < 0.05) or self.timer > 100:
                 self._advance()
-        elif self.phase == 1:
+        elif self.phase == self.DESCEND:
             a, err = self._move(env, grasp + [0, 0, self.grasp_depth], OPEN)
             if err < 0.007 or self.timer > 50:
                 self._advance()
-        elif self.phase == 2:
+        elif self.phase == self.GRASP:
             a, _ = self._move(env, grasp + [0, 0, self.grasp_depth], CLOSE)
             if self.timer >= 8:
                 self._advance()
-        elif self.phase == 3:  # lift
+        elif self.phase == self.LIFT:
             a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.20]), CLOSE)
             if eef[2] > peg[2] + 0.18 or self.timer > 50:
-                self._advance()
-        elif self.phase in (4, 5):  # rotate the nut to a multiple of 90 deg (never 0), centre
+                if handle[2] < peg[2] + 0.10 and self.regrasps < self.max_regrasps:
+                    self.regrasps += 1  # the nut stayed on the table: open and try again
+                    self._goto(self.ALIGN)
+                else:
+                    self._advance()
+        elif self.phase in (self.CENTRE, self.LOWER):  # yaw to a multiple of 90 deg (never 0), centre
             cands = np.array([np.pi / 2, np.pi, -np.pi / 2])
             target_yaw = cands[np.argmin([abs(_wrap(c - nut_yaw)) for c in cands])]
             dyaw = _wrap(target_yaw - nut_yaw)
             offset = eef - center
-            z = peg[2] + (0.20 if self.phase == 4 else 0.07)
+            centre = self.phase == self.CENTRE
+            z = peg[2] + (0.20 if centre else 0.07)
             target = np.array([peg[0] + offset[0], peg[1] + offset[1], z])
-            a, err = self._move(env, target, CLOSE, yaw=dyaw, max_u=0.6 if self.phase == 4 else 0.3)
+            a, err = self._move(env, target, CLOSE, yaw=dyaw, max_u=0.6 if centre else 0.3)
             xy = np.linalg.norm((center - peg)[:2])
-            if self.phase == 4 and ((xy < 0.004 and abs(dyaw) < 0.03) or self.timer > 120):
+            if centre and ((xy < 0.004 and abs(dyaw) < 0.03) or self.timer > 120):
                 self._advance()
-            elif self.phase == 5 and (abs(eef[2] - z) < 0.01 or self.timer > 40):
+            elif not centre and (abs(eef[2] - z) < 0.01 or self.timer > 40):
                 self._advance()
-        elif self.phase == 6:  # release
+        elif self.phase == self.RELEASE:
             a, _ = self._move(env, eef, OPEN)
             if self.timer >= 8:
                 self._advance()
+        elif self.phase == self.CHECK:  # rise a little; seated, or press the high side down
+            a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.12]), OPEN)
+            if self.timer >= 10:
+                if env.success() or self.presses >= self.max_presses:
+                    self._goto(self.RETREAT)
+                else:
+                    self.presses += 1
+                    self._advance()
+        elif self.phase in (self.ABOVE_HIGH, self.PRESS, self.RISE):
+            rim = [center + 0.7 * (handle - center), center - 0.7 * (handle - center)]
+            high = max(rim, key=lambda p: p[2])
+            if self.phase == self.ABOVE_HIGH:  # closed fingers above the rim's high side
+                a, err = self._move(env, high + [0, 0, 0.05], CLOSE)
+                if err < 0.01 or self.timer > 40:
+                    self._advance()
+            elif self.phase == self.PRESS:
+                a, _ = self._move(env, np.array([high[0], high[1], peg[2] - 0.02]), CLOSE, max_u=0.5)
+                if self.timer >= 20:
+                    self._advance()
+            else:
+                a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.12]), CLOSE)
+                if self.timer >= 10:
+                    self._goto(self.CHECK)
         else:  # retreat
             a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.25]), OPEN)
         return a

@@ -23,6 +23,27 @@ def test_expert_succeeds_with_default_noise(task):
         assert np.abs(r["arrays"]["action"]).max() <= 1.0
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("seed, counter", [(7, "presses"), (33, "regrasps")])
+def test_square_expert_recovers(seed, counter):
+    """Seed 7 jams the nut tilted on the peg top, seed 33 lifts without the nut (both failed
+    before the recoveries); each must now use its recovery and succeed."""
+    env = make_env("square", image_size=32)
+    env.cfg.cameras = ()
+    expert = make_expert("square", noise=DemosConfig().noise_for("square"))
+    env.reset(seed)
+    expert.reset(np.random.default_rng([seed, 1]))  # as expert_episode seeds it
+    success = False
+    for _ in range(env.cfg.max_steps):
+        env.step(expert.act(env))
+        if env.success():
+            success = True
+            break
+    env.close()
+    assert getattr(expert, counter) >= 1
+    assert success
+
+
 def test_noise_makes_demos_differ_and_is_seeded(lift_env):
     lift_env.cfg.cameras = ()
     try:

@@ -15,7 +15,7 @@ import torch
 from pipeline.config import RolloutsConfig, SimConfig
 from pipeline.params import load_params, validate
 from pipeline.policy.model import Policy
-from pipeline.rollout import RolloutSpec, run_episode
+from pipeline.rollout import RolloutSpec, run_episode, trace_for_inference
 from pipeline.sim.env import EnvConfig, TaskEnv
 from pipeline.stages.train_policy import policy_dir
 
@@ -49,6 +49,7 @@ def main() -> None:
     env_cfg = EnvConfig(args.task, sim.image_size, cfg.max_steps.get(args.task, sim.steps_for(args.task)))
     env = TaskEnv(env_cfg)
     policy = Policy.load(policy_dir(args.task, args.policy))
+    trace_for_inference(policy)  # as the rollout workers do
     spec = RolloutSpec(args.task, str(policy_dir(args.task, args.policy)), env_cfg, cfg.stop_on_success, cfg.stac_samples, None)
     run_episode(env, policy, spec, 100_000, False)  # warm-up
     t0 = time.perf_counter()

@@ -81,3 +81,17 @@ def test_config_errors():
         PolicyConfig(action_horizon=20)
     with pytest.raises(PipelineError, match="no trained policy"):
         Policy.load("/nonexistent")
+
+
+@pytest.mark.parametrize("kind", ["flow", "diffusion"])
+def test_traced_unet_samples_bit_identical(kind):
+    """The rollout workers trace the UNet for speed; chunks must not change at any batch size."""
+    from pipeline.rollout import trace_for_inference
+
+    p = tiny_policy(kind).eval()
+    before = [p.sample(obs(), n, generator=torch.Generator().manual_seed(3))[1] for n in (1, 8)]
+    trace_for_inference(p)
+    assert isinstance(p.head.net, torch.jit.ScriptModule)
+    after = [p.sample(obs(), n, generator=torch.Generator().manual_seed(3))[1] for n in (1, 8)]
+    for a, b in zip(before, after):
+        assert torch.equal(a, b)

@@ -98,12 +98,18 @@ class Policy(nn.Module):
         norm = {"action": self.action_norm.to_dict(), "proprio": self.proprio_norm.to_dict()}
         (directory / "normalizer.json").write_text(json.dumps(norm, indent=2))
 
+    @staticmethod
+    def read_meta(directory: Path | str) -> dict:
+        """The saved policy's description (kind, config, cameras, dims) without loading weights."""
+        directory = Path(directory)
+        if not (directory / "model.pt").exists() or not (directory / "config.json").exists():
+            raise PipelineError(f"no trained policy in {directory} (run train-policy first)")
+        return json.loads((directory / "config.json").read_text())
+
     @classmethod
     def load(cls, directory: Path | str) -> "Policy":
         directory = Path(directory)
-        if not (directory / "model.pt").exists():
-            raise PipelineError(f"no trained policy in {directory} (run train-policy first)")
-        meta = json.loads((directory / "config.json").read_text())
+        meta = cls.read_meta(directory)
         norm = json.loads((directory / "normalizer.json").read_text())
         policy = cls(
             meta["kind"],

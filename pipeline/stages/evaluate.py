@@ -20,7 +20,7 @@ from pipeline.errors import PipelineError
 from pipeline.evaluate import evaluate_method
 from pipeline.io import atomic_path, write_text_atomic
 from pipeline.params import check_choice, load_params, validate
-from pipeline.policy.model import KINDS
+from pipeline.policy.model import KINDS, Policy
 from pipeline.progress import console
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
@@ -53,7 +53,7 @@ def build_detector(task: str, policy: str, method: str, bands: dict, alpha: floa
         raise PipelineError(f"no split seed gave an {key!r} band (too few calibration successes?); "
                             f"bands: {', '.join(bands) or 'none'}")
     pdir = policy_dir(task, policy)
-    pmeta = json.loads((pdir / "config.json").read_text())
+    pmeta = Policy.read_meta(pdir)
     model = ScoreMethod.load(score_model_dir(task, policy, method))
     fingerprint = json.dumps({"band": bands[key], "alpha": alpha, "score": model.hparams, "policy": pmeta}, sort_keys=True)
     meta = {

@@ -21,7 +21,7 @@ from pipeline.config import ROLLOUT_SEED_BASE, RolloutsConfig, SimConfig
 from pipeline.errors import PipelineError
 from pipeline.io import atomic_path
 from pipeline.params import check_choice, load_params, validate
-from pipeline.policy.model import KINDS
+from pipeline.policy.model import KINDS, Policy
 from pipeline.progress import console, progress
 from pipeline.rollout import RolloutSpec, run_rollouts
 from pipeline.sim import TASKS
@@ -127,7 +127,7 @@ def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: Rollo
         raise PipelineError(f"no trained policy in {pdir} (run train-policy --task {task} --policy {policy})")
     pert = cfg.perturbations[condition].model_dump() if condition != "id" else None
     # render only what the policy observes, plus agentview for the figures' frames
-    cameras = tuple(dict.fromkeys(["agentview", *json.loads((pdir / "config.json").read_text())["cameras"]]))
+    cameras = tuple(dict.fromkeys(["agentview", *Policy.read_meta(pdir)["cameras"]]))
     return RolloutSpec(
         task=task,
         policy_dir=str(pdir),

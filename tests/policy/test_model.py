@@ -95,3 +95,12 @@ def test_traced_unet_samples_bit_identical(kind):
     after = [p.sample(obs(), n, generator=torch.Generator().manual_seed(3))[1] for n in (1, 8)]
     for a, b in zip(before, after):
         assert torch.equal(a, b)
+
+
+def test_read_meta(tmp_path):
+    p = tiny_policy()
+    p.save(tmp_path / "m")
+    meta = Policy.read_meta(tmp_path / "m")
+    assert meta["obs_dim"] == p.obs_dim and meta["cameras"] == CAMS and meta["kind"] == "flow"
+    with pytest.raises(PipelineError, match="no trained policy"):
+        Policy.read_meta(tmp_path / "missing")

@@ -1,0 +1,40 @@
+"""Scripted-expert success over N seeded episodes at the default demo noise (physics only,
+no rendering), per task: the figure behind "each expert succeeds on >= 95 % of 50 episodes".
+
+    python benchmarks/expert_success.py [--tasks lift can square] [--episodes 50] [--start 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from pipeline.config import DEMO_SEED_BASE, DemosConfig
+from pipeline.params import load_params, validate
+from pipeline.sim.collect import run_episodes
+from pipeline.sim.env import EnvConfig
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--tasks", nargs="+", default=["lift", "can", "square"])
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--start", type=int, default=0, help="first episode index (demos use 0..)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--params", default="params.yaml", help="demos.noise is read from here")
+    args = ap.parse_args()
+    demos = validate(DemosConfig, load_params(args.params, ["demos"])["demos"], "demos")
+    for task in args.tasks:
+        noise = demos.noise_for(task)
+        cfg = EnvConfig(task=task, image_size=32, cameras=())  # privileged experts need no frames
+        seeds = [DEMO_SEED_BASE + i for i in range(args.start, args.start + args.episodes)]
+        t0 = time.perf_counter()
+        results = list(run_episodes(cfg, seeds, noise, args.workers))
+        failed = [r["seed"] for r in results if not r["success"]]
+        ok = len(results) - len(failed)
+        print(f"{task:7s} noise {noise:.2f}: {ok}/{len(results)} = {ok / len(results):.0%} "
+              f"({time.perf_counter() - t0:.0f} s){'  failed seeds ' + str(failed) if failed else ''}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

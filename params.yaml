@@ -21,7 +21,7 @@ policy:
   obs_horizon: 1       # T_O (2 in the paper): one frame halves renders per call and encoder cost
   pred_horizon: 16     # H
   action_horizon: 8    # H' (executed)
-  crop: 64             # = image_size: no random-crop shift augmentation, which made the policy blind to the camera bump
+  crop: 64             # = image_size: no random-crop shift augmentation (with it the camera bump did not lower success)
   encoder: {channels: [16, 32, 32], blocks: 1, keypoints: 32, feature_dim: 64}
   unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
   flow: {sample_steps: 5}

@@ -43,9 +43,12 @@ class Expert:
         self.phase = 0
         self.timer = 0
 
-    def _advance(self) -> None:
-        self.phase += 1
+    def _goto(self, phase: int) -> None:
+        self.phase = phase
         self.timer = 0
+
+    def _advance(self) -> None:
+        self._goto(self.phase + 1)
 
     def _move(self, env, target: np.ndarray, grip: float, yaw: float = 0.0, max_u: float = 1.0):
         eef = np.asarray(env.obs["robot0_eef_pos"])
@@ -146,13 +149,12 @@ class SquareExpert(Expert):
       it tips 20-35 deg in the grasp) is pressed down on its high side after the release.
     """
 
-    precise_phases = frozenset({4, 5})
+    ALIGN, DESCEND, GRASP, LIFT, CENTRE, LOWER, RELEASE, CHECK, ABOVE_HIGH, PRESS, RISE, RETREAT = range(12)
+    precise_phases = frozenset({CENTRE, LOWER})
     grasp_out = 0.01  # metres beyond the handle site, along the handle
     grasp_depth = -0.005  # metres relative to the handle site
     max_regrasps = 2
     max_presses = 2
-    # phases
-    ALIGN, DESCEND, GRASP, LIFT, CENTRE, LOWER, RELEASE, CHECK, ABOVE_HIGH, PRESS, RISE, RETREAT = range(12)
 
     def __init__(self, noise: float = 0.0, rng: np.random.Generator | None = None):
         super().__init__(noise, rng)
@@ -161,10 +163,6 @@ class SquareExpert(Expert):
     def reset(self, rng: np.random.Generator) -> None:
         super().reset(rng)
         self.regrasps = self.presses = 0
-
-    def _goto(self, phase: int) -> None:
-        self.phase = phase
-        self.timer = 0
 
     def _nut(self, env):
         e = env.env

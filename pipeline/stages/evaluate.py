@@ -46,8 +46,7 @@ def detector_dir(task: str, policy: str, method: str) -> Path:
     return Path("models/detectors") / f"{task}-{policy}-{method}"
 
 
-def build_detector(task: str, policy: str, method: str, bands: dict, alpha: float, modulation: str,
-                   split_seed: int) -> FailureDetector:
+def build_detector(task: str, policy: str, method: str, bands: dict, alpha: float, modulation: str) -> FailureDetector:
     key = f"{DETECTOR_BAND}/id/{modulation}"
     if key not in bands:
         raise PipelineError(f"no split seed gave an {key!r} band (too few calibration successes?); "
@@ -61,7 +60,7 @@ def build_detector(task: str, policy: str, method: str, bands: dict, alpha: floa
         "policy_kind": policy,
         "band_kind": DETECTOR_BAND,
         "modulation": modulation,
-        "split_seed": bands[key].get("split_seed", split_seed),
+        "split_seed": bands[key]["split_seed"],  # the first split seed that gave this band
         "params_hash": hashlib.sha256(fingerprint.encode()).hexdigest()[:16],
         "policy": {
             "dir": str(pdir),
@@ -90,8 +89,7 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
         df.write_parquet(tmp)
     write_text_atomic(bands_path(task, policy, method), json.dumps(bands, indent=1))
     try:
-        det = build_detector(task, policy, method, bands, cfg.alpha, p["report"]["main_modulation"],
-                             int(p["calibration"]["split_seeds"][0]))
+        det = build_detector(task, policy, method, bands, cfg.alpha, p["report"]["main_modulation"])
     except PipelineError as exc:  # no calibration possible: the artifact says why, load() raises it
         with atomic_path(detector_dir(task, policy, method)) as tmp:
             tmp.mkdir(parents=True)

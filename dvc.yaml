@@ -1,5 +1,8 @@
 # FAIL-Detect pipeline. Fan-out lists come from params.yaml (tasks, policies, conditions, methods).
-# Each stage declares exactly the params keys it reads (tests/test_dvc_yaml.py checks this).
+# tests/test_dvc_yaml.py checks every stage against the stage table in pipeline/dag.py: the params
+# keys it reads, its outs, and code deps that cover every project file the stage imports. The
+# first deps of each stage are its own code; the last eleven are the core every stage imports
+# (params loading and schema, paths, the stage table, io, errors, progress, the episode store).
 stages:
   collect-demos:
     foreach: ${tasks}
@@ -7,7 +10,18 @@ stages:
       cmd: python -m pipeline collect-demos --task ${item}
       deps:
         - pipeline/sim
+        - pipeline/seeds.py
         - pipeline/stages/collect_demos.py
+        - pipeline/__init__.py
+        - pipeline/dag.py
+        - pipeline/errors.py
+        - pipeline/io.py
+        - pipeline/param_loader.py
+        - pipeline/param_schema.py
+        - pipeline/paths.py
+        - pipeline/progress.py
+        - pipeline/sim/__init__.py
+        - pipeline/stages/__init__.py
         - pipeline/store.py
       params:
         - sim
@@ -24,11 +38,26 @@ stages:
       - data/demos/${item.task}.zarr
       - pipeline/policy
       - pipeline/stages/train_policy.py
+      - pipeline/__init__.py
+      - pipeline/dag.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/param_loader.py
+      - pipeline/param_schema.py
+      - pipeline/paths.py
+      - pipeline/progress.py
+      - pipeline/sim/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/store.py
     params:
       - seed
+      - compute
       - policy
     outs:
       - models/policy/${item.task}-${item.policy}
+    metrics:
+      - reports/timings/train-policy-${item.task}-${item.policy}.json:
+          cache: false
     plots:
       - reports/train/${item.task}-${item.policy}.csv:
           cache: false
@@ -43,9 +72,24 @@ stages:
     cmd: python -m pipeline rollouts --task ${item.task} --policy ${item.policy} --condition ${item.condition}
     deps:
       - models/policy/${item.task}-${item.policy}
-      - pipeline/rollout.py
-      - pipeline/stac.py
+      - pipeline/sim
+      - pipeline/policy
+      - pipeline/closed_loop.py
+      - pipeline/mmd.py
+      - pipeline/rollout_collection.py
+      - pipeline/seeds.py
       - pipeline/stages/rollouts.py
+      - pipeline/__init__.py
+      - pipeline/dag.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/param_loader.py
+      - pipeline/param_schema.py
+      - pipeline/paths.py
+      - pipeline/progress.py
+      - pipeline/sim/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/store.py
     params:
       - sim
       - rollouts.n
@@ -67,7 +111,21 @@ stages:
     deps:
       - data/demos/${item.task}.zarr
       - models/policy/${item.task}-${item.policy}
+      - pipeline/policy
       - pipeline/stages/embed_demos.py
+      - pipeline/__init__.py
+      - pipeline/dag.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/param_loader.py
+      - pipeline/param_schema.py
+      - pipeline/paths.py
+      - pipeline/progress.py
+      - pipeline/sim/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/store.py
+    params:
+      - compute
     outs:
       - data/features/${item.task}-${item.policy}.zarr
 
@@ -79,10 +137,27 @@ stages:
     cmd: python -m pipeline train-score --task ${item.task} --policy ${item.policy} --method ${item.method}
     deps:
       - data/features/${item.task}-${item.policy}.zarr
-      - pipeline/scores
+      - pipeline/scores/__init__.py
+      - pipeline/scores/base.py
+      - pipeline/scores/flows.py
+      - pipeline/scores/${item.method}.py
+      - pipeline/mmd.py
+      - pipeline/policy/__init__.py
       - pipeline/stages/train_score.py
+      - pipeline/__init__.py
+      - pipeline/dag.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/param_loader.py
+      - pipeline/param_schema.py
+      - pipeline/paths.py
+      - pipeline/progress.py
+      - pipeline/sim/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/store.py
     params:
       - seed
+      - compute
       - scores.${item.method}
     outs:
       - models/scores/${item.task}-${item.policy}-${item.method}
@@ -97,8 +172,26 @@ stages:
       - models/scores/${item.task}-${item.policy}-${item.method}
       - data/rollouts/${item.task}-${item.policy}-id.zarr
       - data/rollouts/${item.task}-${item.policy}-ood.zarr
+      - pipeline/scores/__init__.py
+      - pipeline/scores/base.py
+      - pipeline/scores/flows.py
+      - pipeline/scores/${item.method}.py
+      - pipeline/mmd.py
+      - pipeline/policy/__init__.py
       - pipeline/stages/score.py
+      - pipeline/__init__.py
+      - pipeline/dag.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/param_loader.py
+      - pipeline/param_schema.py
+      - pipeline/paths.py
+      - pipeline/progress.py
+      - pipeline/sim/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/store.py
     params:
+      - compute
       - conditions
     outs:
       - data/scores/${item.task}-${item.policy}-${item.method}.parquet
@@ -111,8 +204,20 @@ stages:
     deps:
       - data/rollouts/${item.task}-${item.policy}-id.zarr
       - data/rollouts/${item.task}-${item.policy}-ood.zarr
+      - pipeline/policy/__init__.py
       - pipeline/splits.py
       - pipeline/stages/split.py
+      - pipeline/__init__.py
+      - pipeline/dag.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/param_loader.py
+      - pipeline/param_schema.py
+      - pipeline/paths.py
+      - pipeline/progress.py
+      - pipeline/sim/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/store.py
     params:
       - conditions
       - calibration
@@ -130,11 +235,28 @@ stages:
       - data/splits/${item.task}-${item.policy}.parquet
       - models/scores/${item.task}-${item.policy}-${item.method}
       - models/policy/${item.task}-${item.policy}
+      - pipeline/scores/__init__.py
+      - pipeline/scores/base.py
+      - pipeline/scores/flows.py
+      - pipeline/scores/${item.method}.py
+      - pipeline/policy
+      - pipeline/mmd.py
       - pipeline/conformal.py
       - pipeline/metrics.py
-      - pipeline/evaluate.py
+      - pipeline/eval_table.py
       - pipeline/detector.py
       - pipeline/stages/evaluate.py
+      - pipeline/__init__.py
+      - pipeline/dag.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/param_loader.py
+      - pipeline/param_schema.py
+      - pipeline/paths.py
+      - pipeline/progress.py
+      - pipeline/sim/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/store.py
     params:
       - conformal
       - calibration.split_seeds
@@ -152,8 +274,23 @@ stages:
       - data/scores
       - data/splits
       - data/rollouts
+      - pipeline/scores
+      - pipeline/mmd.py
+      - pipeline/conformal.py
+      - pipeline/metrics.py
       - pipeline/report
       - pipeline/stages/report.py
+      - pipeline/__init__.py
+      - pipeline/dag.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/param_loader.py
+      - pipeline/param_schema.py
+      - pipeline/paths.py
+      - pipeline/progress.py
+      - pipeline/sim/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/store.py
     params:
       - tasks
       - policies

@@ -9,6 +9,9 @@ policies: [flow, diffusion]
 conditions: [id, ood]
 methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, PCA_kmeans]
 
+compute:
+  threads: 8          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each
+
 sim:
   image_size: 84
   max_steps: {lift: 400, can: 400, square: 400}
@@ -21,6 +24,7 @@ demos:
 
 policy:
   cameras: [agentview, robot0_eye_in_hand]
+  camera_dropout: {}
   obs_horizon: 2
   pred_horizon: 16
   action_horizon: 8
@@ -30,7 +34,7 @@ policy:
   unet: {down_dims: [256, 512, 1024], kernel_size: 5, time_emb_dim: 128}
   flow: {sample_steps: 10}
   diffusion: {train_steps: 100, sample_steps: 100, sampler: ddpm}
-  train: {epochs: 600, batch_size: 64, lr: 1.0e-4, weight_decay: 1.0e-6, warmup_steps: 500, ema_decay: 0.9999, threads: 8, max_steps: null}
+  train: {epochs: 600, batch_size: 64, lr: 1.0e-4, weight_decay: 1.0e-6, warmup_steps: 500, ema_decay: 0.9999, max_steps: null}
 
 rollouts:
   n: {id: 2000, ood: 2000}
@@ -53,7 +57,7 @@ scores:
   RND: {hidden: 512, embed_dim: 128, epochs: 200, batch_size: 512, lr: 1.0e-3}
   CFM: {hidden: 512, layers: 4, epochs: 200, batch_size: 512, lr: 1.0e-3, consistency: 1.0, path_points: 16}
   DER: {hidden: 512, epochs: 200, batch_size: 512, lr: 1.0e-3, reg: 0.01, activation: tanh}
-  NatPN: {latent_dim: 16, clusters: 64, hidden: 256, transforms: 4, encoder: linear, epochs: 200, batch_size: 512, lr: 1.0e-3}
+  NatPN: {latent_dim: 16, clusters: 64, hidden: 256, transforms: 4, encoder: linear, epochs: 200, batch_size: 512, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
   STAC: {}
   PCA_kmeans: {variance: 0.99, clusters: 64, n_init: 10}

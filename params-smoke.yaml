@@ -5,6 +5,9 @@ policies: [flow]
 conditions: [id, ood]
 methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, PCA_kmeans]
 
+compute:
+  threads: 2          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each
+
 sim:
   image_size: 84
   max_steps: {lift: 120, can: 400, square: 400}
@@ -16,6 +19,8 @@ demos:
   max_attempts_factor: 2.0
 
 policy:
+  cameras: [agentview, robot0_eye_in_hand]
+  camera_dropout: {}
   obs_horizon: 2
   pred_horizon: 16
   action_horizon: 8
@@ -24,7 +29,7 @@ policy:
   unet: {down_dims: [16, 32], kernel_size: 3, time_emb_dim: 16}
   flow: {sample_steps: 3}
   diffusion: {train_steps: 20, sample_steps: 4, sampler: ddim}
-  train: {epochs: 1, batch_size: 32, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 2, ema_decay: 0.9, threads: 2, max_steps: 6}
+  train: {epochs: 1, batch_size: 32, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 2, ema_decay: 0.9, max_steps: 6}
 
 rollouts:
   n: {id: 4, ood: 4}
@@ -42,13 +47,13 @@ rollouts:
   monitor_n: {id: 2, ood: 2}
 
 scores:
-  logpZO: {hidden: 32, layers: 2, epochs: 2, batch_size: 64}
-  logpO: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, mode: one_step, probes: 2}
-  RND: {hidden: 32, embed_dim: 16, epochs: 2, batch_size: 64}
-  CFM: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, path_points: 4}
-  DER: {hidden: 32, epochs: 2, batch_size: 64}
-  NatPN: {latent_dim: 4, clusters: 4, hidden: 32, transforms: 1, epochs: 2, batch_size: 64}
-  SPARC: {}
+  logpZO: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3}
+  logpO: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3, mode: one_step, probes: 2, ode_steps: 8}
+  RND: {hidden: 32, embed_dim: 16, epochs: 2, batch_size: 64, lr: 1.0e-3}
+  CFM: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3, consistency: 1.0, path_points: 4}
+  DER: {hidden: 32, epochs: 2, batch_size: 64, lr: 1.0e-3, reg: 0.01, activation: tanh}
+  NatPN: {latent_dim: 4, clusters: 4, hidden: 32, transforms: 1, encoder: linear, epochs: 2, batch_size: 64, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
+  SPARC: {fs: 20.0, dims: [0, 1, 2]}
   STAC: {}
   PCA_kmeans: {variance: 0.99, clusters: 4, n_init: 1}
 

@@ -5,6 +5,9 @@ policies: [flow]
 conditions: [id, ood]
 methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, PCA_kmeans]
 
+compute:
+  threads: 2          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each
+
 sim:
   image_size: 64          # 84 in the paper; 64 is ~2.5x cheaper to render and train on 2 cores
   max_steps: {lift: 400, can: 400, square: 400}
@@ -26,7 +29,7 @@ policy:
   unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
   flow: {sample_steps: 5}
   diffusion: {train_steps: 100, sample_steps: 10, sampler: ddim}
-  train: {epochs: 16, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, threads: 2, max_steps: null}
+  train: {epochs: 16, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}
 
 rollouts:
   n: {id: 100, ood: 100}   # add `light` to `conditions` (and here) for the lighting shift
@@ -49,7 +52,7 @@ scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the pap
   RND: {hidden: 256, embed_dim: 64, epochs: 30, batch_size: 256, lr: 1.0e-3}
   CFM: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, consistency: 1.0, path_points: 8}
   DER: {hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh}
-  NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3}
+  NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
   STAC: {}
   PCA_kmeans: {variance: 0.99, clusters: 64, n_init: 3}

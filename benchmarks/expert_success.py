@@ -9,8 +9,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from pipeline.config import DEMO_SEED_BASE, DemosConfig
-from pipeline.params import load_params, validate
+from pipeline.param_schema import DemosConfig
+from pipeline.seeds import DEMO_SEED_BASE
+from pipeline.param_loader import load_params, validate
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
 

@@ -4,8 +4,8 @@
 Each method steps through real recorded policy calls (O_t, A_t) of the ID rollouts. STAC's
 `step` is the MMD^2 between two batches of B chunks (B = --stac-samples, the paper's 256);
 its total cost also includes sampling those B chunks, so a `STAC+sampling` row adds the
-policy's sample(n=B) minus sample(n=1). Ratios are to logpZO's median. Writes
-reports/latency.csv for the report's table.
+policy's sample(n=B) minus sample(n=1). Ratios are to logpZO's median. Prints the table and
+keeps a copy in reports/latency.csv (no stage reads it: latency belongs to the machine).
 
     python benchmarks/latency.py [--task can] [--policy flow] [--calls 300]
 """
@@ -24,11 +24,7 @@ from pipeline.detector import FailureDetector
 from pipeline.errors import PipelineError
 from pipeline.policy.model import Policy
 from pipeline.scores import METHOD_NAMES
-from pipeline.stages.collect_demos import demos_path
-from pipeline.stages.evaluate import detector_dir
-from pipeline.stages.report import LATENCY
-from pipeline.stages.rollouts import rollouts_path
-from pipeline.stages.train_policy import policy_dir
+from pipeline import paths
 from pipeline.store import EpisodeStore
 
 
@@ -53,12 +49,12 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    store = EpisodeStore(rollouts_path(args.task, args.policy, "id"))
+    store = EpisodeStore(paths.rollouts(args.task, args.policy, "id"))
     n = min(args.calls + 5, store.array("obs").shape[0])
     obs, act = np.asarray(store.array("obs")[:n]), np.asarray(store.array("action")[:n])
-    policy = Policy.load(policy_dir(args.task, args.policy))
+    policy = Policy.load(paths.policy(args.task, args.policy))
     rng = np.random.default_rng(0)
-    size = int(EpisodeStore(demos_path(args.task)).array(f"{policy.cameras[0]}_image").shape[1])
+    size = int(EpisodeStore(paths.demos(args.task)).array(f"{policy.cameras[0]}_image").shape[1])
     o = {c: rng.integers(0, 255, (policy.cfg.obs_horizon, size, size, 3), dtype=np.uint8) for c in policy.cameras}
     o["proprio"] = rng.normal(size=(policy.cfg.obs_horizon, policy.proprio_dim)).astype(np.float32)
     gen = torch.Generator().manual_seed(0)
@@ -69,7 +65,7 @@ def main() -> None:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                det = FailureDetector.load(detector_dir(args.task, args.policy, m), policy=policy)
+                det = FailureDetector.load(paths.detector(args.task, args.policy, m), policy=policy)
         except PipelineError as exc:
             print(f"skip {m}: {exc}")
             continue
@@ -95,9 +91,10 @@ def main() -> None:
     print(f"{args.task}-{args.policy}, {args.threads} thread(s), {args.calls} calls per method")
     with pl.Config(tbl_rows=-1, tbl_width_chars=120, tbl_hide_dataframe_shape=True):
         print(df)
-    LATENCY.parent.mkdir(parents=True, exist_ok=True)
-    df.write_csv(LATENCY)
-    print(f"-> {LATENCY}")
+    out = paths.latency()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    df.write_csv(out)
+    print(f"-> {out} (for your records; no stage reads it)")
 
 
 if __name__ == "__main__":

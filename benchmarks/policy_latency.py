@@ -12,17 +12,16 @@ import time
 import numpy as np
 import torch
 
-from pipeline.config import EncoderConfig, PolicyConfig, UnetConfig
+from pipeline.param_loader import load_params, validate
+from pipeline.param_schema import PolicyConfig
 from pipeline.policy.model import Policy
 from pipeline.policy.normalizer import MinMaxNormalizer
 
-SIZES = {
-    "default": PolicyConfig(),
-    "paper": PolicyConfig(
-        encoder=EncoderConfig(channels=[64, 64, 128, 256, 512], blocks=2, keypoints=32, feature_dim=64),
-        unet=UnetConfig(down_dims=[256, 512, 1024], kernel_size=5, time_emb_dim=128),
-    ),
-}
+def _policy_config(profile: str) -> PolicyConfig:
+    return validate(PolicyConfig, load_params(profile, ["policy"])["policy"], "policy")
+
+
+SIZES = {"default": "params.yaml", "paper": "params-paper.yaml"}  # the profiles' policy sections
 
 
 def main() -> None:
@@ -38,7 +37,8 @@ def main() -> None:
     obs["proprio"] = rng.normal(size=(2, 9)).astype(np.float32)
     print(f"threads={args.threads} repeats={args.repeats}; median seconds per sample() call")
     print(f"{'size':8s} {'head':10s} {'params':>8s} {'n=1':>8s} {'n=256':>8s}")
-    for size, cfg in SIZES.items():
+    for size, profile in SIZES.items():
+        cfg = _policy_config(profile)
         for kind in ("flow", "diffusion"):
             p = Policy(kind, cfg, cams, 9, 7, norm_a, norm_p).eval()
             row = []

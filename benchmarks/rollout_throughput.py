@@ -12,12 +12,12 @@ import time
 import numpy as np
 import torch
 
-from pipeline.config import RolloutsConfig, SimConfig
-from pipeline.params import load_params, validate
+from pipeline.param_schema import RolloutsConfig, SimConfig
+from pipeline.param_loader import load_params, validate
 from pipeline.policy.model import Policy
-from pipeline.rollout import RolloutSpec, run_episode, trace_for_inference
+from pipeline.closed_loop import RolloutSpec, run_episode, trace_for_inference
 from pipeline.sim.env import EnvConfig, TaskEnv
-from pipeline.stages.train_policy import policy_dir
+from pipeline import paths
 
 
 def raw_rate(env: TaskEnv, steps: int, t_o: int, h_exec: int) -> float:
@@ -48,9 +48,9 @@ def main() -> None:
     sim, cfg = validate(SimConfig, p["sim"], "sim"), validate(RolloutsConfig, p["rollouts"], "rollouts")
     env_cfg = EnvConfig(args.task, sim.image_size, cfg.max_steps.get(args.task, sim.steps_for(args.task)))
     env = TaskEnv(env_cfg)
-    policy = Policy.load(policy_dir(args.task, args.policy))
+    policy = Policy.load(paths.policy(args.task, args.policy))
     trace_for_inference(policy)  # as the rollout workers do
-    spec = RolloutSpec(args.task, str(policy_dir(args.task, args.policy)), env_cfg, cfg.stop_on_success, cfg.stac_samples, None)
+    spec = RolloutSpec(args.task, str(paths.policy(args.task, args.policy)), env_cfg, cfg.stop_on_success, cfg.stac_samples, None)
     run_episode(env, policy, spec, 100_000, False)  # warm-up
     t0 = time.perf_counter()
     steps = sum(run_episode(env, policy, spec, 100_000 + i, False)["length"] for i in range(args.episodes))

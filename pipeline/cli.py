@@ -1,14 +1,18 @@
 """Typer CLI: `python -m pipeline <stage> [--task T] [--policy P] [--condition C] [--method M]
-[--params FILE]`. Thin: each command imports its stage module only when it runs."""
+[--params FILE]`. The commands are generated from the stage table (pipeline/dag.py); each
+imports its stage module only when it runs, so `--help` stays instant."""
 
 from __future__ import annotations
 
 import importlib
+import inspect
 import sys
 from pathlib import Path
 from typing import Optional
 
 import typer
+
+from pipeline.dag import STAGES, StageSpec
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -17,11 +21,12 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-ParamsOpt = typer.Option(Path("params.yaml"), "--params", help="params file to read")
-TaskOpt = typer.Option(..., "--task", help="task name from params `tasks`")
-PolicyOpt = typer.Option(..., "--policy", help="policy name from params `policies`")
-ConditionOpt = typer.Option(..., "--condition", help="condition from params `conditions`")
-MethodOpt = typer.Option(..., "--method", help="score method from params `methods`")
+AXIS_HELP = {
+    "task": "task name from params `tasks`",
+    "policy": "policy name from params `policies`",
+    "condition": "condition from params `conditions`",
+    "method": "score method from params `methods`",
+}
 
 
 @app.callback()
@@ -29,9 +34,9 @@ def _root() -> None:
     """FAIL-Detect pipeline stages (each one is a DVC stage in dvc.yaml)."""
 
 
-def _fail(msg: str) -> None:
+def _fail(msg: str, code: int = 2) -> None:
     typer.secho(f"error: {msg}", fg=typer.colors.RED, err=True)
-    raise typer.Exit(code=2)
+    raise typer.Exit(code=code)
 
 
 def _run(module: str, **kwargs) -> None:
@@ -42,71 +47,30 @@ def _run(module: str, **kwargs) -> None:
     except PipelineError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:
-        _fail("interrupted; no partial output was written")
+        _fail("interrupted; no partial output was written", code=130)
 
 
-@app.command("collect-demos")
-def collect_demos(task: str = TaskOpt, params: Path = ParamsOpt) -> None:
-    """Scripted-expert demos -> data/demos/<task>.zarr."""
-    _run("collect_demos", task=task, params=params)
+def _command(spec: StageSpec):
+    """A Typer command with one required option per fan-out axis, plus --params."""
+
+    def command(**kwargs) -> None:
+        _run(spec.module, **kwargs)
+
+    params = [
+        inspect.Parameter(axis, inspect.Parameter.KEYWORD_ONLY, annotation=str,
+                          default=typer.Option(..., f"--{axis}", help=AXIS_HELP[axis]))
+        for axis in spec.axes
+    ]
+    params.append(inspect.Parameter("params", inspect.Parameter.KEYWORD_ONLY, annotation=Path,
+                                    default=typer.Option(Path("params.yaml"), "--params", help="params file to read")))
+    command.__signature__ = inspect.Signature(params)
+    command.__doc__ = spec.help
+    command.__name__ = spec.module
+    return command
 
 
-@app.command("train-policy")
-def train_policy(task: str = TaskOpt, policy: str = PolicyOpt, params: Path = ParamsOpt) -> None:
-    """Train a flow or diffusion policy on the demos -> models/policy/<task>-<policy>/."""
-    _run("train_policy", task=task, policy=policy, params=params)
-
-
-@app.command("rollouts")
-def rollouts(
-    task: str = TaskOpt, policy: str = PolicyOpt, condition: str = ConditionOpt, params: Path = ParamsOpt
-) -> None:
-    """Closed-loop rollouts (id, or a shift such as ood) -> data/rollouts/<task>-<policy>-<condition>.zarr."""
-    _run("rollouts", task=task, policy=policy, condition=condition, params=params)
-
-
-@app.command("monitor")
-def monitor(
-    task: str = TaskOpt, policy: str = PolicyOpt, condition: str = ConditionOpt, params: Path = ParamsOpt
-) -> None:
-    """Rollouts with the rollouts.monitor detector running online (not a DVC stage) -> data/monitor/<task>-<policy>-<condition>.zarr."""
-    _run("monitor", task=task, policy=policy, condition=condition, params=params)
-
-
-@app.command("embed-demos")
-def embed_demos(task: str = TaskOpt, policy: str = PolicyOpt, params: Path = ParamsOpt) -> None:
-    """Demo windows through the policy encoder -> data/features/<task>-<policy>.zarr."""
-    _run("embed_demos", task=task, policy=policy, params=params)
-
-
-@app.command("train-score")
-def train_score(task: str = TaskOpt, policy: str = PolicyOpt, method: str = MethodOpt, params: Path = ParamsOpt) -> None:
-    """Fit one score method on successful demo features -> models/scores/<task>-<policy>-<method>/."""
-    _run("train_score", task=task, policy=policy, method=method, params=params)
-
-
-@app.command("score")
-def score(task: str = TaskOpt, policy: str = PolicyOpt, method: str = MethodOpt, params: Path = ParamsOpt) -> None:
-    """Score every rollout call -> data/scores/<task>-<policy>-<method>.parquet."""
-    _run("score", task=task, policy=policy, method=method, params=params)
-
-
-@app.command("split")
-def split(task: str = TaskOpt, policy: str = PolicyOpt, params: Path = ParamsOpt) -> None:
-    """Calibration roles per split seed -> data/splits/<task>-<policy>.parquet."""
-    _run("split", task=task, policy=policy, params=params)
-
-
-@app.command("evaluate")
-def evaluate(task: str = TaskOpt, policy: str = PolicyOpt, method: str = MethodOpt, params: Path = ParamsOpt) -> None:
-    """Conformal decisions and metrics -> reports/eval/<task>-<policy>-<method>.parquet."""
-    _run("evaluate", task=task, policy=policy, method=method, params=params)
-
-
-@app.command("report")
-def report(params: Path = ParamsOpt) -> None:
-    """Figures, tables and HTML -> reports/index.html, reports/figures/, reports/metrics.json."""
-    _run("report", params=params)
+for _spec in STAGES:
+    app.command(_spec.name)(_command(_spec))
 
 
 def main(argv: Optional[list[str]] = None) -> None:

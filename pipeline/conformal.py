@@ -26,8 +26,30 @@ import numpy as np
 from pipeline.errors import PipelineError
 
 
+def band_key(band_kind: str, condition: str, modulation: str) -> str:
+    """The key of one calibrated band in reports/bands/*.json: `<band kind>/<condition>/<modulation>`."""
+    return f"{band_kind}/{condition}/{modulation}"
+
+
+def _finite_or_none(values: np.ndarray) -> list[float | None]:
+    return [None if not np.isfinite(x) else float(x) for x in values]
+
+
+def _inf_for_none(values: list) -> np.ndarray:
+    return np.array([np.inf if x is None else x for x in values], dtype=np.float64)
+
+
+def _alpha_index(alphas: np.ndarray, alpha: float) -> int:
+    match = np.nonzero(np.isclose(alphas, alpha, rtol=0, atol=1e-12))[0]
+    if not len(match):
+        raise PipelineError(f"alpha={alpha:g} was not calibrated; the band has alphas {[float(a) for a in alphas]}")
+    return int(match[0])
+
+
 @dataclass
 class Band:
+    """A functional band: upper_k = mu_k + h s_k per alpha, held at its last value past its end."""
+
     mu: np.ndarray  # [K]
     s: np.ndarray  # [K]
     h: np.ndarray  # [n_alpha]
@@ -35,24 +57,76 @@ class Band:
     active: np.ndarray  # [K] mean-set rollouts still running at k
     n_mean: int
     n_width: int
+    split_seed: int | None = None  # the split it was calibrated on, when known
 
-    def upper(self, length: int | None = None) -> np.ndarray:
+    kind = "functional"
+
+    def upper_curves(self, length: int | None = None) -> np.ndarray:
         """[n_alpha, length] upper bounds, held at the last value past the band's end."""
         k = len(self.mu) if length is None else length
         mu, s = _hold(self.mu, k), _hold(self.s, k)
         with np.errstate(invalid="ignore"):
             return mu[None] + self.h[:, None] * s[None]
 
+    def upper(self, alpha: float) -> np.ndarray:
+        """The threshold curve [K] at one calibrated alpha (+inf where the width set is too small)."""
+        return self.upper_curves()[_alpha_index(self.alphas, alpha)]
+
+    def h_at(self, alpha: float) -> float:
+        return float(self.h[_alpha_index(self.alphas, alpha)])
+
     def to_dict(self) -> dict:
         return {
-            "mu": self.mu.tolist(), "s": self.s.tolist(), "h": [None if not np.isfinite(x) else float(x) for x in self.h],
+            "kind": self.kind, "split_seed": self.split_seed,
+            "mu": self.mu.tolist(), "s": self.s.tolist(), "h": _finite_or_none(self.h),
             "alphas": self.alphas.tolist(), "active": self.active.tolist(), "n_mean": self.n_mean, "n_width": self.n_width,
         }
 
     @classmethod
     def from_dict(cls, d: dict) -> "Band":
-        h = np.array([np.inf if x is None else x for x in d["h"]], dtype=np.float64)
-        return cls(np.asarray(d["mu"]), np.asarray(d["s"]), h, np.asarray(d["alphas"]), np.asarray(d["active"]), d["n_mean"], d["n_width"])
+        return cls(np.asarray(d["mu"], np.float64), np.asarray(d["s"], np.float64), _inf_for_none(d["h"]),
+                   np.asarray(d["alphas"], np.float64), np.asarray(d["active"]), d["n_mean"], d["n_width"], d.get("split_seed"))
+
+
+@dataclass
+class ConstantBand:
+    """One threshold per alpha for the whole episode (STAC-style cumulative scores)."""
+
+    h: np.ndarray  # [n_alpha]
+    alphas: np.ndarray  # [n_alpha]
+    n_mean: int
+    n_width: int
+    split_seed: int | None = None
+
+    kind = "constant"
+
+    def upper_curves(self, length: int | None = None) -> np.ndarray:
+        return np.repeat(self.h[:, None], max(length or 1, 1), axis=1)
+
+    def upper(self, alpha: float) -> np.ndarray:
+        return self.h[[_alpha_index(self.alphas, alpha)]]
+
+    def h_at(self, alpha: float) -> float:
+        return float(self.h[_alpha_index(self.alphas, alpha)])
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "split_seed": self.split_seed, "threshold": _finite_or_none(self.h),
+                "alphas": self.alphas.tolist(), "n_mean": self.n_mean, "n_width": self.n_width}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ConstantBand":
+        return cls(_inf_for_none(d["threshold"]), np.asarray(d["alphas"], np.float64), d["n_mean"], d["n_width"], d.get("split_seed"))
+
+
+BAND_KINDS = {"functional": Band, "constant": ConstantBand}
+
+
+def band_from_dict(d: dict) -> Band | ConstantBand:
+    """Rebuild a band from its `to_dict` form; its `kind` says which class owns it."""
+    kind = d.get("kind")
+    if kind not in BAND_KINDS:
+        raise PipelineError(f"unknown band kind {kind!r} (known: {', '.join(BAND_KINDS)}); re-run evaluate")
+    return BAND_KINDS[kind].from_dict(d)
 
 
 def _hold(x: np.ndarray, k: int) -> np.ndarray:
@@ -175,11 +249,13 @@ def first_exceedance(curves: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return first[0] if np.ndim(upper) == 1 else first
 
 
-def stac_threshold(final_scores: np.ndarray, alphas, quantile: str = "rank") -> np.ndarray:
-    """STAC's constant threshold: the conformal quantile of the final cumulative scores of the
-    calibration successes (mean and width sets pooled)."""
+def constant_band(final_scores: np.ndarray, alphas, quantile: str = "rank", n_mean: int = 0) -> ConstantBand:
+    """The constant threshold of a cumulative score (STAC): the conformal quantile of the final
+    scores of the calibration successes (mean and width sets pooled; `n_mean` of them are from
+    the mean set, recorded for the counts)."""
     alphas = check_alphas(alphas)
     final_scores = np.asarray(final_scores, dtype=np.float64)
     if len(final_scores) == 0:
-        raise PipelineError("no calibration successes for the STAC threshold")
-    return conformal_quantile(final_scores, alphas, quantile)
+        raise PipelineError("no calibration successes for the constant threshold")
+    h = conformal_quantile(final_scores, alphas, quantile)
+    return ConstantBand(h, alphas, int(n_mean), int(len(final_scores) - n_mean))

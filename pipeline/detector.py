@@ -10,15 +10,14 @@ once per policy call,
 
 Decisions are exactly the evaluate stage's: at call k the threshold is the band's upper
 curve mu_k + h s_k for the exported alpha, held at its last value for calls past the end of
-the band (DESIGN.md); STAC's threshold is constant and its score is the running sum of the
-per-call MMD^2 between the previous and the current batch of sampled chunks, which the
-detector keeps internally.
+the band (docs/DESIGN.md, "Conformal band"). A method with a constant threshold has one
+value for the whole episode. A streaming method (`ScoreMethod.streams`, e.g. STAC) keeps
+its per-episode state here between calls and needs the B chunks sampled at each call.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.conformal import Band, ConstantBand
 from pipeline.errors import PipelineError
 from pipeline.scores.base import ScoreMethod
-from pipeline.stac import stac_divergence
 
 FORMAT_VERSION = 1
 META_FILE = "detector.json"
@@ -60,27 +59,14 @@ class FailureDetector:
 
     # -- construction ----------------------------------------------------------------
     @classmethod
-    def from_band(cls, model: ScoreMethod, band: dict, alpha: float, meta: dict[str, Any]) -> "FailureDetector":
-        """Pick `alpha` out of an evaluate-stage band entry (functional band or STAC's
-        constant threshold) and build the detector."""
-        alphas = [float(a) for a in band["alphas"]]
-        match = [i for i, a in enumerate(alphas) if math.isclose(a, alpha, rel_tol=0, abs_tol=1e-12)]
-        if not match:
-            raise PipelineError(f"alpha={alpha:g} was not calibrated; the band has alphas {alphas}")
-        i = match[0]
-        if "threshold" in band:  # STAC: constant
-            h = band["threshold"][i]
-            threshold = np.array([np.inf if h is None else h], dtype=np.float64)
-            calibration = {"kind": "constant", "h": None if h is None else float(h),
-                           "n_mean": band.get("n_mean"), "n_width": band.get("n_width")}
-        else:
-            h = band["h"][i]
-            h = np.inf if h is None else float(h)
-            mu, s = np.asarray(band["mu"], np.float64), np.asarray(band["s"], np.float64)
-            with np.errstate(invalid="ignore"):
-                threshold = mu + h * s
-            calibration = {"kind": "functional", "h": None if not np.isfinite(h) else h,
-                           "n_mean": band["n_mean"], "n_width": band["n_width"], "calls": len(mu)}
+    def from_band(cls, model: ScoreMethod, band: Band | ConstantBand, alpha: float, meta: dict[str, Any]) -> "FailureDetector":
+        """The detector of `model` thresholded by `band` at one of its calibrated alphas."""
+        threshold = band.upper(alpha)
+        h = band.h_at(alpha)
+        calibration = {"kind": band.kind, "h": float(h) if np.isfinite(h) else None,
+                       "n_mean": band.n_mean, "n_width": band.n_width}
+        if isinstance(band, Band):
+            calibration["calls"] = len(band.mu)
         meta = {**meta, "alpha": float(alpha), "calibration": calibration,
                 "finite": bool(np.isfinite(threshold).all())}
         return cls(model, threshold, meta)
@@ -125,31 +111,17 @@ class FailureDetector:
     def reset(self) -> None:
         self.call_index = 0
         self.first_flag: int | None = None
-        self._prev_batch: np.ndarray | None = None
-        self._stac_sum = 0.0
+        self._state = self.model.stream_start()
 
     def threshold_at(self, k: int) -> float:
         return float(self.threshold[min(k, len(self.threshold) - 1)])
 
     def step(self, obs_features, action_chunk, samples=None) -> Decision:
         """obs_features: O_t [d_O] as `Policy.encode` returns it; action_chunk: the executed
-        normalized chunk [H, Da]; samples: STAC only, the B chunks sampled at this call
-        [B, H, Da] (normalized)."""
+        normalized chunk [H, Da]; samples: the B chunks sampled at this call [B, H, Da]
+        (normalized), needed by streaming methods (`self.model.streams`, e.g. STAC)."""
         k = self.call_index
-        if self.method == "STAC":
-            if samples is None:
-                raise PipelineError("STAC needs the B sampled chunks of every call: step(obs, action, samples=batch)")
-            samples = np.asarray(samples, dtype=np.float32)
-            if samples.ndim != 3:
-                raise PipelineError(f"STAC: samples must be [B, H, Da], got shape {samples.shape}")
-            # float32 as the rollouts record it, so online sums equal the offline ones
-            self._stac_sum += float(np.float32(stac_divergence(self._prev_batch, samples, self.executed)))
-            self._prev_batch = samples
-            score = self._stac_sum
-        else:
-            obs = np.asarray(obs_features, dtype=np.float32)[None]
-            act = np.asarray(action_chunk, dtype=np.float32)[None]
-            score = float(self.model.score(obs, act)[0])
+        score, self._state = self.model.stream_step(self._state, obs_features, action_chunk, samples, self.executed)
         thr = self.threshold_at(k)
         flagged = bool(score > thr)
         if flagged and self.first_flag is None:

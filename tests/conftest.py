@@ -46,3 +46,12 @@ def run_env() -> dict:
 @pytest.fixture
 def project(tmp_path):
     return project_copy(tmp_path / "proj")
+
+
+def method_hparams(name: str, **overrides) -> dict:
+    """A score method's `scores.<name>` section of the default profile, with overrides (tests
+    shrink epochs and widths; every key stays explicit, as the configs require)."""
+    import yaml
+
+    base = yaml.safe_load((ROOT / "params.yaml").read_text())["scores"][name] or {}
+    return {**base, **overrides}

@@ -39,10 +39,30 @@ def test_bad_yaml_and_bad_values(tmp_path):
     r = cli("collect-demos", "--task", "lift", "--params", str(bad))
     assert r.returncode == 2 and "not valid YAML" in r.stderr
     worse = tmp_path / "worse.yaml"
-    worse.write_text("sim: {image_size: 84}\ndemos: {n: 0}\n")
+    sim = "sim: {image_size: 84, max_steps: {lift: 100}}\n"
+    demos = "n: 3, workers: 1, noise: {lift: 0.07}, max_attempts_factor: 2.0"
+    worse.write_text(sim + "demos: {n: 0, workers: 1, noise: {lift: 0.07}, max_attempts_factor: 2.0}\n")
     r = cli("collect-demos", "--task", "lift", "--params", str(worse))
     assert r.returncode == 2 and "demos.n" in r.stderr and "Traceback" not in r.stderr
     typo = tmp_path / "typo.yaml"
-    typo.write_text("sim: {image_size: 84}\ndemos: {nn: 3}\n")
+    typo.write_text(sim + "demos: {" + demos + ", nn: 3}\n")
     r = cli("collect-demos", "--task", "lift", "--params", str(typo))
-    assert r.returncode == 2 and "demos.nn" in r.stderr
+    assert r.returncode == 2 and "params demos: unknown key 'nn' (allowed: n, workers, noise, max_attempts_factor)" in r.stderr
+    missing = tmp_path / "missing.yaml"
+    missing.write_text(sim + "demos: {n: 3, workers: 1, noise: {lift: 0.07}}\n")
+    r = cli("collect-demos", "--task", "lift", "--params", str(missing))
+    assert r.returncode == 2 and "demos.max_attempts_factor: required key is missing" in r.stderr
+
+
+def test_score_hparam_typo_exits_2_naming_the_key(tmp_path):
+    """`scores.RND.hiden: 64` must not train with a default width: it is refused before any work."""
+    import yaml
+
+    p = yaml.safe_load((ROOT / "params.yaml").read_text())
+    p["scores"]["RND"]["hiden"] = 64
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(p))
+    r = cli("train-score", "--task", "lift", "--policy", "flow", "--method", "RND", "--params", str(tmp_path / "params.yaml"),
+            cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert "params scores.RND: unknown key 'hiden' (allowed: epochs, batch_size, lr, hidden, embed_dim)" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "models").exists()

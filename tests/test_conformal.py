@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from pipeline.conformal import (
-    Band, conformal_quantile, first_exceedance, functional_band, min_width_set, pad_curves, stac_threshold,
+    Band, ConstantBand, band_from_dict, band_key, constant_band, conformal_quantile, first_exceedance,
+    functional_band, min_width_set, pad_curves,
 )
 from pipeline.errors import PipelineError
 
@@ -27,7 +28,7 @@ def test_band_hand_computed():
     np.testing.assert_allclose(b.s, [1, 1, 1])
     # S = max_t (D - mu)/s = [2, 2, 4, 0]; n2=4, alpha=0.2: rank ceil(5*0.8)=4 -> 4
     assert b.h[0] == 4.0
-    np.testing.assert_allclose(b.upper()[0], [5, 7, 9])
+    np.testing.assert_allclose(b.upper(0.2), [5, 7, 9])
     # const modulation: s = 1 as well here; a scaled mean set changes tfunc only
     b2 = functional_band(mean * [[1, 2, 1]], width, [0.2], modulation="tfunc")
     assert b2.s[1] > b2.s[0]
@@ -40,7 +41,7 @@ def test_variable_lengths_and_hold():
     # call 0: 3 active, call 1: 2 active, calls 2-3: 1 active -> band ends after call 1
     np.testing.assert_allclose(b.mu, [2.0, 2.0])
     np.testing.assert_array_equal(b.active, [3, 2])
-    assert len(b.upper(6)[0]) == 6 and np.all(b.upper(6)[0][2:] == b.upper(6)[0][1])
+    assert len(b.upper_curves(6)[0]) == 6 and np.all(b.upper_curves(6)[0][2:] == b.upper_curves(6)[0][1])
 
 
 def test_first_exceedance():
@@ -71,14 +72,33 @@ def test_bad_inputs():
     with pytest.raises(PipelineError, match="modulation"):
         functional_band(np.ones((2, 3)), np.ones((2, 3)), [0.1], modulation="wide")
     with pytest.raises(PipelineError, match="no calibration successes"):
-        stac_threshold(np.array([]), [0.1])
+        constant_band(np.array([]), [0.1])
 
 
 def test_band_round_trip():
     b = functional_band(np.random.default_rng(1).normal(size=(4, 6)), np.random.default_rng(2).normal(size=(3, 6)), [0.3, 0.01])
-    c = Band.from_dict(b.to_dict())
-    np.testing.assert_array_equal(c.upper(), b.upper())
-    assert math.isinf(c.h[1])
+    c = band_from_dict(b.to_dict())
+    assert isinstance(c, Band)
+    np.testing.assert_array_equal(c.upper_curves(), b.upper_curves())
+    np.testing.assert_array_equal(c.upper(0.3), b.upper_curves()[0])
+    assert math.isinf(c.h[1]) and not np.isfinite(c.upper(0.01)).any()
+    with pytest.raises(PipelineError, match="was not calibrated"):
+        c.upper(0.2)
+
+
+def test_constant_band_round_trip_and_dispatch():
+    finals = np.array([3.0, 1.0, 2.0, 5.0, 4.0])
+    k = constant_band(finals, [0.2, 0.5, 0.05], n_mean=2)
+    # n = 5: alpha 0.2 -> rank ceil(6 * 0.8) = 5 -> 5.0; 0.5 -> rank 3 -> 3.0; 0.05 -> rank 6 > 5 -> inf
+    np.testing.assert_array_equal(k.h, [5.0, 3.0, np.inf])
+    assert (k.n_mean, k.n_width) == (2, 3)
+    again = band_from_dict(k.to_dict())
+    assert isinstance(again, ConstantBand) and again.to_dict() == k.to_dict()
+    np.testing.assert_array_equal(again.upper(0.5), [3.0])
+    np.testing.assert_array_equal(again.upper_curves(4), [[5.0] * 4, [3.0] * 4, [np.inf] * 4])
+    with pytest.raises(PipelineError, match="unknown band kind"):
+        band_from_dict({"threshold": [1.0], "alphas": [0.1]})
+    assert band_key("id_only", "ood", "tfunc") == "id_only/ood/tfunc"
 
 
 @pytest.mark.parametrize("modulation", ["tfunc", "const"])
@@ -102,7 +122,7 @@ def test_coverage_property(modulation):
             for i, L in enumerate(lengths):
                 mat[i, L:] = np.nan
             b = functional_band(mat[:n1], mat[n1 : n1 + n2], alphas, modulation=modulation, min_active=1)
-            flags = first_exceedance(mat[n1 + n2 :], b.upper(30)) >= 0
+            flags = first_exceedance(mat[n1 + n2 :], b.upper_curves(30)) >= 0
             fpr.append(flags.mean(axis=1))
     fpr = np.mean(fpr, axis=0)
     tol = 1.0 / (n2 + 1)

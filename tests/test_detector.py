@@ -6,21 +6,23 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.conformal import functional_band, pad_curves
-from pipeline.config import ConformalConfig
+from pipeline.conformal import Band, ConstantBand, pad_curves
+from pipeline.param_schema import ConformalConfig
 from pipeline.detector import FailureDetector
 from pipeline.errors import PipelineError
-from pipeline.evaluate import decide
+from pipeline.eval_table import decide
 from pipeline.scores import get_method
-from pipeline.scores.stac import cumulative_by_episode
-from pipeline.stac import stac_divergence
+from pipeline.scores.STAC import cumulative_by_episode
+from pipeline.mmd import stac_divergence
+from pipeline import paths
 from pipeline.stages import monitor, rollouts
 from pipeline.store import EpisodeStore
 from tests.policy.test_model import tiny_policy
+from tests.conftest import method_hparams
 from tests.stages.test_rollouts import PARAMS
 
 ALPHAS = np.array([0.05, 0.2])
-CFG = ConformalConfig(alpha=0.2, alphas=[0.05, 0.2], modulations=["tfunc"], min_active=1)
+CFG = ConformalConfig(alpha=0.2, alphas=[0.05, 0.2], modulations=["tfunc"], min_active=1, quantile="rank", legacy_sign=False)
 
 
 def meta(policy) -> dict:
@@ -30,7 +32,7 @@ def meta(policy) -> dict:
 
 def fitted(name: str, d_obs: int, seed: int = 0):
     rng = np.random.default_rng(seed)
-    m = get_method(name)(seed=0, hidden=32, layers=2, epochs=2, batch_size=64)
+    m = get_method(name)(seed=0, **method_hparams(name, hidden=32, layers=2, epochs=2, batch_size=64))
     return m.fit(rng.normal(size=(256, d_obs)).astype(np.float32), rng.normal(size=(256, 16, 7)).astype(np.float32))
 
 
@@ -48,9 +50,9 @@ def test_round_trip_reproduces_offline_decisions(tmp_path):
     curves = [model.score(o, a) for o, a in episodes]
     level = float(np.median(np.concatenate(curves)))
     cal_mean, cal_width = calibration_curves(rng, 10, 8, level), calibration_curves(rng, 10, 30, level)
-    first, band, h = decide("logpZO", cal_mean, cal_width, curves, ALPHAS, "tfunc", CFG)
+    first, band = decide("band", cal_mean, cal_width, curves, ALPHAS, "tfunc", CFG)
     assert (first[1] >= 0).any() and (first[1] < 0).any(), "the example should flag some curves and not others"
-    FailureDetector.from_band(model, band.to_dict(), 0.2, meta(policy)).save(tmp_path / "det")
+    FailureDetector.from_band(model, band, 0.2, meta(policy)).save(tmp_path / "det")
     det = FailureDetector.load(tmp_path / "det", policy=policy)
     assert det.meta["calibration"]["n_width"] == 30 and det.meta["alpha"] == 0.2
     for (o, a), curve, want in zip(episodes, curves, first[1]):
@@ -58,7 +60,7 @@ def test_round_trip_reproduces_offline_decisions(tmp_path):
         decisions = [det.step(o[k], a[k]) for k in range(len(o))]
         assert [d.call_index for d in decisions] == list(range(len(o)))
         np.testing.assert_allclose([d.score for d in decisions], curve, rtol=1e-5, atol=1e-6)
-        upper = band.upper(len(o))[1]  # held past the band's end
+        upper = band.upper_curves(len(o))[1]  # held past the band's end
         np.testing.assert_allclose([d.threshold for d in decisions], upper)
         got = next((d.call_index for d in decisions if d.flagged), -1)
         assert got == want and (det.first_flag if det.first_flag is not None else -1) == want
@@ -72,7 +74,7 @@ def test_stac_streaming_sum_equals_offline(tmp_path):
     div = np.array([stac_divergence(p, b, 8) for p, b in zip([None] + batches[:-1], batches)], dtype=np.float32)
     offline = cumulative_by_episode(div, np.zeros(len(div), int))
     thr = float(offline[6])
-    band = {"threshold": [None, thr], "alphas": [0.05, 0.2], "n_mean": 3, "n_width": 9}
+    band = ConstantBand(np.array([np.inf, thr]), np.array([0.05, 0.2]), 3, 9)
     FailureDetector.from_band(model, band, 0.2, meta(policy)).save(tmp_path / "stac")
     det = FailureDetector.load(tmp_path / "stac")
     for _ in range(2):  # the second pass checks that reset() forgets the previous episode
@@ -87,7 +89,7 @@ def test_stac_streaming_sum_equals_offline(tmp_path):
 def test_mismatched_encoder_is_refused(tmp_path):
     policy = tiny_policy()
     model = fitted("logpZO", policy.obs_dim)
-    band = {"mu": [1.0, 1.0], "s": [1.0, 1.0], "h": [2.0], "alphas": [0.05], "active": [3, 3], "n_mean": 3, "n_width": 19}
+    band = Band(np.array([1.0, 1.0]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19)
     wrong = meta(policy)
     wrong["policy"]["obs_dim"] = policy.obs_dim + 4
     FailureDetector.from_band(model, band, 0.05, wrong).save(tmp_path / "det")
@@ -101,13 +103,17 @@ def test_mismatched_encoder_is_refused(tmp_path):
 
 
 @pytest.mark.slow
-def test_monitor_online_decisions_equal_offline(tmp_path, monkeypatch):
+def test_monitor_online_decisions_equal_offline(tmp_path):
     policy = tiny_policy().eval()
     policy.save(tmp_path / "models/policy/lift-flow")
     params = {**PARAMS, "rollouts": {**PARAMS["rollouts"], "n": {"id": 3}, "monitor": "logpZO",
                                       "stop_on_detection": False, "monitor_n": {"id": 3}}}
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
-    monkeypatch.chdir(tmp_path)
+    with paths.use_root(tmp_path):
+        check_monitor(tmp_path, policy, params)
+
+
+def check_monitor(tmp_path, policy, params):
     rollouts.run("lift", "flow", "id", tmp_path / "params.yaml")
     offline_store = EpisodeStore(tmp_path / "data/rollouts/lift-flow-id.zarr")
     model = fitted("logpZO", policy.obs_dim)
@@ -115,15 +121,15 @@ def test_monitor_online_decisions_equal_offline(tmp_path, monkeypatch):
     rng = np.random.default_rng(0)
     level = float(np.median(np.concatenate(curves)))
     cal_mean, cal_width = calibration_curves(rng, 5, 6, level), calibration_curves(rng, 5, 30, level)
-    first, band, _ = decide("logpZO", cal_mean, cal_width, curves, ALPHAS, "tfunc", CFG)
-    FailureDetector.from_band(model, band.to_dict(), 0.2, {**meta(policy), "task": "lift"}).save(
+    first, band = decide("band", cal_mean, cal_width, curves, ALPHAS, "tfunc", CFG)
+    FailureDetector.from_band(model, band, 0.2, {**meta(policy), "task": "lift"}).save(
         tmp_path / "models/detectors/lift-flow-logpZO")
     monitor.run("lift", "flow", "id", tmp_path / "params.yaml")
     online = EpisodeStore(tmp_path / "data/monitor/lift-flow-id.zarr")
     for i in range(3):
         np.testing.assert_array_equal(online.episode(i, "obs"), offline_store.episode(i, "obs"))
         flags = online.episode(i, "det_flag")
-        np.testing.assert_array_equal(flags, pad_curves([curves[i]])[0] > band.upper(len(curves[i]))[1])
+        np.testing.assert_array_equal(flags, pad_curves([curves[i]])[0] > band.upper_curves(len(curves[i]))[1])
         assert (int(np.argmax(flags)) if flags.any() else -1) == first[1][i]
     detected = online.episodes["detected_call"].to_list()
     assert [(-1 if x is None else x) for x in detected] == list(first[1])

@@ -1,29 +1,153 @@
-"""dvc.yaml declares, for each stage, exactly the params keys the stage module reads."""
+"""dvc.yaml agrees with the stage table (pipeline/dag.py): the same stages, params keys,
+outs, metrics, plots and data deps, and code deps that cover every file each stage imports.
 
-import importlib
+The import closure is computed from the source (every `import pipeline...` in a module,
+function-level imports included), starting at the stage module, plus the score method's own
+module for stages that fan out over methods (the registry imports it by name), or every
+method's module for a stage without that axis that reaches the registry."""
 
+import ast
+import re
+
+import pytest
 import yaml
 
+from pipeline import dag
+from pipeline.scores import METHOD_NAMES
 from tests.conftest import ROOT
 
-MODULES = {
-    "collect-demos": "collect_demos", "train-policy": "train_policy", "rollouts": "rollouts",
-    "embed-demos": "embed_demos", "train-score": "train_score", "score": "score", "split": "split",
-    "evaluate": "evaluate", "report": "report",
-}
+PKG = ROOT / "pipeline"
+PLACEHOLDER = {"task": "${item.task}", "policy": "${item.policy}", "condition": "${item.condition}",
+               "method": "${item.method}"}
+DVC_STAGES = [s for s in dag.STAGES if s.dvc]
 
 
-def test_stage_params_match_declarations():
-    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-    for name, module in MODULES.items():
-        body = stages[name].get("do", stages[name])
-        declared = [k.replace("{method}", "${item.method}") for k in importlib.import_module(f"pipeline.stages.{module}").PARAMS]
-        assert body.get("params", []) == declared, name
+def module_file(name: str):
+    """pipeline.a.b -> pipeline/a/b.py or pipeline/a/b/__init__.py (None outside the package)."""
+    parts = name.split(".")
+    if parts[0] != "pipeline":
+        return None
+    base = ROOT.joinpath(*parts)
+    for cand in (base.with_suffix(".py"), base / "__init__.py"):
+        if cand.is_file():
+            return cand
+    return None
 
 
-def test_every_stage_has_a_cli_command():
+def imports_of(path) -> set[str]:
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+            out |= {f"{node.module}.{a.name}" for a in node.names}  # `from pkg import submodule`
+    return out
+
+
+def closure(start: list[str]) -> set[str]:
+    """Project-relative files reached from the modules `start`, packages' __init__ included."""
+    seen, todo = set(), list(start)
+    while todo:
+        name = todo.pop()
+        parts = name.split(".")
+        for i in range(1, len(parts) + 1):  # importing a.b.c runs a/__init__ and a/b/__init__
+            f = module_file(".".join(parts[:i]))
+            if f is not None and f not in seen:
+                seen.add(f)
+                todo += sorted(imports_of(f))
+    return {str(f.relative_to(ROOT)) for f in seen}
+
+
+def stages_yaml() -> dict:
+    return yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+
+
+def body(name: str) -> dict:
+    s = stages_yaml()[name]
+    return s.get("do", s)
+
+
+def placeholders(spec: dag.StageSpec) -> dict[str, str]:
+    if list(spec.axes) == ["task"] and "foreach" in stages_yaml()[spec.name]:
+        return {"task": "${item}"}
+    return {a: PLACEHOLDER[a] for a in spec.axes}
+
+
+def entries(items) -> list[str]:
+    """dvc.yaml list entries (strings or one-key mappings) as their paths."""
+    return [next(iter(x)) if isinstance(x, dict) else x for x in items or []]
+
+
+def covered(path: str, deps: list[str]) -> bool:
+    return any(path == d or path.startswith(d.rstrip("/") + "/") for d in deps)
+
+
+def test_the_same_stages():
+    assert set(stages_yaml()) == {s.name for s in DVC_STAGES}
+
+
+@pytest.mark.parametrize("spec", DVC_STAGES, ids=lambda s: s.name)
+def test_params_outs_and_data_deps_match_the_table(spec):
+    b = body(spec.name)
+    assert b.get("params", []) == [k.replace("{method}", "${item.method}") for k in spec.params]
+    ph = placeholders(spec)
+    resolve = lambda fns: sorted(str(p) for fn in fns for p in dag.resolve(fn, **ph))  # noqa: E731
+    assert sorted(entries(b.get("outs"))) == resolve(spec.outputs)
+    assert sorted(entries(b.get("metrics"))) == resolve(spec.metrics)
+    assert sorted(entries(b.get("plots"))) == resolve(spec.plots)
+    data_deps = sorted(d for d in b["deps"] if not d.startswith("pipeline"))
+    assert data_deps == resolve(spec.inputs)
+    for m in b.get("metrics", []) + b.get("plots", []):
+        assert isinstance(m, dict) and next(iter(m.values())).get("cache") is False, m
+
+
+@pytest.mark.parametrize("spec", DVC_STAGES, ids=lambda s: s.name)
+def test_code_deps_cover_the_import_closure(spec):
+    """Every project file the stage's process imports is a declared dep, so an edit to any of
+    them makes `dvc status` report the stage stale (never a cached stale result)."""
+    deps = [d for d in body(spec.name)["deps"] if d.startswith("pipeline")]
+    methods = METHOD_NAMES if "method" in spec.axes else [None]
+    for method in methods:
+        start = [f"pipeline.stages.{spec.module}"] + ([f"pipeline.scores.{method}"] if method else [])
+        need = closure(start)
+        if method is None and "pipeline/scores/__init__.py" in need:
+            need |= closure([f"pipeline.scores.{m}" for m in METHOD_NAMES])  # the registry may import any
+        declared = [d.replace("${item.method}", method) if method else d for d in deps]
+        missing = sorted(f for f in need if not covered(f, declared))
+        assert not missing, f"{spec.name} ({method or 'all'}): undeclared code deps {missing}"
+
+
+def test_declared_code_deps_exist():
+    for name in stages_yaml():
+        for d in body(name)["deps"]:
+            if d.startswith("pipeline") and "${" not in d:
+                assert (ROOT / d).exists(), f"{name}: {d} does not exist"
+        for d in body(name)["deps"]:
+            if d.startswith("pipeline") and "${item.method}" in d:
+                for m in METHOD_NAMES:
+                    assert (ROOT / d.replace("${item.method}", m)).exists(), (name, d, m)
+
+
+def test_no_stage_imports_another_stage():
+    for f in sorted((PKG / "stages").glob("*.py")):
+        bad = [m for m in imports_of(f) if m.startswith("pipeline.stages")]
+        assert not bad, f"{f.name} imports {bad}"
+
+
+def test_every_table_stage_has_a_cli_command_with_its_axes():
+    from typer.main import get_command
+
     from pipeline.cli import app
 
-    names = {c.name for c in app.registered_commands}
-    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-    assert set(stages) <= names
+    group = get_command(app)
+    for spec in dag.STAGES:
+        cmd = group.commands[spec.name]
+        opts = {o for p in cmd.params for o in p.opts}
+        assert opts == {f"--{a}" for a in spec.axes} | {"--params"}, spec.name
+
+
+def test_no_comment_cites_a_file_outside_the_repository():
+    for f in sorted(PKG.rglob("*.py")):
+        for ref in re.findall(r"\b(DESIGN\.md|ARCHITECTURE\.md)\b", f.read_text()):
+            assert (ROOT / "docs" / ref).exists(), f"{f}: cites {ref}, which is not in docs/"

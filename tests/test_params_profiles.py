@@ -4,12 +4,12 @@ cannot fail on a params typo hours into a run."""
 import pytest
 import yaml
 
-from pipeline import config as C
+from pipeline import param_schema as C
 from pipeline.scores import METHOD_NAMES, get_method
 from pipeline.sim import TASKS
 from tests.conftest import ROOT
 
-SECTIONS = {"sim": C.SimConfig, "demos": C.DemosConfig, "policy": C.PolicyConfig, "rollouts": C.RolloutsConfig,
+SECTIONS = {"compute": C.ComputeConfig, "sim": C.SimConfig, "demos": C.DemosConfig, "policy": C.PolicyConfig, "rollouts": C.RolloutsConfig,
             "calibration": C.CalibrationConfig, "conformal": C.ConformalConfig, "report": C.ReportConfig}
 
 
@@ -18,16 +18,13 @@ PROFILES = ["params.yaml", "params-smoke.yaml", "params-paper.yaml"]
 
 @pytest.mark.parametrize("name", PROFILES)
 def test_profile_has_every_key_a_stage_declares(name):
-    import importlib
-
-    from pipeline.params import load_params
-    from tests.test_dvc_yaml import MODULES
+    from pipeline.dag import STAGES
+    from pipeline.param_loader import load_params
 
     methods = yaml.safe_load((ROOT / name).read_text())["methods"]
-    for module in MODULES.values():
-        for key in importlib.import_module(f"pipeline.stages.{module}").PARAMS:
-            for m in methods if "{method}" in key else [None]:
-                load_params(ROOT / name, [key.replace("{method}", m or "")])  # raises on a missing key
+    for stage in STAGES:
+        for m in methods if any("{method}" in k for k in stage.params) else [None]:
+            load_params(ROOT / name, stage.params_for(m))  # raises on a missing key
 
 
 @pytest.mark.parametrize("name", PROFILES)
@@ -41,7 +38,7 @@ def test_profile_is_valid(name):
         get_method(m)(seed=0, **p["scores"][m])
     ro = C.RolloutsConfig.model_validate(p["rollouts"])
     for cond in p["conditions"]:
-        assert ro.n_for(cond) > 0 and (cond == "id" or cond in ro.perturbations)
+        assert ro.n.get(cond, 0) > 0 and (cond == "id" or cond in ro.perturbations)
     if ro.monitor:
         assert ro.monitor in p["methods"] and set(ro.monitor_n) <= set(p["conditions"])
     conf = C.ConformalConfig.model_validate(p["conformal"])

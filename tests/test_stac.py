@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from pipeline.scores.stac import STAC, cumulative_by_episode
-from pipeline.stac import rbf_mmd2, stac_divergence
+from pipeline.scores.STAC import STAC, cumulative_by_episode
+from pipeline.mmd import rbf_mmd2, stac_divergence
 
 
 def test_mmd_hand_computed():

@@ -15,14 +15,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from pipeline.config import PolicyConfig
+from pipeline.param_schema import PolicyConfig
 from pipeline.errors import PipelineError
+from pipeline.policy import KINDS
 from pipeline.policy.encoder import ObsEncoder
 from pipeline.policy.heads import DiffusionHead, FlowHead
 from pipeline.policy.normalizer import MinMaxNormalizer
 from pipeline.policy.unet import ConditionalUnet1D
 
-KINDS = ("flow", "diffusion")
 
 
 class Policy(nn.Module):

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from pipeline.config import PolicyConfig
+from pipeline.param_schema import PolicyConfig
 from pipeline.policy.dataset import DemoWindows
 from pipeline.policy.model import Policy
 from pipeline.policy.normalizer import MinMaxNormalizer
@@ -35,10 +35,10 @@ def lr_lambda(warmup: int, total: int):
     return f
 
 
-def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, label: str = "") -> TrainResult:
+def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, threads: int, label: str = "") -> TrainResult:
     tc = cfg.train
     torch.manual_seed(seed)
-    torch.set_num_threads(tc.threads)
+    torch.set_num_threads(threads)
     gen = torch.Generator().manual_seed(seed)
     cameras = list(cfg.cameras)
     data = DemoWindows(store, cameras, cfg.obs_horizon, cfg.pred_horizon)

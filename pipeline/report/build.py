@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from pipeline.conformal import Band, first_exceedance
+from pipeline.conformal import band_from_dict, band_key, first_exceedance
 from pipeline.metrics import METRICS
 from pipeline.report import figures
 from pipeline.report.ranking import ordered_methods, rank_methods
+from pipeline.scores import get_method
 
 
 @dataclass
@@ -31,7 +32,6 @@ class ReportInputs:
     splits: dict[tuple[str, str], pl.DataFrame]
     episodes: dict[tuple[str, str, str], pl.DataFrame]  # (task, policy, condition) -> rollout episodes
     frames: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray, list[int]]] = field(default_factory=dict)
-    latency: pl.DataFrame | None = None
     physical_examples: int = 3
     bar_metrics: list[str] = field(default_factory=lambda: ["balanced_accuracy", "weighted_accuracy", "tpr", "tnr", "detection_time"])
 
@@ -97,8 +97,11 @@ def build(inp: ReportInputs, out: Path) -> dict:
                     topcount[m][1] += rk <= 3
                 sections.append(_fig(f"Metrics, {setting}", f"figures/bars-{setting}.png"))
                 # score curves with the band (split seed 0, test rollouts)
-                curves, uppers = {}, {}
+                curves, uppers, labels, titles = {}, {}, {}, {}
                 for m in inp.methods:
+                    method = get_method(m)
+                    labels[m] = "constant threshold" if method.threshold == "constant" else "CP band"
+                    titles[m] = m + (" (cumulative)" if method.cumulative else "")
                     sp = inp.splits[(task, policy)]
                     seed0 = sp["split_seed"].min()
                     test = sp.filter((pl.col("split_seed") == seed0) & (pl.col("band") == "id_only") & (pl.col("condition") == cond) & (pl.col("role") == "test"))
@@ -108,9 +111,9 @@ def build(inp: ReportInputs, out: Path) -> dict:
                         (g["t_env"].to_numpy(), g["score"].to_numpy(), fails[int(eid)])
                         for (eid,), g in sc.filter(pl.col("episode_id").is_in(list(fails))).sort("episode_id", "call").group_by(["episode_id"], maintain_order=True)
                     ]
-                    b = inp.bands[(task, policy, m)].get(f"id_only/id/{inp.modulation}")
+                    b = inp.bands[(task, policy, m)].get(band_key("id_only", "id", inp.modulation))
                     uppers[m] = _band_upper(b, inp.alpha)
-                figures.score_curves(curves, uppers, setting, fig_dir / f"scores-{setting}.png", pdf_dir)
+                figures.score_curves(curves, uppers, setting, fig_dir / f"scores-{setting}.png", pdf_dir, labels, titles)
                 sections.append(_fig(f"Score curves with the CP band, {setting} (alpha={inp.alpha}, ID-only band)", f"figures/scores-{setting}.png"))
             for m in inp.methods:
                 df = inp.eval[(task, policy, m)].filter((pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation))
@@ -130,31 +133,26 @@ def build(inp: ReportInputs, out: Path) -> dict:
     tables.append(_table("Calibration counts (mean-set and width-set sizes, mean over split seeds)", pl.DataFrame(calib_rows)))
     top = pl.DataFrame([{"method": m, "top1": v[0], "top3": v[1], "settings": n_settings} for m, v in topcount.items()])
     tables.append(_table("Top-1 / top-3 counts by balanced accuracy", top.sort("top1", "top3", descending=True, maintain_order=True)))
-    if inp.latency is not None:
-        tables.append(_table("Per-step latency at batch 1: detectors vs the policy (benchmarks/latency.py)", inp.latency))
-    else:
-        tables.append("<h2>Per-step scoring latency</h2><p>Not measured yet: run <code>python benchmarks/latency.py</code> (writes reports/latency.csv), then <code>dvc repro --force report</code> (it is not a DVC dependency, since it is optional).</p>")
+    tables.append("<h2>Per-step scoring latency</h2><p>Absent from this report: latency is a property of "
+                  "the machine, not of the pipeline's inputs, so no stage measures it. Run "
+                  "<code>python benchmarks/latency.py</code> after <code>dvc repro</code>; it prints the table "
+                  "(detectors vs the policy, per step at batch 1).</p>")
     page = _page(inp, tables, sections)
     (out / "index.html").write_text(page)
     return metrics_json(inp)
 
 
 def _band_upper(band: dict | None, alpha: float) -> np.ndarray | None:
+    """The threshold curve at `alpha` (one value for a constant band); None where none is finite."""
     if band is None:
         return None
-    alphas = list(band["alphas"])
-    i = alphas.index(alpha) if alpha in alphas else 0
-    if "threshold" in band:
-        thr = band["threshold"][i]
-        return None if thr is None else np.array([thr])
-    b = Band.from_dict(band)
-    up = b.upper()[i]
+    up = band_from_dict(band).upper(alpha)
     return up if np.isfinite(up).all() else None
 
 
 def _physical_examples(inp: ReportInputs, task: str, policy: str) -> list[dict]:
     method = "logpZO" if "logpZO" in inp.methods else inp.methods[0]
-    band = inp.bands[(task, policy, method)].get(f"id_only/id/{inp.modulation}")
+    band = inp.bands[(task, policy, method)].get(band_key("id_only", "id", inp.modulation))
     up = _band_upper(band, inp.alpha)
     out = []
     for cond in inp.conditions:

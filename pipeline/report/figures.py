@@ -31,9 +31,12 @@ def save(fig, png: Path, pdf_dir: Path | None = None) -> None:
 
 
 def score_curves(curves: dict[str, list[tuple[np.ndarray, np.ndarray, bool]]], uppers: dict[str, np.ndarray | None],
-                 title: str, png: Path, pdf_dir: Path | None = None) -> None:
-    """curves[method] = [(t_env, score, failed), ...]; uppers[method] = band by call (or a
-    constant threshold for STAC)."""
+                 title: str, png: Path, pdf_dir: Path | None = None, labels: dict[str, str] | None = None,
+                 titles: dict[str, str] | None = None) -> None:
+    """curves[method] = [(t_env, score, failed), ...]; uppers[method] = the threshold by call (one
+    value for a constant threshold); labels[method] names the threshold in the legend and
+    titles[method] is the panel title (both default to the band and the method name)."""
+    labels, titles = labels or {}, titles or {}
     methods = ordered_methods(list(curves))
     cols = 3
     rows = math.ceil(len(methods) / cols)
@@ -46,9 +49,9 @@ def score_curves(curves: dict[str, list[tuple[np.ndarray, np.ndarray, bool]]], u
             kmax = max((len(t) for t, _, _ in curves[m]), default=len(up))
             tt = max(curves[m], key=lambda c: len(c[0]))[0] if curves[m] else np.arange(len(up))
             upk = np.concatenate([up, np.full(max(0, kmax - len(up)), up[-1])])[:kmax]
-            ax.plot(tt[: len(upk)], upk, color="black", lw=1.5, ls="--", label="threshold" if m == "STAC" else "CP band")
+            ax.plot(tt[: len(upk)], upk, color="black", lw=1.5, ls="--", label=labels.get(m, "CP band"))
             ax.legend(loc="upper left", fontsize=6)
-        ax.set_title(m + (" (cumulative)" if m == "STAC" else ""))
+        ax.set_title(titles.get(m, m))
         ax.set_xlabel("env step")
     for ax in list(axes.flat)[len(methods):]:
         ax.axis("off")

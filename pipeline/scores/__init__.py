@@ -6,17 +6,18 @@ import importlib
 
 from pipeline.errors import PipelineError
 
-# name -> "module:Class"; imported lazily because torch/sklearn/zuko are heavy
+# name -> class; the module is pipeline/scores/<name>.py (so dvc.yaml can declare
+# `pipeline/scores/${item.method}.py`), imported lazily because torch/sklearn/zuko are heavy
 REGISTRY = {
-    "logpZO": "logpzo:LogpZO",
-    "logpO": "logpo:LogpO",
-    "RND": "rnd:RND",
-    "CFM": "cfm:CFM",
-    "DER": "der:DER",
-    "NatPN": "natpn:NatPN",
-    "SPARC": "sparc:SPARC",
-    "STAC": "stac:STAC",
-    "PCA_kmeans": "pca_kmeans:PCAKmeans",
+    "logpZO": "LogpZO",
+    "logpO": "LogpO",
+    "RND": "RND",
+    "CFM": "CFM",
+    "DER": "DER",
+    "NatPN": "NatPN",
+    "SPARC": "SPARC",
+    "STAC": "STAC",
+    "PCA_kmeans": "PCAKmeans",
 }
 METHOD_NAMES = tuple(REGISTRY)
 
@@ -25,9 +26,9 @@ def get_method(name: str):
     """The ScoreMethod class registered under `name`."""
     if name not in REGISTRY:
         raise PipelineError(f"unknown score method {name!r}; choose one of {', '.join(METHOD_NAMES)}")
-    module, cls = REGISTRY[name].split(":")
-    return getattr(importlib.import_module(f"pipeline.scores.{module}"), cls)
+    return getattr(importlib.import_module(f"pipeline.scores.{name}"), REGISTRY[name])
 
 
 def make_method(name: str, seed: int = 0, **hparams):
+    """A method built from its `scores.<name>` params, validated by its own config model."""
     return get_method(name)(seed=seed, **hparams)

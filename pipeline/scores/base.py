@@ -13,9 +13,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 import torch
+from pydantic import BaseModel, ConfigDict, Field
 from torch import nn
 
 from pipeline.errors import PipelineError
+from pipeline.param_loader import validate
 
 
 def mlp(din: int, hidden: int, dout: int, layers: int = 2, act: type[nn.Module] = nn.SiLU) -> nn.Sequential:
@@ -50,16 +52,44 @@ class Standardizer:
         return cls(np.asarray(s["mean"], np.float32), np.asarray(s["std"], np.float32))
 
 
+class MethodConfig(BaseModel):
+    """A method's `scores.<name>` params. Every field is required: the profile is the one
+    place a value comes from, and an unknown key is an error, never silently ignored."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class TrainedConfig(MethodConfig):
+    """The minibatch-training fields every learned method shares."""
+
+    epochs: int = Field(ge=1)
+    batch_size: int = Field(ge=1)
+    lr: float = Field(gt=0)
+
+
 class ScoreMethod:
-    """Base class. Subclasses set `name`, implement `_fit` and `_score`, and keep their
-    learned state in `self.nets` (torch modules) and `self.state` (JSON-able)."""
+    """Base class. Subclasses set `name` and `Config`, implement `_fit` and `_score`, and keep
+    their learned state in `self.nets` (torch modules) and `self.state` (JSON-able).
+
+    What a method *is* lives in class attributes, so evaluate, the detector and the report
+    dispatch on them and never on a method's name:
+    - `uses`: which inputs the score depends on ("obs", "action", "both", "divergence");
+    - `threshold`: "band" (a time-varying functional conformal band over the score curve) or
+      "constant" (one conformal threshold on the final score of calibration successes);
+    - `streams`: the score at call k depends on the calls before it and on the B chunks the
+      policy sampled at each call (the runtime detector then needs `samples=`)."""
 
     name: ClassVar[str] = ""
-    uses: ClassVar[str] = "obs"  # "obs", "action" or "both": which inputs the score depends on
+    Config: ClassVar[type[MethodConfig]] = MethodConfig
+    uses: ClassVar[str] = "obs"
+    threshold: ClassVar[str] = "band"
+    streams: ClassVar[bool] = False
+    cumulative: ClassVar[bool] = False  # the score is a running sum over an episode's calls
 
     def __init__(self, seed: int = 0, **hparams: Any):
         self.seed = seed
-        self.hparams = hparams
+        self.cfg = validate(self.Config, hparams, f"scores.{self.name}")
+        self.hparams = self.cfg.model_dump()
         self.nets: dict[str, nn.Module] = {}
         self.state: dict[str, Any] = {}
         self.dims: tuple[int, int, int] | None = None  # d_O, H, Da
@@ -109,6 +139,18 @@ class ScoreMethod:
         m._load_extra(d)
         return m
 
+    # -- streaming (the runtime detector, one call at a time) -----------------------------
+    def stream_start(self) -> Any:
+        """The per-episode state of `stream_step` at an episode's first call."""
+        return None
+
+    def stream_step(self, state: Any, obs: np.ndarray, action: np.ndarray, samples: np.ndarray | None,
+                    executed: int) -> tuple[float, Any]:
+        """Score one call: O_t [d_O], A_t [H, Da], the B sampled chunks [B, H, Da] (streaming
+        methods only) and the executed steps per chunk. Returns (score, next state)."""
+        score = self.score(np.asarray(obs, np.float32)[None], np.asarray(action, np.float32)[None])
+        return float(score[0]), state
+
     # -- hooks ---------------------------------------------------------------------------
     def _fit(self, obs: np.ndarray, actions: np.ndarray) -> None:
         raise NotImplementedError
@@ -145,12 +187,11 @@ class ScoreMethod:
                 )
         return obs, actions
 
-    def hp(self, key: str, default: Any) -> Any:
-        return self.hparams.get(key, default)
 
 
-def train_loop(params, loss_fn, n: int, epochs: int, batch: int, lr: float, seed: int, weight_decay: float = 0.0) -> list[float]:
-    """Minibatch Adam over `n` samples; `loss_fn(idx) -> loss`. Returns epoch losses."""
+def train_loop(params, loss_fn, n: int, cfg: TrainedConfig, seed: int, weight_decay: float = 0.0) -> list[float]:
+    """Minibatch AdamW over `n` samples; `loss_fn(idx, generator) -> loss`. Returns epoch losses."""
+    epochs, batch, lr = cfg.epochs, cfg.batch_size, cfg.lr
     gen = torch.Generator().manual_seed(seed)
     opt = torch.optim.AdamW(list(params), lr=lr, weight_decay=weight_decay)
     history = []

@@ -5,10 +5,17 @@ Convention (paper): x_s = x0 + s (z - x0), z ~ N(0, I), the net regresses z - x0
 
 from __future__ import annotations
 
+import numpy as np
 import torch
+from pydantic import Field
 from torch import nn
 
-from pipeline.scores.base import mlp
+from pipeline.scores.base import ScoreMethod, Standardizer, TrainedConfig, mlp, train_loop
+
+
+class FlowConfig(TrainedConfig):
+    hidden: int = Field(ge=1)
+    layers: int = Field(ge=1)
 
 
 class VelocityNet(nn.Module):
@@ -38,3 +45,30 @@ def fm_loss(net: VelocityNet, x0: torch.Tensor, gen: torch.Generator, consistenc
         v2 = net(x0 + s2[:, None] * target, s2).detach()
         loss = loss + consistency * ((v - v2) ** 2).sum(-1).mean()
     return loss
+
+
+class FlowOnObs(ScoreMethod):
+    """Shared fitting for the methods built on an observation flow (logpZO, logpO, CFM)."""
+
+    Config = FlowConfig
+
+    def _consistency(self) -> float:
+        """Weight of the velocity-consistency term in the FM loss (0: plain flow matching)."""
+        return 0.0
+
+    def _build(self) -> None:
+        self.nets["flow"] = VelocityNet(self.dims[0], self.cfg.hidden, self.cfg.layers)
+
+    def _fit(self, obs, actions) -> None:
+        scaler = Standardizer().fit(obs)
+        self.state["scaler"] = scaler.state()
+        self._build()
+        x = torch.from_numpy(scaler(obs))
+        net = self.nets["flow"]
+        weight = self._consistency()
+        self.state["loss"] = train_loop(
+            net.parameters(), lambda idx, gen: fm_loss(net, x[idx], gen, weight), len(x), self.cfg, self.seed,
+        )[-1]
+
+    def _x(self, obs: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(Standardizer.from_state(self.state["scaler"])(obs))

@@ -7,27 +7,26 @@ from pathlib import Path
 
 import polars as pl
 
-from pipeline.config import DEMO_SEED_BASE, DemosConfig, SimConfig
+from pipeline import paths
+from pipeline.dag import spec
 from pipeline.errors import PipelineError
 from pipeline.io import atomic_path
-from pipeline.params import check_choice, load_params, validate
+from pipeline.param_loader import check_choice, load_params, validate
+from pipeline.param_schema import DemosConfig, SimConfig
 from pipeline.progress import console, progress
 from pipeline.sim import TASKS
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
+from pipeline.seeds import DEMO_SEED_BASE
 from pipeline.store import EpisodeStoreWriter
 
-PARAMS = ["sim", "demos"]
+SPEC = spec("collect-demos")
 
 EPISODE_SCHEMA = {"episode_id": pl.Int64, "seed": pl.Int64, "length": pl.Int64, "success": pl.Boolean}
 
 
-def demos_path(task: str) -> Path:
-    return Path("data/demos") / f"{task}.zarr"
-
-
 def run(task: str, params: Path = Path("params.yaml")) -> None:
-    p = load_params(params, PARAMS)
+    p = load_params(params, SPEC.params_for())
     check_choice("task", task, TASKS)
     sim = validate(SimConfig, p["sim"], "sim")
     demos = validate(DemosConfig, p["demos"], "demos")
@@ -37,7 +36,7 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
     noise = demos.noise_for(task)
     t0 = time.perf_counter()
     kept = failed = steps = 0
-    out = demos_path(task)
+    out = paths.demos(task)
     with atomic_path(out) as tmp:
         writer = EpisodeStoreWriter(
             tmp,

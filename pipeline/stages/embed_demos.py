@@ -8,21 +8,19 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from pipeline import paths
+from pipeline.dag import spec
 from pipeline.io import atomic_path
-from pipeline.params import check_choice, load_params
+from pipeline.param_loader import check_choice, load_params, validate
+from pipeline.param_schema import ComputeConfig
 from pipeline.policy.dataset import window_indices
-from pipeline.policy.model import KINDS, Policy
+from pipeline.policy import KINDS
+from pipeline.policy.model import Policy
 from pipeline.progress import console, progress
 from pipeline.sim import TASKS
-from pipeline.stages.collect_demos import demos_path
-from pipeline.stages.train_policy import policy_dir
 from pipeline.store import EpisodeStore, EpisodeStoreWriter
 
-PARAMS: list[str] = []  # everything it needs comes from the demos and the policy artifact
-
-
-def features_path(task: str, policy: str) -> Path:
-    return Path("data/features") / f"{task}-{policy}.zarr"
+SPEC = spec("embed-demos")  # everything else it needs comes from the demos and the policy artifact
 
 
 def embed(policy: Policy, store: EpisodeStore, batch: int = 256) -> tuple[np.ndarray, np.ndarray]:
@@ -43,14 +41,14 @@ def embed(policy: Policy, store: EpisodeStore, batch: int = 256) -> tuple[np.nda
 
 
 def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
-    load_params(params, PARAMS)
+    p = load_params(params, SPEC.params_for())
     check_choice("task", task, TASKS)
     check_choice("policy", policy, KINDS)
-    torch.set_num_threads(2)
-    pol = Policy.load(policy_dir(task, policy))
-    store = EpisodeStore(demos_path(task))
+    torch.set_num_threads(validate(ComputeConfig, p["compute"], "compute").threads)
+    pol = Policy.load(paths.policy(task, policy))
+    store = EpisodeStore(paths.demos(task))
     obs, act = embed(pol, store)
-    out = features_path(task, policy)
+    out = paths.features(task, policy)
     with atomic_path(out) as tmp:
         w = EpisodeStoreWriter(tmp, chunk_len=4096, attrs={"task": task, "policy": policy, "kind": "features"})
         for i in range(store.n_episodes):

@@ -1,10 +1,10 @@
 """evaluate: conformal decisions and metrics for one method, for every alpha, modulation,
 band kind and split seed -> reports/eval/<task>-<policy>-<method>.parquet (long format),
-the calibrated bands of the first split seed -> reports/bands/<task>-<policy>-<method>.json,
+the calibrated bands of the first split seed that gives each -> reports/bands/<task>-<policy>-<method>.json,
 and the runtime detector at conformal.alpha -> models/detectors/<task>-<policy>-<method>/.
 
-The detector holds the ID-only band of the first split seed with report.main_modulation, so
-its decisions are exactly the evaluated ones (tests/test_detector.py)."""
+The detector holds the ID-only band of the first split seed that calibrates one, with
+report.main_modulation, so its decisions are exactly the evaluated ones (tests/test_detector.py)."""
 
 from __future__ import annotations
 
@@ -14,53 +14,42 @@ from pathlib import Path
 
 import polars as pl
 
-from pipeline.config import ConformalConfig
+from pipeline import paths
+from pipeline.conformal import band_from_dict, band_key
+from pipeline.dag import spec
 from pipeline.detector import FailureDetector
 from pipeline.errors import PipelineError
-from pipeline.evaluate import evaluate_method
+from pipeline.eval_table import evaluate_method
 from pipeline.io import atomic_path, write_text_atomic
-from pipeline.params import check_choice, load_params, validate
-from pipeline.policy.model import KINDS, Policy
+from pipeline.param_loader import check_choice, load_params, validate
+from pipeline.param_schema import ConformalConfig
+from pipeline.policy import KINDS
+from pipeline.policy.model import Policy
 from pipeline.progress import console
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
-from pipeline.stages.score import scores_path
-from pipeline.stages.split import splits_path
-from pipeline.stages.train_policy import policy_dir
-from pipeline.stages.train_score import score_model_dir
 
-PARAMS = ["conformal", "calibration.split_seeds", "report.main_modulation"]
+SPEC = spec("evaluate")
 DETECTOR_BAND = "id_only"
 
 
-def eval_path(task: str, policy: str, method: str) -> Path:
-    return Path("reports/eval") / f"{task}-{policy}-{method}.parquet"
-
-
-def bands_path(task: str, policy: str, method: str) -> Path:
-    return Path("reports/bands") / f"{task}-{policy}-{method}.json"
-
-
-def detector_dir(task: str, policy: str, method: str) -> Path:
-    return Path("models/detectors") / f"{task}-{policy}-{method}"
-
-
 def build_detector(task: str, policy: str, method: str, bands: dict, alpha: float, modulation: str) -> FailureDetector:
-    key = f"{DETECTOR_BAND}/id/{modulation}"
+    key = band_key(DETECTOR_BAND, "id", modulation)
     if key not in bands:
         raise PipelineError(f"no split seed gave an {key!r} band (too few calibration successes?); "
                             f"bands: {', '.join(bands) or 'none'}")
-    pdir = policy_dir(task, policy)
+    pdir = paths.policy(task, policy)
     pmeta = Policy.read_meta(pdir)
-    model = ScoreMethod.load(score_model_dir(task, policy, method))
+    model = ScoreMethod.load(paths.score_model(task, policy, method))
+    band = band_from_dict(bands[key])
     fingerprint = json.dumps({"band": bands[key], "alpha": alpha, "score": model.hparams, "policy": pmeta}, sort_keys=True)
     meta = {
         "task": task,
         "policy_kind": policy,
         "band_kind": DETECTOR_BAND,
         "modulation": modulation,
-        "split_seed": bands[key]["split_seed"],  # the first split seed that gave this band
+        "split_seed": band.split_seed,  # the first split seed that gave this band
         "params_hash": hashlib.sha256(fingerprint.encode()).hexdigest()[:16],
         "policy": {
             "dir": str(pdir),
@@ -72,34 +61,34 @@ def build_detector(task: str, policy: str, method: str, bands: dict, alpha: floa
             "cameras": pmeta["cameras"],
         },
     }
-    return FailureDetector.from_band(model, bands[key], alpha, meta)
+    return FailureDetector.from_band(model, band, alpha, meta)
 
 
 def run(task: str, policy: str, method: str, params: Path = Path("params.yaml")) -> None:
     check_choice("task", task, TASKS)
     check_choice("policy", policy, KINDS)
     check_choice("method", method, METHOD_NAMES)
-    p = load_params(params, PARAMS)
+    p = load_params(params, SPEC.params_for())
     cfg = validate(ConformalConfig, p["conformal"], "conformal")
-    scores = pl.read_parquet(scores_path(task, policy, method))
-    splits = pl.read_parquet(splits_path(task, policy))
+    scores = pl.read_parquet(paths.scores(task, policy, method))
+    splits = pl.read_parquet(paths.splits(task, policy))
     df, bands = evaluate_method(method, scores, splits, cfg)
     df = df.with_columns(pl.lit(task).alias("task"), pl.lit(policy).alias("policy"))
-    with atomic_path(eval_path(task, policy, method)) as tmp:
+    with atomic_path(paths.evaluation(task, policy, method)) as tmp:
         df.write_parquet(tmp)
-    write_text_atomic(bands_path(task, policy, method), json.dumps(bands, indent=1))
+    write_text_atomic(paths.bands(task, policy, method), json.dumps(bands, indent=1))
     try:
         det = build_detector(task, policy, method, bands, cfg.alpha, p["report"]["main_modulation"])
     except PipelineError as exc:  # no calibration possible: the artifact says why, load() raises it
-        with atomic_path(detector_dir(task, policy, method)) as tmp:
+        with atomic_path(paths.detector(task, policy, method)) as tmp:
             tmp.mkdir(parents=True)
             (tmp / "detector.json").write_text(json.dumps({"format_version": 1, "unavailable": str(exc)}, indent=1))
         console.print(f"[yellow]warning: no detector exported for {task}-{policy}-{method}: {exc}")
         return
-    with atomic_path(detector_dir(task, policy, method)) as tmp:
+    with atomic_path(paths.detector(task, policy, method)) as tmp:
         det.save(tmp)
     h = det.meta["calibration"]["h"]
-    console.print(f"[green]detector at alpha={cfg.alpha:g} (h={h}) -> {detector_dir(task, policy, method)}")
+    console.print(f"[green]detector at alpha={cfg.alpha:g} (h={h}) -> {paths.detector(task, policy, method)}")
     if not det.meta["finite"]:
         console.print(f"[yellow]warning: the exported threshold is +inf somewhere (too few width-set successes for alpha={cfg.alpha:g})")
     main = df.filter((pl.col("alpha") == cfg.alpha) & (pl.col("band") == "id_only") & (pl.col("modulation") == cfg.modulations[0]))

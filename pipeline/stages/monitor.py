@@ -11,40 +11,38 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from pipeline import paths
+from pipeline.dag import spec
 from pipeline.detector import FailureDetector
 from pipeline.errors import PipelineError
-from pipeline.params import check_choice
+from pipeline.monitoring import init_monitored_worker
+from pipeline.param_loader import check_choice
 from pipeline.policy.model import Policy
 from pipeline.progress import console
+from pipeline.rollout_collection import collect, load_inputs, make_spec
 from pipeline.scores import METHOD_NAMES
-from pipeline.stages.evaluate import detector_dir
-from pipeline.stages.rollouts import collect, load_inputs, make_spec
-from pipeline.stages.train_policy import policy_dir
 
-PARAMS = ["sim", "rollouts"]
-
-
-def monitor_path(task: str, policy: str, condition: str) -> Path:
-    return Path("data/monitor") / f"{task}-{policy}-{condition}.zarr"
+SPEC = spec("monitor")
 
 
 def run(task: str, policy: str, condition: str, params: Path = Path("params.yaml")) -> None:
-    sim, cfg = load_inputs(task, policy, condition, params, PARAMS)
+    sim, cfg = load_inputs(task, policy, condition, params, SPEC.params_for())
     if not cfg.monitor:
         raise PipelineError("rollouts.monitor is not set: name the score method to run online, e.g. logpZO")
     check_choice("rollouts.monitor", cfg.monitor, METHOD_NAMES)
     n = cfg.monitor_n.get(condition)
     if not n:
         raise PipelineError(f"rollouts.monitor_n.{condition} must be a positive number of monitored rollouts")
-    ddir = detector_dir(task, policy, cfg.monitor)
+    ddir = paths.detector(task, policy, cfg.monitor)
     if not (ddir / "detector.json").exists():
         raise PipelineError(f"no exported detector in {ddir} (run evaluate --task {task} --policy {policy} --method {cfg.monitor}, or dvc repro)")
     # load once here: an error inside a worker's initializer would make the pool respawn forever
-    FailureDetector.load(ddir, policy=Policy.load(policy_dir(task, policy)))
-    spec = make_spec(task, policy, condition, sim, cfg, monitor_dir=ddir)
+    FailureDetector.load(ddir, policy=Policy.load(paths.policy(task, policy)))
+    run_spec = make_spec(task, policy, condition, sim, cfg, monitor_dir=ddir)
     label = f"monitor {task}-{policy}-{condition} ({cfg.monitor})"
-    store = collect(spec, cfg, condition, n, monitor_path(task, policy, condition), label,
-                    {"task": task, "policy": policy, "condition": condition, "kind": "monitor", "method": cfg.monitor})
+    store = collect(run_spec, cfg, condition, n, paths.monitor(task, policy, condition), label,
+                    {"task": task, "policy": policy, "condition": condition, "kind": "monitor", "method": cfg.monitor},
+                    initializer=init_monitored_worker)
     ep = store.episodes
     flagged = int(ep["detected_call"].is_not_null().sum())
     console.print(f"[green]{label}: {flagged}/{len(ep)} flagged, {int(ep['length'].sum())} env steps in all")

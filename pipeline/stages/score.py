@@ -9,22 +9,19 @@ import numpy as np
 import polars as pl
 import torch
 
+from pipeline import paths
+from pipeline.dag import spec
 from pipeline.io import atomic_path
-from pipeline.params import check_choice, load_params
-from pipeline.policy.model import KINDS
+from pipeline.param_loader import check_choice, load_params, validate
+from pipeline.param_schema import ComputeConfig
+from pipeline.policy import KINDS
 from pipeline.progress import console
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
-from pipeline.stages.rollouts import rollouts_path
-from pipeline.stages.train_score import score_model_dir
 from pipeline.store import EpisodeStore
 
-PARAMS = ["conditions"]
-
-
-def scores_path(task: str, policy: str, method: str) -> Path:
-    return Path("data/scores") / f"{task}-{policy}-{method}.parquet"
+SPEC = spec("score")
 
 
 def score_store(model: ScoreMethod, store: EpisodeStore, condition: str) -> pl.DataFrame:
@@ -48,12 +45,12 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     check_choice("task", task, TASKS)
     check_choice("policy", policy, KINDS)
     check_choice("method", method, METHOD_NAMES)
-    p = load_params(params, PARAMS)
-    torch.set_num_threads(2)
-    model = ScoreMethod.load(score_model_dir(task, policy, method))
-    frames = [score_store(model, EpisodeStore(rollouts_path(task, policy, c)), c) for c in p["conditions"]]
+    p = load_params(params, SPEC.params_for())
+    torch.set_num_threads(validate(ComputeConfig, p["compute"], "compute").threads)
+    model = ScoreMethod.load(paths.score_model(task, policy, method))
+    frames = [score_store(model, EpisodeStore(paths.rollouts(task, policy, c)), c) for c in p["conditions"]]
     df = pl.concat(frames)
-    out = scores_path(task, policy, method)
+    out = paths.scores(task, policy, method)
     with atomic_path(out) as tmp:
         df.write_parquet(tmp)
     console.print(f"[green]{task}-{policy}-{method}: {len(df)} scored calls -> {out}")

@@ -6,31 +6,28 @@ from pathlib import Path
 
 import polars as pl
 
-from pipeline.config import CalibrationConfig
+from pipeline import paths
+from pipeline.dag import spec
 from pipeline.io import atomic_path
-from pipeline.params import check_choice, load_params, validate
-from pipeline.policy.model import KINDS
+from pipeline.param_loader import check_choice, load_params, validate
+from pipeline.param_schema import CalibrationConfig
+from pipeline.policy import KINDS
 from pipeline.progress import console
 from pipeline.sim import TASKS
 from pipeline.splits import make_splits
-from pipeline.stages.rollouts import rollouts_path
 from pipeline.store import EpisodeStore
 
-PARAMS = ["conditions", "calibration"]
-
-
-def splits_path(task: str, policy: str) -> Path:
-    return Path("data/splits") / f"{task}-{policy}.parquet"
+SPEC = spec("split")
 
 
 def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     check_choice("task", task, TASKS)
     check_choice("policy", policy, KINDS)
-    p = load_params(params, PARAMS)
+    p = load_params(params, SPEC.params_for())
     cfg = validate(CalibrationConfig, p["calibration"], "calibration")
-    tables = {c: EpisodeStore(rollouts_path(task, policy, c)).episodes for c in p["conditions"]}
+    tables = {c: EpisodeStore(paths.rollouts(task, policy, c)).episodes for c in p["conditions"]}
     df = make_splits(tables, cfg.n_pool, cfg.mean_fraction, cfg.ood_pool_fraction, cfg.split_seeds)
-    out = splits_path(task, policy)
+    out = paths.splits(task, policy)
     with atomic_path(out) as tmp:
         df.write_parquet(tmp)
     counts = df.filter((pl.col("band") == "id_only") & (pl.col("condition") == "id")).group_by("split_seed", "role").len()

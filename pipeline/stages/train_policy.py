@@ -1,4 +1,7 @@
-"""train-policy: fit a flow-matching or diffusion policy on the demos of one task."""
+"""train-policy: fit a flow-matching or diffusion policy on the demos of one task ->
+models/policy/<task>-<policy>/ (deterministic given the seed: the same bytes on a retrain, so
+downstream stages stay cached), its loss curve reports/train/<task>-<policy>.csv, and the
+wall-clock facts in reports/timings/ (a `cache: false` metrics file, outside the model)."""
 
 from __future__ import annotations
 
@@ -6,26 +9,18 @@ import csv
 import json
 from pathlib import Path
 
-from pipeline.config import PolicyConfig
-from pipeline.io import atomic_path
-from pipeline.params import check_choice, load_params, validate
-from pipeline.policy.model import KINDS
+from pipeline import paths
+from pipeline.dag import spec
+from pipeline.io import atomic_path, write_text_atomic
+from pipeline.param_loader import check_choice, load_params, validate
+from pipeline.param_schema import ComputeConfig, PolicyConfig
+from pipeline.policy import KINDS
 from pipeline.policy.train import train_policy
 from pipeline.progress import console
 from pipeline.sim import TASKS
-from pipeline.stages.collect_demos import demos_path
 from pipeline.store import EpisodeStore
 
-PARAMS = ["seed", "policy"]
-
-
-def policy_dir(task: str, policy: str) -> Path:
-    return Path("models/policy") / f"{task}-{policy}"
-
-
-def curve_path(task: str, policy: str) -> Path:
-    """The training curve registered as a DVC plot (outside the model dir: DVC outs may not nest)."""
-    return Path("reports/train") / f"{task}-{policy}.csv"
+SPEC = spec("train-policy")
 
 
 def _write_curve(path: Path, curve: list[dict]) -> None:
@@ -36,24 +31,26 @@ def _write_curve(path: Path, curve: list[dict]) -> None:
 
 
 def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
-    p = load_params(params, PARAMS)
+    p = load_params(params, SPEC.params_for())
     check_choice("task", task, TASKS)
     check_choice("policy", policy, KINDS)
     cfg = validate(PolicyConfig, p["policy"], "policy")
-    store = EpisodeStore(demos_path(task))
-    result = train_policy(store, policy, cfg, seed=int(p["seed"]), label=f"{task}-{policy}")
-    out = policy_dir(task, policy)
+    threads = validate(ComputeConfig, p["compute"], "compute").threads
+    store = EpisodeStore(paths.demos(task))
+    result = train_policy(store, policy, cfg, seed=int(p["seed"]), threads=threads, label=f"{task}-{policy}")
+    out = paths.policy(task, policy)
+    summary = {
+        "steps": result.curve[-1]["step"] if result.curve else 0,
+        "final_loss": result.curve[-1]["loss"] if result.curve else None,
+        "demos": store.n_episodes,
+        "parameters": sum(x.numel() for x in result.policy.parameters()),
+    }
     with atomic_path(out) as tmp:
         result.policy.save(tmp)
         _write_curve(tmp / "train_curve.csv", result.curve)
-        summary = {
-            "train_seconds": round(result.seconds, 1),
-            "steps": result.curve[-1]["step"] if result.curve else 0,
-            "final_loss": result.curve[-1]["loss"] if result.curve else None,
-            "demos": store.n_episodes,
-            "parameters": sum(x.numel() for x in result.policy.parameters()),
-        }
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
-    with atomic_path(curve_path(task, policy)) as tmp:
+    with atomic_path(paths.train_curve(task, policy)) as tmp:
         _write_curve(tmp, result.curve)
-    console.print(f"[green]{task}-{policy}: {summary} -> {out}")
+    timing = {"train_seconds": round(result.seconds, 1), "threads": threads}
+    write_text_atomic(paths.train_timing(task, policy), json.dumps(timing, indent=2) + "\n")
+    console.print(f"[green]{task}-{policy}: {summary}, {timing['train_seconds']} s -> {out}")

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.config import EncoderConfig, PolicyConfig, TrainConfig, UnetConfig
+from pipeline.param_schema import PolicyConfig
 from pipeline.errors import PipelineError
 from pipeline.policy.dataset import window_indices
 from pipeline.policy.model import Policy
@@ -11,14 +11,18 @@ from pipeline.policy.normalizer import MinMaxNormalizer
 CAMS = ["agentview", "robot0_eye_in_hand"]
 
 
+TINY = {
+    "cameras": CAMS, "camera_dropout": {}, "obs_horizon": 2, "pred_horizon": 16, "action_horizon": 8, "crop": 28,
+    "encoder": {"channels": [8, 8], "blocks": 1, "keypoints": 4, "feature_dim": 8},
+    "unet": {"down_dims": [16, 32], "kernel_size": 3, "time_emb_dim": 16},
+    "flow": {"sample_steps": 5}, "diffusion": {"train_steps": 100, "sample_steps": 10, "sampler": "ddim"},
+    "train": {"epochs": 1, "batch_size": 8, "lr": 1e-3, "weight_decay": 1e-6, "warmup_steps": 100, "ema_decay": 0.995,
+              "max_steps": None},
+}
+
+
 def tiny_cfg(**kw):
-    return PolicyConfig(
-        crop=28,
-        encoder=EncoderConfig(channels=[8, 8], keypoints=4, feature_dim=8),
-        unet=UnetConfig(down_dims=[16, 32], kernel_size=3, time_emb_dim=16),
-        train=TrainConfig(epochs=1, batch_size=8),
-        **kw,
-    )
+    return PolicyConfig.model_validate({**TINY, **kw})
 
 
 def tiny_policy(kind="flow"):
@@ -78,7 +82,7 @@ def test_config_errors():
     with pytest.raises(PipelineError, match="unknown policy"):
         Policy("vae", tiny_cfg(), CAMS, 9, 7, *[MinMaxNormalizer.fit(np.zeros((2, 7)))] * 2)
     with pytest.raises(ValueError, match="action_horizon"):
-        PolicyConfig(action_horizon=20)
+        tiny_cfg(action_horizon=20)
     with pytest.raises(PipelineError, match="no trained policy"):
         Policy.load("/nonexistent")
 
@@ -86,7 +90,7 @@ def test_config_errors():
 @pytest.mark.parametrize("kind", ["flow", "diffusion"])
 def test_traced_unet_samples_bit_identical(kind):
     """The rollout workers trace the UNet for speed; chunks must not change at any batch size."""
-    from pipeline.rollout import trace_for_inference
+    from pipeline.closed_loop import trace_for_inference
 
     p = tiny_policy(kind).eval()
     before = [p.sample(obs(), n, generator=torch.Generator().manual_seed(3))[1] for n in (1, 8)]

@@ -4,8 +4,8 @@ import numpy as np
 import polars as pl
 from PIL import Image
 
-from pipeline.config import ConformalConfig
-from pipeline.evaluate import evaluate_method
+from pipeline.param_schema import ConformalConfig
+from pipeline.eval_table import evaluate_method
 from pipeline.report.build import ReportInputs, build
 from pipeline.report.ranking import rank_methods, top_colors
 from pipeline.splits import make_splits
@@ -30,7 +30,8 @@ def synthetic_inputs():
                 scores[m].append(pl.DataFrame({"episode_id": e, "condition": cond, "call": k, "t_env": k * 8, "score": s}))
     scores = {m: pl.concat(v) for m, v in scores.items()}
     splits = make_splits(episodes, 25, 0.3, 0.5, [0, 1, 2])
-    cfg = ConformalConfig(alpha=0.1, alphas=[0.05, 0.1, 0.2], min_active=2)
+    cfg = ConformalConfig(alpha=0.1, alphas=[0.05, 0.1, 0.2], modulations=["tfunc", "const"], min_active=2,
+                          quantile="rank", legacy_sign=False)
     inp = ReportInputs(["lift"], ["flow"], ["id", "ood"], METHODS, 0.1, "tfunc", {}, {}, {}, {("lift", "flow"): splits}, {})
     for m in METHODS:
         df, bands = evaluate_method(m, scores[m], splits, cfg)

@@ -13,6 +13,7 @@ from sklearn.metrics import roc_auc_score
 
 from pipeline.errors import PipelineError
 from pipeline.scores import METHOD_NAMES, get_method, make_method
+from tests.conftest import method_hparams
 
 D, H, DA = 64, 16, 7
 FAST = {"epochs": 10, "hidden": 128, "batch_size": 128}
@@ -52,7 +53,7 @@ def data():
 @pytest.mark.parametrize("name", [m for m in METHOD_NAMES if m != "STAC"])
 def test_contract(name, data, tmp_path):
     torch.set_num_threads(1)
-    m = make_method(name, seed=0, **HPARAMS[name]).fit(*data["train"])
+    m = make_method(name, seed=0, **method_hparams(name, **HPARAMS[name])).fit(*data["train"])
     ood = data["jerky"] if get_method(name).uses == "action" else data["shift"]
     s_id, s_ood = m.score(*data["id"]), m.score(*ood)
     assert s_id.shape == (300,) and np.isfinite(s_id).all() and np.isfinite(s_ood).all()
@@ -71,7 +72,7 @@ def test_contract(name, data, tmp_path):
 
 
 def test_logpo_ode_mode_orders_like_one_step(data):
-    m = make_method("logpO", seed=0, mode="ode", ode_steps=4, **FAST).fit(*data["train"])
+    m = make_method("logpO", seed=0, **method_hparams("logpO", mode="ode", ode_steps=4, **FAST)).fit(*data["train"])
     s_id, s_ood = m.score(*data["id"][:1], data["id"][1]), m.score(*data["shift"])
     assert roc_auc_score(np.r_[np.zeros(300), np.ones(300)], np.r_[s_id, s_ood]) >= 0.9
 
@@ -79,8 +80,42 @@ def test_logpo_ode_mode_orders_like_one_step(data):
 def test_unknown_method_and_bad_shapes():
     with pytest.raises(PipelineError, match="unknown score method"):
         get_method("Mahalanobis")
-    m = make_method("SPARC")
+    m = make_method("SPARC", **method_hparams("SPARC"))
     with pytest.raises(PipelineError, match="observations but"):
         m.fit(np.zeros((5, 3)), np.zeros((4, 16, 7)))
     with pytest.raises(PipelineError, match=r"\[N, H, Da\]"):
         m.fit(np.zeros((5, 3)), np.zeros((5, 16)))
+
+
+@pytest.mark.parametrize("name", METHOD_NAMES)
+def test_configs_refuse_unknown_keys_and_need_every_field(name):
+    good = method_hparams(name)
+    with pytest.raises(PipelineError, match=rf"params scores\.{name}: unknown key 'hiden' \(allowed: "):
+        make_method(name, **good, hiden=64)
+    for key in good:
+        partial = {k: v for k, v in good.items() if k != key}
+        with pytest.raises(PipelineError, match=rf"scores\.{name}\.{key}: required key is missing"):
+            make_method(name, **partial)
+
+
+@pytest.mark.parametrize("name, key, value", [
+    ("RND", "epochs", 0), ("RND", "lr", -1.0), ("RND", "hidden", "abc"), ("PCA_kmeans", "variance", 1.5),
+    ("logpO", "mode", "exact"), ("DER", "activation", "relu"), ("SPARC", "dims", [0, 0]),
+])
+def test_configs_refuse_bad_values(name, key, value):
+    with pytest.raises(PipelineError, match=rf"scores\.{name}\.{key}"):
+        make_method(name, **method_hparams(name, **{key: value}))
+
+
+def test_sparc_dims_past_the_action_dimension_are_refused():
+    m = make_method("SPARC", **method_hparams("SPARC", dims=[0, 1, 99]))
+    with pytest.raises(PipelineError, match=r"scores.SPARC.dims: \[0, 1, 99\] has an index past the action dimension 7"):
+        m.fit(np.zeros((4, 3)), np.zeros((4, 16, 7)))
+
+
+def test_methods_declare_how_they_are_thresholded():
+    for name in METHOD_NAMES:
+        cls = get_method(name)
+        assert cls.threshold in ("band", "constant") and isinstance(cls.streams, bool), name
+    assert get_method("STAC").threshold == "constant" and get_method("STAC").streams
+    assert get_method("logpZO").threshold == "band" and not get_method("logpZO").streams

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pipeline.config import DemosConfig
+from pipeline.param_schema import DemosConfig
 from pipeline.errors import PipelineError
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import make_env

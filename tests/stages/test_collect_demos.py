@@ -1,17 +1,18 @@
 import numpy as np
 import yaml
 
+from pipeline import paths
 from pipeline.stages import collect_demos
 from pipeline.store import EpisodeStore
 
 
-def test_collect_demos_deterministic_store(tmp_path, monkeypatch):
+def test_collect_demos_deterministic_store(tmp_path):
     params = tmp_path / "params.yaml"
     params.write_text(
         yaml.safe_dump(
             {
                 "sim": {"image_size": 32, "max_steps": {"lift": 100}},
-                "demos": {"n": 2, "workers": 1, "noise": {"lift": 0.07}},
+                "demos": {"n": 2, "workers": 1, "noise": {"lift": 0.07}, "max_attempts_factor": 2.0},
             }
         )
     )
@@ -19,8 +20,8 @@ def test_collect_demos_deterministic_store(tmp_path, monkeypatch):
     for run in ("a", "b"):
         d = tmp_path / run
         d.mkdir()
-        monkeypatch.chdir(d)
-        collect_demos.run("lift", params)
+        with paths.use_root(d):
+            collect_demos.run("lift", params)
         stores.append(EpisodeStore(d / "data/demos/lift.zarr"))
     a, b = stores
     assert a.n_episodes == 2

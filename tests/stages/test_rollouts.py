@@ -7,6 +7,7 @@ import pytest
 import yaml
 
 from pipeline.errors import PipelineError
+from pipeline import paths, rollout_collection
 from pipeline.stages import rollouts
 from pipeline.store import EpisodeStore
 from tests.policy.test_model import tiny_policy
@@ -22,11 +23,11 @@ PARAMS = {
 
 
 @pytest.fixture
-def workdir(tmp_path, monkeypatch):
+def workdir(tmp_path):
     tiny_policy("flow").eval().save(tmp_path / "models/policy/lift-flow")
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(PARAMS))
-    monkeypatch.chdir(tmp_path)
-    return tmp_path
+    with paths.use_root(tmp_path):
+        yield tmp_path
 
 
 def arrays(store):
@@ -54,18 +55,19 @@ def test_rollout_store_bump_and_resume(workdir, monkeypatch):
     def killed(*a, **k):
         raise KeyboardInterrupt
 
-    merge = rollouts._merge
-    monkeypatch.setattr(rollouts, "_merge", killed)
+    merge = rollout_collection._merge
+    monkeypatch.setattr(rollout_collection, "_merge", killed)
     with pytest.raises(KeyboardInterrupt):
         rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
     partial = workdir / "data/rollouts/.lift-flow-ood.zarr.partial"
     chunks = sorted(partial.glob("chunk-*.zarr"))
     assert len(chunks) == 2
     shutil.rmtree(chunks[1])
-    monkeypatch.setattr(rollouts, "_merge", merge)  # (not undo(): that would also undo chdir)
+    monkeypatch.setattr(rollout_collection, "_merge", merge)
     calls = []
-    orig = rollouts.run_rollouts
-    monkeypatch.setattr(rollouts, "run_rollouts", lambda spec, jobs, w: calls.append(jobs) or orig(spec, jobs, w))
+    orig = rollout_collection.run_rollouts
+    monkeypatch.setattr(rollout_collection, "run_rollouts",
+                        lambda spec, jobs, w, init: calls.append(jobs) or orig(spec, jobs, w, init))
     rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
     assert [s for s, _ in calls[0]] == [200001]  # only the missing episode ran again
     again = arrays(EpisodeStore(workdir / "data/rollouts/lift-flow-ood.zarr"))

@@ -5,8 +5,10 @@ import numpy as np
 import torch
 import yaml
 
+from pipeline import paths
 from pipeline.stages import train_policy
 from pipeline.store import EpisodeStoreWriter
+from tests.policy.test_model import TINY
 
 
 def fake_demos(root, n_eps=3, size=32):
@@ -29,29 +31,31 @@ def fake_demos(root, n_eps=3, size=32):
 
 PARAMS = {
     "seed": 0,
-    "policy": {
-        "crop": 28,
-        "encoder": {"channels": [8, 8], "keypoints": 4, "feature_dim": 8},
-        "unet": {"down_dims": [16, 32], "kernel_size": 3, "time_emb_dim": 16},
-        "train": {"epochs": 2, "batch_size": 8, "warmup_steps": 1, "threads": 1},
-    },
+    "compute": {"threads": 1},
+    "policy": {**TINY, "train": {**TINY["train"], "epochs": 2, "warmup_steps": 1}},
 }
 
 
-def test_train_policy_outputs_and_determinism(tmp_path, monkeypatch):
-    weights = []
+def test_train_policy_outputs_and_determinism(tmp_path):
+    """Two trainings with the same seed write byte-identical model dirs (so a retrain leaves
+    every downstream DVC stage cached); the wall time goes to a separate metrics file."""
+    contents = []
     for run in ("a", "b"):
         d = tmp_path / run
         d.mkdir()
         fake_demos(d)
         (d / "params.yaml").write_text(yaml.safe_dump(PARAMS))
-        monkeypatch.chdir(d)
-        train_policy.run("lift", "flow", d / "params.yaml")
+        with paths.use_root(d):
+            train_policy.run("lift", "flow", d / "params.yaml")
         out = d / "models/policy/lift-flow"
         assert {p.name for p in out.iterdir()} >= {"model.pt", "config.json", "normalizer.json", "train_curve.csv", "summary.json"}
         rows = list(csv.DictReader(open(d / "reports/train/lift-flow.csv")))
         assert [int(r["epoch"]) for r in rows] == [1, 2]
-        assert json.loads((out / "summary.json").read_text())["demos"] == 3
-        weights.append(torch.load(out / "model.pt"))
-    for k in weights[0]:
-        torch.testing.assert_close(weights[0][k], weights[1][k], rtol=0, atol=0)
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["demos"] == 3 and "train_seconds" not in summary
+        timing = json.loads((d / "reports/timings/train-policy-lift-flow.json").read_text())
+        assert timing["train_seconds"] >= 0 and timing["threads"] == 1
+        contents.append({f.relative_to(out): f.read_bytes() for f in sorted(out.rglob("*")) if f.is_file()})
+    assert contents[0].keys() == contents[1].keys()
+    for name in contents[0]:
+        assert contents[0][name] == contents[1][name], f"{name} differs between two same-seed trainings"

@@ -8,10 +8,11 @@ import warnings
 import numpy as np
 import polars as pl
 
-from pipeline.conformal import first_exceedance, functional_band, pad_curves, stac_threshold
-from pipeline.config import ConformalConfig
+from pipeline.conformal import Band, ConstantBand, band_key, constant_band, first_exceedance, functional_band, pad_curves
 from pipeline.errors import PipelineError
 from pipeline.metrics import detection_metrics
+from pipeline.param_schema import ConformalConfig
+from pipeline.scores import get_method
 
 BANDS = ("id_only", "setting_dependent")
 
@@ -25,19 +26,30 @@ def curves_by_episode(scores: pl.DataFrame, condition: str) -> dict[int, tuple[n
     return out
 
 
-def decide(method: str, cal_mean: list[np.ndarray], cal_width: list[np.ndarray], test: list[np.ndarray],
-           alphas: np.ndarray, modulation: str, cfg: ConformalConfig):
-    """First flagged call per test curve per alpha ([n_alpha, N]) and the band (None for STAC)."""
-    tests = pad_curves(test)
-    if method == "STAC":
+def calibrate(threshold_kind: str, cal_mean: list[np.ndarray], cal_width: list[np.ndarray], alphas: np.ndarray,
+              modulation: str, cfg: ConformalConfig) -> Band | ConstantBand:
+    """The band a method's `threshold` kind calls for, from its calibration successes' curves."""
+    if threshold_kind == "constant":
         finals = np.array([c[-1] for c in cal_mean + cal_width if len(c)])
-        thr = stac_threshold(finals, alphas, cfg.quantile)
-        return first_exceedance(tests, np.repeat(thr[:, None], max(tests.shape[1], 1), axis=1)), None, thr
-    band = functional_band(pad_curves(cal_mean), pad_curves(cal_width), alphas, modulation, cfg.min_active, cfg.quantile, cfg.legacy_sign)
-    return first_exceedance(tests, band.upper(max(tests.shape[1], 1))), band, band.h
+        return constant_band(finals, alphas, cfg.quantile, n_mean=len(cal_mean))
+    if threshold_kind == "band":
+        return functional_band(pad_curves(cal_mean), pad_curves(cal_width), alphas, modulation, cfg.min_active,
+                               cfg.quantile, cfg.legacy_sign)
+    raise PipelineError(f"unknown threshold kind {threshold_kind!r} (known: band, constant)")
+
+
+def decide(threshold_kind: str, cal_mean: list[np.ndarray], cal_width: list[np.ndarray], test: list[np.ndarray],
+           alphas: np.ndarray, modulation: str, cfg: ConformalConfig) -> tuple[np.ndarray, Band | ConstantBand]:
+    """First flagged call per test curve per alpha ([n_alpha, N], -1 if never) and the band."""
+    tests = pad_curves(test)
+    band = calibrate(threshold_kind, cal_mean, cal_width, alphas, modulation, cfg)
+    return first_exceedance(tests, band.upper_curves(max(tests.shape[1], 1))), band
 
 
 def evaluate_method(method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg: ConformalConfig) -> tuple[pl.DataFrame, dict]:
+    """One row per condition x band kind x modulation x alpha x split seed, and the bands of the
+    first split seed that calibrates each (band kind, condition, modulation), keyed by `band_key`."""
+    threshold_kind = get_method(method).threshold
     alphas = np.asarray(cfg.all_alphas())
     conditions = splits["condition"].unique(maintain_order=True).to_list()
     curves = {c: curves_by_episode(scores, c) for c in conditions}
@@ -65,8 +77,8 @@ def evaluate_method(method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg
                     try:
                         with warnings.catch_warnings():
                             warnings.simplefilter("ignore")
-                            first, band, h = decide(
-                                method, [curves[cal_cond][e][0] for e in mean_ids], [curves[cal_cond][e][0] for e in width_ids],
+                            first, band = decide(
+                                threshold_kind, [curves[cal_cond][e][0] for e in mean_ids], [curves[cal_cond][e][0] for e in width_ids],
                                 test_curves, alphas, modulation, cfg)
                     except PipelineError as exc:
                         # no decision is possible: decision metrics are NaN, AUROC needs no band
@@ -74,13 +86,11 @@ def evaluate_method(method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg
                         m = {k: (float("nan") if isinstance(v, float) and k != "auroc" else v) for k, v in m.items()}
                         rows += [{**base, "alpha": float(a), "h": float("nan"), **m, "note": f"no band: {exc}"} for a in alphas]
                         continue
-                    key = f"{band_kind}/{cond}/{modulation}"
+                    h = band.h
+                    key = band_key(band_kind, cond, modulation)
                     if key not in bands and cond == cal_cond:  # the first split seed with a band: figures, detector
-                        bands[key] = {"split_seed": int(seed)} | (
-                            band.to_dict() if band is not None
-                            else {"threshold": [float(x) if np.isfinite(x) else None for x in h], "alphas": alphas.tolist(),
-                                  "n_mean": len(mean_ids), "n_width": len(width_ids)}
-                        )
+                        band.split_seed = int(seed)
+                        bands[key] = band.to_dict()
                     for i, a in enumerate(alphas):
                         flagged = first[i] >= 0
                         t_flag = np.array([t[k] if k >= 0 else -1 for t, k in zip(test_t, first[i])], dtype=np.float64)

@@ -8,18 +8,26 @@ from pathlib import Path
 
 import numpy as np
 from sklearn.cluster import KMeans
+from pydantic import Field
 from sklearn.decomposition import PCA
 
-from pipeline.scores.base import ScoreMethod
+from pipeline.scores.base import MethodConfig, ScoreMethod
+
+
+class PCAKmeansConfig(MethodConfig):
+    variance: float = Field(gt=0, lt=1, description="share of the variance the PCA keeps")
+    clusters: int = Field(ge=1, description="k-means centroids (capped at N)")
+    n_init: int = Field(ge=1, description="k-means restarts")
 
 
 class PCAKmeans(ScoreMethod):
     name = "PCA_kmeans"
+    Config = PCAKmeansConfig
 
     def _fit(self, obs, actions) -> None:
-        self.pca = PCA(n_components=self.hp("variance", 0.99), svd_solver="full", random_state=self.seed).fit(obs)
-        k = int(min(self.hp("clusters", 64), len(obs)))
-        self.kmeans = KMeans(k, n_init=self.hp("n_init", 3), random_state=self.seed).fit(self.pca.transform(obs))
+        self.pca = PCA(n_components=self.cfg.variance, svd_solver="full", random_state=self.seed).fit(obs)
+        k = int(min(self.cfg.clusters, len(obs)))
+        self.kmeans = KMeans(k, n_init=self.cfg.n_init, random_state=self.seed).fit(self.pca.transform(obs))
         self.state["components"] = int(self.pca.n_components_)
         self.state["clusters"] = k
 

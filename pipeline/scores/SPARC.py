@@ -5,8 +5,22 @@ Score = -SPARC, so jerkier chunks score higher."""
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field, field_validator
 
-from pipeline.scores.base import ScoreMethod
+from pipeline.errors import PipelineError
+from pipeline.scores.base import MethodConfig, ScoreMethod
+
+
+class SPARCConfig(MethodConfig):
+    fs: float = Field(gt=0, description="control rate in Hz of the chunk's steps")
+    dims: list[int] = Field(min_length=1, description="action dims whose norm is the speed profile")
+
+    @field_validator("dims")
+    @classmethod
+    def _distinct(cls, v: list[int]) -> list[int]:
+        if len(set(v)) != len(v) or min(v) < 0:
+            raise ValueError(f"dims must be distinct non-negative action indices, got {v}")
+        return v
 
 
 def sparc(speed: np.ndarray, fs: float = 20.0, pad_level: int = 4, fc: float = 10.0, amp_th: float = 0.05) -> np.ndarray:
@@ -29,12 +43,19 @@ def sparc(speed: np.ndarray, fs: float = 20.0, pad_level: int = 4, fc: float = 1
 
 class SPARC(ScoreMethod):
     name = "SPARC"
+    Config = SPARCConfig
     uses = "action"
 
     def _fit(self, obs, actions) -> None:
+        self._check_dims(actions.shape[2])
         self.state["fit_samples"] = len(obs)  # post-hoc: nothing to learn
 
+    def _check_dims(self, action_dim: int) -> None:
+        if max(self.cfg.dims) >= action_dim:
+            raise PipelineError(f"params scores.SPARC.dims: {self.cfg.dims} has an index past the "
+                                f"action dimension {action_dim} (allowed: 0..{action_dim - 1})")
+
     def _score(self, obs, actions, **_):
-        dims = self.hp("dims", [0, 1, 2])  # translational command dims: the speed profile
-        speed = np.linalg.norm(actions[:, :, dims], axis=-1)
-        return -sparc(speed, fs=self.hp("fs", 20.0))
+        self._check_dims(actions.shape[2])
+        speed = np.linalg.norm(actions[:, :, self.cfg.dims], axis=-1)
+        return -sparc(speed, fs=self.cfg.fs)

@@ -11,14 +11,26 @@ linear skip."""
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 import torch
 import zuko
+from pydantic import Field
 from sklearn.cluster import KMeans
 from torch import nn
 
-from pipeline.scores.base import ScoreMethod, Standardizer, mlp, train_loop
+from pipeline.scores.base import ScoreMethod, Standardizer, TrainedConfig, mlp, train_loop
+
+
+class NatPNConfig(TrainedConfig):
+    latent_dim: int = Field(ge=1)
+    clusters: int = Field(ge=2, description="k-means pseudo-classes (capped at N/10)")
+    hidden: int = Field(ge=2)
+    transforms: int = Field(ge=1, description="MAF transforms of the latent flow")
+    encoder: Literal["linear", "mlp"]
+    entropy_reg: float = Field(ge=0, description="weight of the Dirichlet entropy bonus")
+    flow_weight: float = Field(ge=0, description="weight of the latent flow's own NLL")
 
 
 class NatPNNet(nn.Module):
@@ -45,25 +57,26 @@ class NatPNNet(nn.Module):
 
 class NatPN(ScoreMethod):
     name = "NatPN"
+    Config = NatPNConfig
 
     def _build(self) -> None:
         self.nets["net"] = NatPNNet(
-            self.dims[0], self.hp("latent_dim", 16), self.state["classes"], self.hp("hidden", 128), self.hp("transforms", 4),
-            self.hp("encoder", "linear") == "mlp",
+            self.dims[0], self.cfg.latent_dim, self.state["classes"], self.cfg.hidden, self.cfg.transforms,
+            self.cfg.encoder == "mlp",
         )
 
     def _fit(self, obs, actions) -> None:
         scaler = Standardizer().fit(obs)
         self.state["scaler"] = scaler.state()
         xs = scaler(obs)
-        k = int(min(self.hp("clusters", 64), max(2, len(obs) // 10)))
+        k = int(min(self.cfg.clusters, max(2, len(obs) // 10)))
         labels = KMeans(k, n_init=3, random_state=self.seed).fit_predict(xs)
         self.state["classes"] = k
         self._build()
         x, y = torch.from_numpy(xs), torch.from_numpy(labels.astype(np.int64))
         net = self.nets["net"]
         log_budget = math.log(len(obs))  # evidence scale N_H, the number of training samples
-        entropy_reg = self.hp("entropy_reg", 1e-5)
+        entropy_reg, flow_weight = self.cfg.entropy_reg, self.cfg.flow_weight
 
         def loss(idx, gen):
             z, log_q, logits = net(x[idx])
@@ -73,10 +86,10 @@ class NatPN(ScoreMethod):
             expected_ll = torch.digamma(alpha.gather(1, y[idx][:, None]).squeeze(1)) - torch.digamma(a0)
             ent = torch.distributions.Dirichlet(alpha).entropy()
             # a small flow NLL term keeps the density well-trained where the Bayesian loss is flat
-            return (-expected_ll - entropy_reg * ent).mean() + self.hp("flow_weight", 1.0) * nll_flow
+            return (-expected_ll - entropy_reg * ent).mean() + flow_weight * nll_flow
 
         self.state["loss"] = train_loop(
-            net.parameters(), loss, len(x), self.hp("epochs", 50), self.hp("batch_size", 256), self.hp("lr", 1e-3), self.seed
+            net.parameters(), loss, len(x), self.cfg, self.seed
         )[-1]
 
     def _score(self, obs, actions, **_):

@@ -5,17 +5,26 @@ loss makes it constant for training-like O, so a varying velocity flags unfamili
 from __future__ import annotations
 
 import torch
+from pydantic import Field
 
-from pipeline.scores.logpzo import FlowOnObs
+from pipeline.scores.flows import FlowConfig, FlowOnObs
+
+
+class CFMConfig(FlowConfig):
+    consistency: float = Field(ge=0, description="weight of the velocity-consistency loss")
+    path_points: int = Field(ge=2, description="points on the path where the velocity is sampled")
 
 
 class CFM(FlowOnObs):
     name = "CFM"
-    consistency = 1.0
+    Config = CFMConfig
+
+    def _consistency(self) -> float:
+        return self.cfg.consistency
 
     def _score(self, obs, actions, **_):
         x0 = self._x(obs)
-        k = self.hp("path_points", 8)
+        k = self.cfg.path_points
         gen = torch.Generator().manual_seed(self.seed + 2)
         # one fixed noise point for every row, so a row's score does not depend on its batch
         z = torch.randn((1, x0.shape[1]), generator=gen)

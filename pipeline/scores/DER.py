@@ -9,12 +9,20 @@ so shifted inputs looked *more* certain (AUROC 0.31 on the synthetic contract vs
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import torch
 import torch.nn.functional as F
+from pydantic import Field
 from torch import nn
 
-from pipeline.scores.base import ScoreMethod, Standardizer, flat_actions, mlp, train_loop
+from pipeline.scores.base import ScoreMethod, Standardizer, TrainedConfig, flat_actions, mlp, train_loop
+
+
+class DERConfig(TrainedConfig):
+    hidden: int = Field(ge=1)
+    reg: float = Field(ge=0, description="weight of the evidence regularizer")
+    activation: Literal["tanh", "silu"]
 
 
 class NIWHead(nn.Module):
@@ -49,10 +57,11 @@ def niw_nll(y, mu, psi, kappa, nu, reg: float) -> torch.Tensor:
 
 class DER(ScoreMethod):
     name = "DER"
+    Config = DERConfig
     uses = "obs"  # trained on (O, A); the epistemic score is a function of O
 
     def _build(self) -> None:
-        self.nets["head"] = NIWHead(self.dims[0], self.dims[1] * self.dims[2], self.hp("hidden", 256), self.hp("activation", "tanh"))
+        self.nets["head"] = NIWHead(self.dims[0], self.dims[1] * self.dims[2], self.cfg.hidden, self.cfg.activation)
 
     def _fit(self, obs, actions) -> None:
         scaler = Standardizer().fit(obs)
@@ -60,10 +69,10 @@ class DER(ScoreMethod):
         self._build()
         x = torch.from_numpy(scaler(obs))
         y = torch.from_numpy(flat_actions(actions))
-        head, reg = self.nets["head"], self.hp("reg", 0.01)
+        head, reg = self.nets["head"], self.cfg.reg
         self.state["loss"] = train_loop(
             head.parameters(), lambda idx, gen: niw_nll(y[idx], *head(x[idx]), reg),
-            len(x), self.hp("epochs", 50), self.hp("batch_size", 256), self.hp("lr", 1e-3), self.seed,
+            len(x), self.cfg, self.seed,
         )[-1]
 
     def _score(self, obs, actions, **_):

@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import multiprocessing as mp
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 import torch
 
 from pipeline.sim.env import EnvConfig, TaskEnv
 from pipeline.sim.perturbations import make_perturbation
-from pipeline.stac import stac_divergence
+from pipeline.mmd import stac_divergence
 
 
 @dataclass
@@ -28,7 +28,7 @@ class RolloutSpec:
     stop_on_success: bool
     stac_samples: int
     perturbation: dict | None  # {"name": ..., **options} or None for in-distribution
-    monitor_dir: str | None = None  # an exported detector run inside the loop
+    monitor_dir: str | None = None  # an exported detector run inside the loop (pipeline/monitoring.py)
     stop_on_detection: bool = False  # end the episode at the monitor's first flag
 
 
@@ -156,7 +156,8 @@ def trace_for_inference(policy) -> None:
 _STATE: dict = {}
 
 
-def _init(spec: RolloutSpec) -> None:
+def init_worker(spec: RolloutSpec) -> None:
+    """A worker's env and policy (one of each per process, one torch thread)."""
     from pipeline.policy.model import Policy
 
     torch.set_num_threads(1)
@@ -165,10 +166,15 @@ def _init(spec: RolloutSpec) -> None:
     trace_for_inference(_STATE["policy"])
     _STATE["spec"] = spec
     _STATE["detector"] = None
-    if spec.monitor_dir:
-        from pipeline.detector import FailureDetector
 
-        _STATE["detector"] = FailureDetector.load(spec.monitor_dir, policy=_STATE["policy"])
+
+def worker_policy():
+    return _STATE["policy"]
+
+
+def attach_detector(detector) -> None:
+    """Run `detector` inside this worker's loop (the monitor's initializer calls this)."""
+    _STATE["detector"] = detector
 
 
 def _work(job: tuple[int, bool]) -> dict:
@@ -176,16 +182,18 @@ def _work(job: tuple[int, bool]) -> dict:
     return run_episode(_STATE["env"], _STATE["policy"], _STATE["spec"], seed, keep, _STATE["detector"])
 
 
-def run_rollouts(spec: RolloutSpec, jobs: list[tuple[int, bool]], workers: int) -> Iterator[dict]:
-    """Yield finished episodes in job order; each episode depends only on its seed."""
+def run_rollouts(spec: RolloutSpec, jobs: list[tuple[int, bool]], workers: int,
+                 initializer: Callable[[RolloutSpec], None] = init_worker) -> Iterator[dict]:
+    """Yield finished episodes in job order; each episode depends only on its seed.
+    `initializer(spec)` sets up each worker (a module-level function: workers are spawned)."""
     if workers <= 1 or len(jobs) <= 1:
-        _init(spec)
+        initializer(spec)
         for job in jobs:
             yield _work(job)
         return
     ctx = mp.get_context("spawn")
-    with ctx.Pool(min(workers, len(jobs)), initializer=_init, initargs=(spec,)) as pool:
+    with ctx.Pool(min(workers, len(jobs)), initializer=initializer, initargs=(spec,)) as pool:
         yield from pool.imap(_work, jobs, chunksize=1)
 
 
-__all__ = ["RolloutSpec", "run_episode", "run_rollouts", "trace_for_inference"]
+__all__ = ["RolloutSpec", "attach_detector", "init_worker", "run_episode", "run_rollouts", "trace_for_inference", "worker_policy"]

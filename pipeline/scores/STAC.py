@@ -7,7 +7,12 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.errors import PipelineError
-from pipeline.scores.base import ScoreMethod
+from pipeline.mmd import stac_divergence
+from pipeline.scores.base import MethodConfig, ScoreMethod
+
+
+class STACConfig(MethodConfig):
+    """No params: B is `rollouts.stac_samples`, the rollouts record the divergences."""
 
 
 def cumulative_by_episode(values: np.ndarray, episode_index: np.ndarray) -> np.ndarray:
@@ -22,7 +27,11 @@ def cumulative_by_episode(values: np.ndarray, episode_index: np.ndarray) -> np.n
 
 class STAC(ScoreMethod):
     name = "STAC"
+    Config = STACConfig
     uses = "divergence"
+    threshold = "constant"  # calibrated on the final cumulative score of calibration successes
+    streams = True  # each call's divergence needs the previous call's sampled chunks
+    cumulative = True
 
     def _fit(self, obs, actions) -> None:
         self.state["fit_samples"] = len(obs)  # nothing to learn; calibration is in evaluate
@@ -33,3 +42,17 @@ class STAC(ScoreMethod):
         if len(stac) != len(obs):
             raise PipelineError(f"STAC: {len(stac)} divergences for {len(obs)} calls")
         return cumulative_by_episode(stac, episode_index)
+
+    def stream_start(self):
+        return (None, 0.0)  # (previous batch of sampled chunks, running sum)
+
+    def stream_step(self, state, obs, action, samples, executed):
+        if samples is None:
+            raise PipelineError("STAC needs the B sampled chunks of every call: step(obs, action, samples=batch)")
+        samples = np.asarray(samples, dtype=np.float32)
+        if samples.ndim != 3:
+            raise PipelineError(f"STAC: samples must be [B, H, Da], got shape {samples.shape}")
+        prev, total = state
+        # float32 as the rollouts record it, so online sums equal the offline ones
+        total += float(np.float32(stac_divergence(prev, samples, executed)))
+        return total, (samples, total)

@@ -1,9 +1,9 @@
 """Params loading that only hands a stage the keys it declares.
 
-DESIGN.md: a stage declares, at key level, exactly the params it reads. Every stage module
-lists its keys (dotted, with `{task}`-style placeholders) and dvc.yaml declares the same
-list (tests/test_dvc_yaml.py checks that). `load_params` returns a dict holding *only* those
-keys, so a stage cannot silently depend on a param DVC does not track.
+A stage declares, at key level, exactly the params it reads (docs/DESIGN.md, "Stages"): the
+stage table in pipeline/dag.py lists its keys (dotted, with a `{method}` placeholder) and
+dvc.yaml declares the same list (tests/test_dvc_yaml.py checks that). `load_params` returns a
+dict holding *only* those keys, so a stage cannot silently depend on a param DVC does not track.
 """
 
 from __future__ import annotations
@@ -63,11 +63,29 @@ def load_params(path: Path | str, keys: list[str]) -> dict[str, Any]:
 def validate(model: type[M], data: Any, where: str) -> M:
     """Build a pydantic config, turning validation errors into one actionable line."""
     try:
-        return model.model_validate(data)
+        return model.model_validate({} if data is None else data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        loc = ".".join(str(x) for x in (where, *err["loc"]))
+        path = [str(x) for x in err["loc"]]
+        loc = ".".join([where, *path])
+        if err["type"] == "extra_forbidden":
+            parent = _model_at(model, path[:-1])
+            allowed = ", ".join(parent.model_fields) if parent is not None else "see docs/DESIGN.md"
+            raise PipelineError(f"params {'.'.join([where, *path[:-1]])}: unknown key {path[-1]!r} (allowed: {allowed})") from None
+        if err["type"] == "missing":
+            raise PipelineError(f"params {loc}: required key is missing (no default in code: set it in the params file)") from None
         raise PipelineError(f"params {loc}: {err['msg']} (got {err.get('input')!r})") from None
+
+
+def _model_at(model: type[BaseModel], path: list[str]) -> type[BaseModel] | None:
+    """The nested pydantic model at `path` inside `model` (None where it is not a model)."""
+    node: Any = model
+    for part in path:
+        field = node.model_fields.get(part) if isinstance(node, type) and issubclass(node, BaseModel) else None
+        if field is None:
+            return None
+        node = field.annotation
+    return node if isinstance(node, type) and issubclass(node, BaseModel) else None
 
 
 def check_choice(kind: str, value: str, allowed: list[str] | tuple[str, ...]) -> str:

@@ -9,11 +9,18 @@ from a fixed seed, so scores are deterministic.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import torch
+from pydantic import Field
 
-from pipeline.errors import PipelineError
-from pipeline.scores.logpzo import FlowOnObs
+from pipeline.scores.flows import FlowConfig, FlowOnObs
+
+
+class LogpOConfig(FlowConfig):
+    mode: Literal["one_step", "ode"]
+    probes: int = Field(ge=1, description="Rademacher probes of the Hutchinson trace estimator")
+    ode_steps: int = Field(ge=1, description="RK4 steps from s=0 to s=1 (mode: ode)")
 
 
 def hutchinson_div(net, x: torch.Tensor, s: torch.Tensor, eps: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -30,20 +37,21 @@ def hutchinson_div(net, x: torch.Tensor, s: torch.Tensor, eps: torch.Tensor) -> 
 
 class LogpO(FlowOnObs):
     name = "logpO"
+    Config = LogpOConfig
 
     def _score(self, obs, actions, **_):
-        mode = self.hp("mode", "one_step")
+        mode = self.cfg.mode
         x = self._x(obs)
         d = x.shape[1]
         gen = torch.Generator().manual_seed(self.seed + 1)
-        probes = self.hp("probes", 4)
+        probes = self.cfg.probes
         # fixed Rademacher probes shared by every row: a row's score does not depend on its batch
         eps = (torch.randint(0, 2, (probes, 1, d), generator=gen).float() * 2 - 1).expand(probes, *x.shape)
         net = self.nets["flow"]
         if mode == "one_step":
             v, div = hutchinson_div(net, x, torch.zeros(len(x)), eps)
             x1 = x + v
-        elif mode == "ode":
+        else:  # "ode"
             from torchdiffeq import odeint
 
             def f(s, state):
@@ -51,11 +59,9 @@ class LogpO(FlowOnObs):
                 v, dv = hutchinson_div(net, xs, s.expand(len(xs)), eps)
                 return torch.cat([v, dv[:, None]], dim=1)
 
-            steps = self.hp("ode_steps", 8)
+            steps = self.cfg.ode_steps
             out = odeint(f, torch.cat([x, torch.zeros(len(x), 1)], 1), torch.tensor([0.0, 1.0]),
                          method="rk4", options={"step_size": 1.0 / steps})[-1]
             x1, div = out[:, :d], out[:, d]
-        else:
-            raise PipelineError(f"logpO mode must be 'one_step' or 'ode', got {mode!r}")
         log_pz = -0.5 * (x1**2).sum(-1) - 0.5 * d * math.log(2 * math.pi)
         return (-(log_pz + div)).numpy()

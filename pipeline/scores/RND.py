@@ -5,12 +5,19 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from pydantic import Field
 
-from pipeline.scores.base import ScoreMethod, Standardizer, flat_actions, mlp, train_loop
+from pipeline.scores.base import ScoreMethod, Standardizer, TrainedConfig, flat_actions, mlp, train_loop
+
+
+class RNDConfig(TrainedConfig):
+    hidden: int = Field(ge=1)
+    embed_dim: int = Field(ge=1, description="output size of the target and predictor nets")
 
 
 class RND(ScoreMethod):
     name = "RND"
+    Config = RNDConfig
     uses = "both"
 
     def _inputs(self, obs, actions) -> np.ndarray:
@@ -18,7 +25,7 @@ class RND(ScoreMethod):
 
     def _build(self) -> None:
         din = self.dims[0] + self.dims[1] * self.dims[2]
-        h, out = self.hp("hidden", 256), self.hp("embed_dim", 64)
+        h, out = self.cfg.hidden, self.cfg.embed_dim
         torch.manual_seed(self.seed + 7)  # the target is defined by its seed
         self.nets["target"] = mlp(din, h, out, 2)
         self.nets["predictor"] = mlp(din, h, out, 3)
@@ -36,7 +43,7 @@ class RND(ScoreMethod):
             y = target(x)
         self.state["loss"] = train_loop(
             pred.parameters(), lambda idx, gen: ((pred(x[idx]) - y[idx]) ** 2).sum(-1).mean(),
-            len(x), self.hp("epochs", 50), self.hp("batch_size", 256), self.hp("lr", 1e-3), self.seed,
+            len(x), self.cfg, self.seed,
         )[-1]
 
     def _score(self, obs, actions, **_):

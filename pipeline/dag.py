@@ -1,0 +1,127 @@
+"""The stage table: one entry per pipeline step, saying what it fans out over, which params
+keys it reads, which artifacts it reads and writes, and which module runs it.
+
+The Typer commands are generated from this table (pipeline/cli.py). dvc.yaml stays
+hand-written and readable; tests/test_dvc_yaml.py checks it against the table (params keys,
+outs, metrics, data deps) and checks that its code deps cover every file each stage imports.
+Paths come from pipeline/paths.py, so the table, the stages and the tests agree by
+construction. Nothing here imports a heavy library: the CLI's `--help` stays instant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from pipeline import paths
+
+AXES = ("task", "policy", "condition", "method")
+PathFn = Callable[..., object]
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    name: str  # the CLI command and the dvc.yaml stage
+    module: str  # pipeline.stages.<module>.run(<axes>, params=...) runs it
+    axes: tuple[str, ...]  # fan-out; the CLI takes one --<axis> option per entry
+    params: tuple[str, ...]  # declared params keys, dotted; `{method}` is the method axis
+    help: str
+    inputs: tuple[PathFn, ...] = ()  # artifacts read (each a function of the axes it names)
+    outputs: tuple[PathFn, ...] = ()  # cached DVC outs
+    metrics: tuple[PathFn, ...] = ()  # `cache: false` metrics files
+    plots: tuple[PathFn, ...] = ()  # `cache: false` plot data
+    dvc: bool = True  # False: a command only (monitor), not a DVC stage
+
+    def params_for(self, method: str | None = None) -> list[str]:
+        return [k.replace("{method}", method) if method else k for k in self.params]
+
+
+def _rollouts_all(task, policy, **_):
+    """The stages that read every condition's rollouts declare id and ood (the default
+    conditions); a profile that adds a condition re-runs them through the `conditions` param."""
+    return (paths.rollouts(task, policy, "id"), paths.rollouts(task, policy, "ood"))
+
+
+STAGES: tuple[StageSpec, ...] = (
+    StageSpec(
+        "collect-demos", "collect_demos", ("task",), ("sim", "demos"),
+        "Scripted-expert demos -> data/demos/<task>.zarr.",
+        outputs=(paths.demos,),
+    ),
+    StageSpec(
+        "train-policy", "train_policy", ("task", "policy"), ("seed", "compute", "policy"),
+        "Train a flow or diffusion policy on the demos -> models/policy/<task>-<policy>/.",
+        inputs=(paths.demos,), outputs=(paths.policy,), metrics=(paths.train_timing,), plots=(paths.train_curve,),
+    ),
+    StageSpec(
+        "rollouts", "rollouts", ("task", "policy", "condition"),
+        # key level: the monitor's keys (rollouts.monitor, stop_on_detection, monitor_n) never re-run rollouts
+        ("sim", "rollouts.n", "rollouts.workers", "rollouts.stop_on_success", "rollouts.stac_samples",
+         "rollouts.frames_for", "rollouts.checkpoint_every", "rollouts.perturbations", "rollouts.max_steps"),
+        "Closed-loop rollouts (id, or a shift such as ood) -> data/rollouts/<task>-<policy>-<condition>.zarr.",
+        inputs=(paths.policy,), outputs=(paths.rollouts,),
+    ),
+    StageSpec(
+        "monitor", "monitor", ("task", "policy", "condition"), ("sim", "rollouts"),
+        "Rollouts with the rollouts.monitor detector running online (a command, not a DVC stage) "
+        "-> data/monitor/<task>-<policy>-<condition>.zarr.",
+        dvc=False,
+    ),
+    StageSpec(
+        "embed-demos", "embed_demos", ("task", "policy"), ("compute",),
+        "Demo windows through the policy encoder -> data/features/<task>-<policy>.zarr.",
+        inputs=(paths.demos, paths.policy), outputs=(paths.features,),
+    ),
+    StageSpec(
+        "train-score", "train_score", ("task", "policy", "method"), ("seed", "compute", "scores.{method}"),
+        "Fit one score method on successful demo features -> models/scores/<task>-<policy>-<method>/.",
+        inputs=(paths.features,), outputs=(paths.score_model,),
+    ),
+    StageSpec(
+        "score", "score", ("task", "policy", "method"), ("compute", "conditions"),
+        "Score every rollout call -> data/scores/<task>-<policy>-<method>.parquet.",
+        inputs=(paths.score_model, _rollouts_all), outputs=(paths.scores,),
+    ),
+    StageSpec(
+        "split", "split", ("task", "policy"), ("conditions", "calibration"),
+        "Calibration roles per split seed -> data/splits/<task>-<policy>.parquet.",
+        inputs=(_rollouts_all,), outputs=(paths.splits,),
+    ),
+    StageSpec(
+        "evaluate", "evaluate", ("task", "policy", "method"),
+        ("conformal", "calibration.split_seeds", "report.main_modulation"),
+        "Conformal decisions and metrics -> reports/eval/<task>-<policy>-<method>.parquet, the bands, "
+        "and the runtime detector models/detectors/<task>-<policy>-<method>/.",
+        inputs=(paths.scores, paths.splits, paths.score_model, paths.policy),
+        outputs=(paths.evaluation, paths.bands, paths.detector),
+    ),
+    StageSpec(
+        "report", "report", (), ("tasks", "policies", "conditions", "methods", "conformal", "report"),
+        "Figures, tables and HTML -> reports/index.html, reports/figures/, reports/metrics.json.",
+        inputs=(lambda **_: paths.reports() / "eval", lambda **_: paths.reports() / "bands",
+                lambda **_: paths.root() / "data/scores", lambda **_: paths.root() / "data/splits",
+                lambda **_: paths.root() / "data/rollouts"),
+        outputs=(lambda **_: paths.reports() / "index.html", lambda **_: paths.reports() / "figures",
+                 lambda **_: paths.reports() / "pdf"),
+        metrics=(paths.metrics,),
+        plots=(lambda **_: paths.reports() / "plots/metrics.csv", lambda **_: paths.reports() / "plots/alpha_ablation.csv",
+               lambda **_: paths.reports() / "plots/success_rate.csv"),
+    ),
+)
+BY_NAME = {s.name: s for s in STAGES}
+
+
+def spec(name: str) -> StageSpec:
+    return BY_NAME[name]
+
+
+def resolve(fn: PathFn, **axes: str) -> list[object]:
+    """Call a table path function with the axes it names; tuples (several paths) are flattened."""
+    import inspect
+
+    sig = inspect.signature(fn)
+    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+        out = fn(**axes)
+    else:
+        out = fn(**{k: v for k, v in axes.items() if k in sig.parameters})
+    return list(out) if isinstance(out, tuple) else [out]

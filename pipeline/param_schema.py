@@ -1,0 +1,179 @@
+"""Pydantic models of the params sections, validated at the stage boundary.
+
+No field that a profile sets has a default here: params.yaml (or the profile in use) is the
+one place a value comes from, and a missing key is an error that names it. Unknown keys are
+errors too (`extra="forbid"`). The score methods' own sections are validated by each
+method's `Config` (pipeline/scores)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from pipeline.sim import TASKS
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ComputeConfig(Strict):
+    threads: int = Field(ge=1, le=256, description="torch intra-op threads of a stage's main process "
+                         "(rollout and demo workers use one each)")
+
+
+class SimConfig(Strict):
+    image_size: int = Field(ge=16, le=512)
+    max_steps: dict[str, int]
+
+    @field_validator("max_steps")
+    @classmethod
+    def _known_tasks(cls, v: dict[str, int]) -> dict[str, int]:
+        for task, steps in v.items():
+            if task not in TASKS:
+                raise ValueError(f"unknown task {task!r} in max_steps")
+            if steps < 1:
+                raise ValueError(f"max_steps for {task} must be >= 1")
+        return v
+
+    def steps_for(self, task: str) -> int:
+        if task not in self.max_steps:
+            raise ValueError(f"sim.max_steps has no entry for task {task!r}")
+        return self.max_steps[task]
+
+
+class DemosConfig(Strict):
+    n: int = Field(ge=1, description="successful demos to keep per task")
+    workers: int = Field(ge=1, le=64)
+    noise: dict[str, float]
+    max_attempts_factor: float = Field(ge=1.0, description="give up after n * factor episodes")
+
+    def noise_for(self, task: str) -> float:
+        if task not in self.noise:
+            raise ValueError(f"demos.noise has no entry for task {task!r}")
+        return float(self.noise[task])
+
+
+class EncoderConfig(Strict):
+    channels: list[int] = Field(min_length=1)
+    blocks: int = Field(ge=1)
+    keypoints: int = Field(ge=1)
+    feature_dim: int = Field(ge=1)
+
+
+class UnetConfig(Strict):
+    down_dims: list[int] = Field(min_length=1)
+    kernel_size: int = Field(ge=1)
+    time_emb_dim: int = Field(ge=2)
+
+
+class FlowConfig(Strict):
+    sample_steps: int = Field(ge=1, le=100, description="Euler steps from noise (s=1) to the chunk (s=0)")
+
+
+class DiffusionConfig(Strict):
+    train_steps: int = Field(ge=2)
+    sample_steps: int = Field(ge=1)
+    sampler: str = Field(pattern="^(ddim|ddpm)$")
+
+
+class TrainConfig(Strict):
+    epochs: int = Field(ge=1)
+    batch_size: int = Field(ge=1)
+    lr: float = Field(gt=0)
+    weight_decay: float = Field(ge=0)
+    warmup_steps: int = Field(ge=0)
+    ema_decay: float = Field(ge=0, lt=1)
+    max_steps: int | None = Field(ge=1, description="cap on optimizer steps (smoke runs); null for none")
+
+
+class PolicyConfig(Strict):
+    cameras: list[str] = Field(min_length=1, description="cameras the policy observes; rollouts render only these")
+    camera_dropout: dict[str, float] = Field(
+        description="per camera, the probability of zeroing its features for a training sample "
+        "(modality dropout: a policy that may not lean on the wrist camera alone uses agentview too)",
+    )
+    obs_horizon: int = Field(ge=1)
+    pred_horizon: int = Field(ge=4)
+    action_horizon: int = Field(ge=1)
+    crop: int = Field(ge=8)
+    encoder: EncoderConfig
+    unet: UnetConfig
+    flow: FlowConfig
+    diffusion: DiffusionConfig
+    train: TrainConfig
+
+    def model_post_init(self, __context) -> None:
+        known = ("agentview", "robot0_eye_in_hand")
+        bad = [c for c in self.cameras if c not in known]
+        if bad or len(set(self.cameras)) != len(self.cameras):
+            raise ValueError(f"cameras must be distinct names from {list(known)}, got {self.cameras}")
+        for cam, prob in self.camera_dropout.items():
+            if cam not in self.cameras or not 0 <= prob < 1:
+                raise ValueError(f"camera_dropout needs observed cameras and probabilities in [0, 1), got {cam}: {prob}")
+        if self.action_horizon > self.pred_horizon:
+            raise ValueError(f"action_horizon ({self.action_horizon}) must be <= pred_horizon ({self.pred_horizon})")
+        if self.pred_horizon % (2 ** (len(self.unet.down_dims) - 1)):
+            raise ValueError(
+                f"pred_horizon ({self.pred_horizon}) must be divisible by 2^(len(unet.down_dims)-1)"
+            )
+
+
+class PerturbationSpec(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    name: str
+
+
+class RolloutsConfig(Strict):
+    n: dict[str, int]
+    workers: int = Field(ge=1, le=64)
+    stop_on_success: bool
+    stac_samples: int = Field(ge=2, description="B: chunks sampled per call for STAC")
+    frames_for: int = Field(ge=0)
+    checkpoint_every: int = Field(ge=1)
+    perturbations: dict[str, PerturbationSpec]
+    max_steps: dict[str, int] = Field(description="per-task rollout horizon; a task not listed uses sim.max_steps")
+    # the monitor command's keys; the rollouts stage does not declare them, so they never re-run it
+    monitor: str | None = Field(None, description="score method whose exported detector the monitor runs online")
+    stop_on_detection: bool = Field(True, description="monitor: end an episode at the detector's first flag")
+    monitor_n: dict[str, int] = Field({}, description="monitor: rollouts per condition (seeds as in the rollouts stage)")
+
+
+class CalibrationConfig(Strict):
+    split_seeds: list[int]
+    n_pool: int = Field(ge=2, description="ID rollouts per calibration pool")
+    mean_fraction: float = Field(gt=0, lt=1)
+    ood_pool_fraction: float = Field(gt=0, lt=1, description="share of shifted rollouts used to calibrate setting-dependent bands")
+
+
+class ConformalConfig(Strict):
+    alpha: float = Field(gt=0, lt=1)
+    alphas: list[float]
+    modulations: list[str]
+    min_active: int = Field(ge=1)
+    quantile: str = Field(pattern="^(rank|linear)$")
+    legacy_sign: bool
+
+    @field_validator("alphas")
+    @classmethod
+    def _alphas(cls, v: list[float]) -> list[float]:
+        for a in v:
+            if not 0 < a < 1:
+                raise ValueError(f"alpha must be in (0, 1), got {a}")
+        return v
+
+    @field_validator("modulations")
+    @classmethod
+    def _mods(cls, v: list[str]) -> list[str]:
+        for m in v:
+            if m not in ("tfunc", "const"):
+                raise ValueError(f"modulation must be 'tfunc' or 'const', got {m!r}")
+        return v
+
+    def all_alphas(self) -> list[float]:
+        return sorted(set(self.alphas) | {self.alpha})
+
+
+class ReportConfig(Strict):
+    main_modulation: str = Field(pattern="^(tfunc|const)$")
+    physical_examples: int = Field(ge=0)
+    bar_metrics: list[str]

@@ -1,0 +1,199 @@
+"""Collecting closed-loop rollouts into an episode store, shared by the rollouts stage and the
+monitor command: the validated inputs, the run spec, and a checkpointed, resumable collection.
+
+Finished episodes are checkpointed in chunk stores under `.<store name>.partial/` next to the
+output, keyed by a fingerprint of the params and the policy weights. A restarted run reuses
+finished chunks; because every episode depends only on its seed, the merged store equals an
+uninterrupted run's. The final store is written atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import time
+from pathlib import Path
+from typing import Callable
+
+import polars as pl
+
+from pipeline import paths
+from pipeline.closed_loop import RolloutSpec, init_worker, run_rollouts
+from pipeline.errors import PipelineError
+from pipeline.io import atomic_path
+from pipeline.param_loader import check_choice, load_params, validate
+from pipeline.param_schema import RolloutsConfig, SimConfig
+from pipeline.policy import KINDS
+from pipeline.policy.model import Policy
+from pipeline.progress import console, progress
+from pipeline.seeds import ROLLOUT_SEED_BASE
+from pipeline.sim import TASKS
+from pipeline.sim.env import EnvConfig
+from pipeline.store import EpisodeStore, EpisodeStoreWriter
+
+EPISODE_SCHEMA = {
+    "episode_id": pl.Int64,
+    "seed": pl.Int64,
+    "condition": pl.Utf8,
+    "length": pl.Int64,
+    "success": pl.Boolean,
+    "success_step": pl.Int64,
+    "bump_step": pl.Int64,
+    "detected_call": pl.Int64,  # first flagged call of the online monitor (null: none / not monitored)
+    "detected_step": pl.Int64,
+}
+FRAME_SCHEMA = {"episode_id": pl.Int64}
+
+
+def _fingerprint(spec: RolloutSpec, cfg: RolloutsConfig, n: int) -> str:
+    h = hashlib.sha256()
+    h.update(json.dumps({"spec": repr(spec), "cfg": cfg.model_dump(), "n": n}, sort_keys=True, default=str).encode())
+    h.update((Path(spec.policy_dir) / "model.pt").read_bytes())
+    if spec.monitor_dir:
+        h.update((Path(spec.monitor_dir) / "detector.json").read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _row(ep: dict, episode_id: int, condition: str) -> dict:
+    return {
+        "episode_id": episode_id,
+        "seed": ep["seed"],
+        "condition": condition,
+        "length": ep["length"],
+        "success": ep["success"],
+        "success_step": ep["success_step"] if ep["success_step"] >= 0 else None,
+        "bump_step": ep["bump_step"] if ep["bump_step"] >= 0 else None,
+        "detected_call": ep["detected_call"] if ep["detected_call"] >= 0 else None,
+        "detected_step": ep["detected_step"] if ep["detected_step"] >= 0 else None,
+    }
+
+
+def _write_chunk(path: Path, episodes: list[tuple[int, dict]], condition: str, attrs: dict) -> None:
+    with atomic_path(path) as tmp:
+        w = EpisodeStoreWriter(tmp, attrs=attrs)
+        frames = None
+        for eid, ep in episodes:
+            w.add(ep["arrays"], _row(ep, eid, condition))
+        w.close(schema=EPISODE_SCHEMA)
+        for eid, ep in episodes:
+            if ep["frames"] is not None:
+                frames = frames or EpisodeStoreWriter(tmp / "frames")
+                frames.add({"agentview": ep["frames"]}, {"episode_id": eid})
+        if frames is not None:
+            frames.close(schema=FRAME_SCHEMA)
+
+
+def _merge(chunks: list[Path], out: Path, attrs: dict) -> EpisodeStore:
+    with atomic_path(out) as tmp:
+        w = EpisodeStoreWriter(tmp, attrs=attrs)
+        fw = None
+        for chunk in chunks:
+            s = EpisodeStore(chunk)
+            arrays = {k: s.array(k)[:] for k in s.keys}
+            for i, row in enumerate(s.episodes.iter_rows(named=True)):
+                a, b = s.bounds(i)
+                w.add({k: v[a:b] for k, v in arrays.items()}, row)
+            if (chunk / "frames" / "zarr.json").exists():
+                f = EpisodeStore(chunk / "frames")
+                fw = fw or EpisodeStoreWriter(tmp / "frames")
+                for i, row in enumerate(f.episodes.iter_rows(named=True)):
+                    fw.add({"agentview": f.episode(i, "agentview")}, row)
+        w.close(schema=EPISODE_SCHEMA)
+        if fw is not None:
+            fw.close(schema=FRAME_SCHEMA)
+    return EpisodeStore(out)
+
+
+def check_condition(cfg: RolloutsConfig, condition: str) -> None:
+    if condition != "id" and condition not in cfg.perturbations:
+        raise PipelineError(
+            f"condition {condition!r} has no entry in rollouts.perturbations "
+            f"(known: id, {', '.join(cfg.perturbations)})"
+        )
+    if condition not in ROLLOUT_SEED_BASE:
+        raise PipelineError(f"condition {condition!r} has no seed range; known: {', '.join(ROLLOUT_SEED_BASE)}")
+
+
+def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: RolloutsConfig,
+              monitor_dir: Path | None = None) -> RolloutSpec:
+    pdir = paths.policy(task, policy)
+    if not (pdir / "model.pt").exists():
+        raise PipelineError(f"no trained policy in {pdir} (run train-policy --task {task} --policy {policy})")
+    pert = cfg.perturbations[condition].model_dump() if condition != "id" else None
+    # render only what the policy observes, plus agentview for the figures' frames
+    cameras = tuple(dict.fromkeys(["agentview", *Policy.read_meta(pdir)["cameras"]]))
+    return RolloutSpec(
+        task=task,
+        policy_dir=str(pdir),
+        env=EnvConfig(
+            task=task,
+            image_size=sim.image_size,
+            max_steps=cfg.max_steps.get(task, sim.steps_for(task)),
+            cameras=cameras,
+        ),
+        stop_on_success=cfg.stop_on_success,
+        stac_samples=cfg.stac_samples,
+        perturbation=pert,
+        monitor_dir=None if monitor_dir is None else str(monitor_dir),
+        stop_on_detection=cfg.stop_on_detection if monitor_dir is not None else False,
+    )
+
+
+def load_inputs(task: str, policy: str, condition: str, params: Path, keys: list[str]) -> tuple[SimConfig, RolloutsConfig]:
+    """The validated sim and rollouts params of a closed-loop stage (rollouts, monitor)."""
+    p = load_params(params, keys)
+    check_choice("task", task, TASKS)
+    check_choice("policy", policy, KINDS)
+    sim = validate(SimConfig, p["sim"], "sim")
+    cfg = validate(RolloutsConfig, p["rollouts"], "rollouts")
+    check_condition(cfg, condition)
+    return sim, cfg
+
+
+def collect(spec: RolloutSpec, cfg: RolloutsConfig, condition: str, n: int, out: Path, label: str, attrs: dict,
+            initializer: Callable[[RolloutSpec], None] = init_worker) -> EpisodeStore:
+    """Run n seeded rollouts in worker processes, checkpointed per chunk, merged atomically.
+    `initializer` sets up each worker (the monitor's also loads its detector)."""
+    partial = out.parent / f".{out.name}.partial"
+    fp = _fingerprint(spec, cfg, n)
+    fp_file = partial / "fingerprint"
+    if partial.exists() and (not fp_file.exists() or fp_file.read_text().strip() != fp):
+        shutil.rmtree(partial)  # checkpoints of other params or another policy: not reusable
+    partial.mkdir(parents=True, exist_ok=True)
+    (partial / "fingerprint").write_text(fp)
+    attrs = {**attrs, "stac_samples": cfg.stac_samples, "stop_on_success": cfg.stop_on_success,
+             "perturbation": spec.perturbation, "monitor": spec.monitor_dir, "stop_on_detection": spec.stop_on_detection}
+    seeds = [ROLLOUT_SEED_BASE[condition] + i for i in range(n)]
+    size = cfg.checkpoint_every
+    chunk_paths = [partial / f"chunk-{i // size:05d}.zarr" for i in range(0, n, size)]
+    done = [c for c in chunk_paths if (c / "episodes.parquet").exists()]
+    todo = [i for i in range(n) if not (chunk_paths[i // size] / "episodes.parquet").exists()]
+    successes = sum(int(EpisodeStore(c).episodes["success"].sum()) for c in done)
+    finished = n - len(todo)
+    t0 = time.perf_counter()
+    steps = 0
+    with progress() as bar:
+        job = bar.add_task(f"rollouts {label}", total=n, completed=finished, info="")
+        jobs = [(seeds[i], i < cfg.frames_for) for i in todo]
+        buffer: list[tuple[int, dict]] = []
+        for k, ep in enumerate(run_rollouts(spec, jobs, cfg.workers, initializer)):
+            i = todo[k]
+            buffer.append((i, ep))
+            finished += 1
+            successes += int(ep["success"])
+            steps += ep["length"]
+            rate = steps / (time.perf_counter() - t0)
+            bar.update(job, completed=finished, info=f"success {successes / finished:.2f} | {rate:.0f} steps/s")
+            nxt = todo[k + 1] if k + 1 < len(todo) else None
+            if nxt is None or nxt // size != i // size:  # this chunk is complete
+                _write_chunk(chunk_paths[i // size], buffer, condition, attrs)
+                buffer = []
+    store = _merge(chunk_paths, out, attrs)
+    shutil.rmtree(partial, ignore_errors=True)
+    rate = float(store.episodes["success"].mean())
+    console.print(
+        f"[green]{label}: {store.n_episodes} rollouts, success {rate:.2f}, "
+        f"{time.perf_counter() - t0:.0f} s -> {out}"
+    )
+    return store

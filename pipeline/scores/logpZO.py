@@ -1,0 +1,17 @@
+"""logpZO: a flow on O alone; score = ||O + f(O, 0)||^2, the squared norm of the one-step
+estimate of the noise O maps to (in-distribution, f(O, 0) ~ E[z] - O = -O, so ~0)."""
+
+from __future__ import annotations
+
+import torch
+
+from pipeline.scores.flows import FlowOnObs
+
+
+class LogpZO(FlowOnObs):
+    name = "logpZO"
+
+    def _score(self, obs, actions, **_):
+        x = self._x(obs)
+        z = x + self.nets["flow"](x, torch.zeros(len(x)))
+        return (z**2).sum(-1).numpy()

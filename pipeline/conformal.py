@@ -1,18 +1,21 @@
-"""One-sided, time-varying functional conformal bands (Diquigiovanni et al.) and the STAC
-constant threshold, as pure functions on arrays.
+"""One-sided, time-varying functional conformal bands (Diquigiovanni et al.) and the
+constant threshold of cumulative scores (STAC), as pure functions on arrays, and the two
+band classes that own their serialized form.
 
 Curves are score trajectories indexed by policy call k, stored as a padded matrix [N, K]
 with NaN after each rollout's end (rollouts stop at success, so lengths vary).
 
-Band (DESIGN.md): mu_k from the mean set; modulation s_k (`tfunc`: the largest absolute
-deviation of the mean-set curves from mu_k; `const`: 1); nonconformity of width-set curve j
+Band (docs/DESIGN.md, "Conformal band"): mu_k from the mean set; modulation s_k (`tfunc`:
+the largest absolute deviation of *all* mean-set curves from mu_k, i.e. without the paper's
+trimmed set H, a known deviation; `const`: 1); nonconformity of width-set curve j
 S_j = max_k (D_j(k) - mu_k) / s_k over its own calls; h = the ceil((N2+1)(1-alpha))-th
 smallest S_j, +inf when that rank exceeds N2; upper_k = mu_k + h s_k. At call k only the
 calibration rollouts still running are used; past the last k with at least `min_active`
 of them the band holds its last value.
 
-Legacy switches reproduce the authors' public code: `quantile="linear"` (np.quantile of S)
-and `legacy_sign=True` (nonconformity mu - D, i.e. the sign flipped).
+Legacy switches: `quantile="linear"` is the authors' np.quantile of S; `legacy_sign=True`
+(nonconformity mu - D) is the paper's appendix and the authors' code before their
+cp_hotfix, whose current code uses D - mu like the default here.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import polars as pl
 from pipeline.conformal import band_from_dict, band_key, first_exceedance
 from pipeline.metrics import METRICS
 from pipeline.report import figures
-from pipeline.report.ranking import ordered_methods, rank_methods
+from pipeline.report.ranking import rank_methods
 from pipeline.scores import get_method
 
 
@@ -96,14 +96,15 @@ def build(inp: ReportInputs, out: Path) -> dict:
                     topcount[m][0] += rk == 1
                     topcount[m][1] += rk <= 3
                 sections.append(_fig(f"Metrics, {setting}", f"figures/bars-{setting}.png"))
-                # score curves with the band (split seed 0, test rollouts)
+                # score curves of the test rollouts of the split the plotted band was calibrated on
                 curves, uppers, labels, titles = {}, {}, {}, {}
                 for m in inp.methods:
                     method = get_method(m)
                     labels[m] = "constant threshold" if method.threshold == "constant" else "CP band"
                     titles[m] = m + (" (cumulative)" if method.cumulative else "")
                     sp = inp.splits[(task, policy)]
-                    seed0 = sp["split_seed"].min()
+                    b = inp.bands[(task, policy, m)].get(band_key("id_only", "id", inp.modulation))
+                    seed0 = b["split_seed"] if b is not None else sp["split_seed"].min()
                     test = sp.filter((pl.col("split_seed") == seed0) & (pl.col("band") == "id_only") & (pl.col("condition") == cond) & (pl.col("role") == "test"))
                     sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
                     fails = dict(zip(test["episode_id"].to_list(), (~test["success"]).to_list()))
@@ -111,7 +112,6 @@ def build(inp: ReportInputs, out: Path) -> dict:
                         (g["t_env"].to_numpy(), g["score"].to_numpy(), fails[int(eid)])
                         for (eid,), g in sc.filter(pl.col("episode_id").is_in(list(fails))).sort("episode_id", "call").group_by(["episode_id"], maintain_order=True)
                     ]
-                    b = inp.bands[(task, policy, m)].get(band_key("id_only", "id", inp.modulation))
                     uppers[m] = _band_upper(b, inp.alpha)
                 figures.score_curves(curves, uppers, setting, fig_dir / f"scores-{setting}.png", pdf_dir, labels, titles)
                 sections.append(_fig(f"Score curves with the CP band, {setting} (alpha={inp.alpha}, ID-only band)", f"figures/scores-{setting}.png"))

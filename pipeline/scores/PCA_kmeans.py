@@ -6,7 +6,6 @@ from __future__ import annotations
 import pickle
 from pathlib import Path
 
-import numpy as np
 from sklearn.cluster import KMeans
 from pydantic import Field
 from sklearn.decomposition import PCA

@@ -5,7 +5,7 @@ inside `step`: callers ask for frames with `render()` only at the steps a policy
 Fast settings: reflections off, no multisampling (MSAA 4x doubled the cost of a 64 px frame
 on llvmpipe: 42 -> 23 ms), one llvmpipe thread per process (the workers already use every
 core), and `hard_reset=False` keeps one model and GL context alive across episodes
-(DESIGN.md, measured facts). Demos and rollouts must share these settings.
+(docs/DESIGN.md, "Simulation"). Demos and rollouts must share these settings.
 """
 
 from __future__ import annotations

@@ -26,7 +26,8 @@ def _wrap(a: float) -> float:
 
 
 class Expert:
-    """Base phase machine. Subclasses implement `_act(env) -> (pos_target, yaw_rate, grip)`."""
+    """Base phase machine. Subclasses implement `_act(env) -> action`: the noiseless 7-d
+    OSC_POSE command (usually from `_move`), to which `act` adds the demo noise."""
 
     gain = 12.0  # proportional gain on position error, in action units per metre
 

@@ -24,7 +24,6 @@ HPARAMS = {
 # density (logpZO, logpO) and one-class (RND, CFM) methods need 0.9; second-order (DER, NatPN)
 # and post-hoc (SPARC, PCA_kmeans) methods 0.7
 THRESHOLD = {"logpZO": 0.9, "logpO": 0.9, "CFM": 0.9, "RND": 0.9, "NatPN": 0.7, "PCA_kmeans": 0.7, "DER": 0.7, "SPARC": 0.7}
-AUROC: dict[str, float] = {}
 
 
 def synthetic(n, rng, shift=0.0, jerky=False):
@@ -58,7 +57,6 @@ def test_contract(name, data, tmp_path):
     s_id, s_ood = m.score(*data["id"]), m.score(*ood)
     assert s_id.shape == (300,) and np.isfinite(s_id).all() and np.isfinite(s_ood).all()
     auroc = roc_auc_score(np.r_[np.zeros(300), np.ones(300)], np.r_[s_id, s_ood])
-    AUROC[name] = auroc
     print(f"{name}: AUROC {auroc:.3f}")
     assert auroc >= THRESHOLD[name], auroc
     # save/load round-trip gives identical scores

@@ -2,7 +2,6 @@ import csv
 import json
 
 import numpy as np
-import torch
 import yaml
 
 from pipeline import paths

@@ -1,0 +1,74 @@
+"""Golden test for the evaluation table: a small fixed input whose rows were worked out by
+hand, for one band method (logpZO) and for STAC (constant threshold on cumulative scores).
+
+Calibration (one split seed, ID only, alpha = 0.25, min_active 1):
+- logpZO mean set [1,1,1], [3,3,3] -> mu = 2, s = 1 for both modulations (tfunc: the
+  largest |D - mu| is 1 at every call). Width set [2,2,2], [2,3,2], [2,2,4] -> S = 0, 1, 2;
+  rank ceil(4 * 0.75) = 3 -> h = 2, upper = 4 at every call (held past the band's end).
+- STAC finals 2, 3 (mean) and 1, 4, 5 (width), pooled: rank ceil(6 * 0.75) = 5 -> h = 5.
+Test rollouts (calls every 8 env steps): two failures, three successes.
+- logpZO: failure [1,5,6] flags at call 1 (t = 8), failure [1,2,3,3] never, success
+  [3,4.5] flags at call 1 (a false positive), [1,1] and [.5,.5,.5] never. TPR 1/2, TNR 2/3,
+  detection time 8, weighted accuracy (3/5)(1/2) + (2/5)(2/3) = 17/30. AUROC of the max
+  scores (6, 3 vs 4.5, 1, .5): 5 of 6 pairs ordered.
+- STAC: failure [0,3,6] flags at call 2 (t = 16), [0,1,2,3] never, success [0,5.5] flags,
+  [0,1] and [0,0,0] never: the same TPR and TNR, detection time 16, AUROC 5/6.
+"""
+
+import numpy as np
+import polars as pl
+import pytest
+
+from pipeline.eval_table import evaluate_method
+from pipeline.param_schema import ConformalConfig
+
+CAL_MEAN = {10: [1, 1, 1], 11: [3, 3, 3]}
+CAL_WIDTH = {12: [2, 2, 2], 13: [2, 3, 2], 14: [2, 2, 4]}
+TEST = {0: ([1, 5, 6], False), 1: ([1, 2, 3, 3], False), 2: ([3, 4.5], True), 3: ([1, 1], True), 4: ([0.5] * 3, True)}
+STAC_CAL_MEAN = {10: [0, 1, 2], 11: [0, 2, 3]}
+STAC_CAL_WIDTH = {12: [0, 1, 1], 13: [0, 2, 4], 14: [0, 1, 5]}
+STAC_TEST = {0: [0, 3, 6], 1: [0, 1, 2, 3], 2: [0, 5.5], 3: [0, 1], 4: [0, 0, 0]}
+
+
+def scores_table(curves: dict[int, list[float]]) -> pl.DataFrame:
+    rows = [{"episode_id": e, "condition": "id", "call": k, "t_env": 8 * k, "score": float(v)}
+            for e, c in curves.items() for k, v in enumerate(c)]
+    return pl.DataFrame(rows, schema={"episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64,
+                                      "t_env": pl.Int64, "score": pl.Float64})
+
+
+def splits_table() -> pl.DataFrame:
+    roles = {**{e: "cal_mean" for e in CAL_MEAN}, **{e: "cal_width" for e in CAL_WIDTH}, **{e: "test" for e in TEST}}
+    success = {**{e: True for e in [*CAL_MEAN, *CAL_WIDTH]}, **{e: s for e, (_, s) in TEST.items()}}
+    return pl.DataFrame([{"episode_id": e, "condition": "id", "role": r, "split_seed": 0, "band": band, "success": success[e]}
+                         for band in ("id_only", "setting_dependent") for e, r in roles.items()])
+
+
+CFG = ConformalConfig(alpha=0.25, alphas=[0.25], modulations=["tfunc", "const"], min_active=1, quantile="rank",
+                      legacy_sign=False)
+
+
+@pytest.mark.parametrize("method, curves, h, detection_time", [
+    ("logpZO", {**CAL_MEAN, **CAL_WIDTH, **{e: c for e, (c, _) in TEST.items()}}, 2.0, 8.0),
+    ("STAC", {**STAC_CAL_MEAN, **STAC_CAL_WIDTH, **STAC_TEST}, 5.0, 16.0),
+])
+def test_rows_match_the_hand_computed_values(method, curves, h, detection_time):
+    df, bands = evaluate_method(method, scores_table(curves), splits_table(), CFG)
+    assert len(df) == 2 * 2  # band kinds x modulations, one split seed, one condition, one alpha
+    for row in df.iter_rows(named=True):
+        assert (row["n_mean"], row["n_width"], row["n_test"], row["n_failures"]) == (2, 3, 5, 2)
+        assert row["h"] == pytest.approx(h)
+        assert row["tpr"] == pytest.approx(1 / 2) and row["tnr"] == pytest.approx(2 / 3)
+        assert row["balanced_accuracy"] == pytest.approx(7 / 12)
+        assert row["weighted_accuracy"] == pytest.approx(17 / 30)
+        assert row["fpr_test_successes"] == pytest.approx(1 / 3)
+        assert row["detection_time"] == pytest.approx(detection_time)
+        assert row["auroc"] == pytest.approx(5 / 6)
+        assert row["n_flagged"] == 2
+    kind = "constant" if method == "STAC" else "functional"
+    band = bands["id_only/id/tfunc"]
+    assert band["kind"] == kind and band["split_seed"] == 0
+    if kind == "functional":
+        np.testing.assert_allclose(band["mu"], [2, 2, 2]) and np.testing.assert_allclose(band["s"], [1, 1, 1])
+    else:
+        assert band["threshold"] == [5.0]

@@ -1,6 +1,9 @@
-"""The tiny end-to-end run: `dvc repro` on params-smoke.yaml in a temporary copy, then the
-invalidation rules: alpha re-runs only evaluate and report; one method's hyperparameters
-re-run only that method's stages."""
+"""The tiny end-to-end run: `dvc repro` on params-smoke.yaml in a temporary copy, which always
+calibrates a finite band (the smoke policy succeeds often enough), then: the exported detector
+against reports/eval, the monitor, offline `dvc plots show`, and the invalidation rules (alpha
+re-runs only evaluate and report; one method's hyperparameters re-run only that method's
+stages; a code edit re-runs exactly the stages that import it; a same-seed retrain of the
+policy leaves everything downstream cached)."""
 
 import json
 import shutil
@@ -11,11 +14,12 @@ import yaml
 
 from pipeline.store import EpisodeStore
 from tests.conftest import VENV_BIN, run_env
+from tests.test_plots_offline import REMOTE
 
 
 def check_exported_detector(project, p):
-    """The evaluate stage's detector, stepped through split seed 0's ID test rollouts,
-    gives that split's TPR and TNR in reports/eval."""
+    """The evaluate stage's detector, stepped through the ID test rollouts of the split seed it
+    was calibrated on, gives that split's TPR and TNR in reports/eval."""
     import numpy as np
     import polars as pl
 
@@ -49,6 +53,46 @@ def check_exported_detector(project, p):
             assert np.isclose((~flagged & ~failed).sum() / (~failed).sum(), row["tnr"][0]), method
 
 
+def check_calibrated(project, p):
+    """The smoke profile always calibrates: every method's ID-only band is finite at the main
+    alpha on at least one split seed, and every exported detector is available."""
+    import polars as pl
+
+    task, pol, alpha = p["tasks"][0], p["policies"][0], p["conformal"]["alpha"]
+    for m in p["methods"]:
+        ev = pl.read_parquet(project / f"reports/eval/{task}-{pol}-{m}.parquet").filter(
+            (pl.col("band") == "id_only") & (pl.col("condition") == "id") & (pl.col("alpha") == alpha))
+        assert ev["h"].is_finite().any(), (m, ev.select("split_seed", "h", "n_mean", "n_width", "note"))
+        det = json.loads((project / f"models/detectors/{task}-{pol}-{m}/detector.json").read_text())
+        assert "unavailable" not in det and det["finite"], (m, det.get("unavailable"))
+
+
+def lock_outs(lock: dict) -> dict:
+    return {name: [o["md5"] for o in stage.get("outs", [])] for name, stage in lock["stages"].items()}
+
+
+def check_code_edits_invalidate_their_stages(project):
+    """A comment-only edit re-runs the stages that import the file, and only those."""
+    p = yaml.safe_load((project / "params.yaml").read_text())
+    task, pol = p["tasks"][0], p["policies"][0]
+    for rel, expect in (
+        ("pipeline/sim/perturbations.py", {f"rollouts@{task}-{pol}-{c}" for c in p["conditions"]}),
+        ("pipeline/scores/logpZO.py", {f"score@{task}-{pol}-logpZO", f"train-score@{task}-{pol}-logpZO",
+                                       f"evaluate@{task}-{pol}-logpZO"}),
+    ):
+        path = project / rel
+        original = path.read_text()
+        path.write_text(original + "# a comment-only edit\n")
+        changed = stale(project)
+        path.write_text(original)
+        assert expect <= changed, (rel, changed)
+        if rel.startswith("pipeline/scores"):
+            assert all(s.endswith("-logpZO") or s == "report" for s in changed), changed
+        else:
+            assert not any(s.startswith(("collect-demos", "train-policy", "embed-demos")) for s in changed), changed
+    assert stale(project) == set()
+
+
 def dvc(project, *args, timeout=1500):
     r = subprocess.run(["dvc", *args], cwd=project, env=run_env(), capture_output=True, text=True, timeout=timeout)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -76,18 +120,26 @@ def test_dvc_repro_smoke_and_invalidation(project):
     metrics = json.loads((project / "reports/metrics.json").read_text())
     assert set(metrics[p["tasks"][0]][p["policies"][0]]["id"]) == set(p["methods"])
     assert (project / "reports/index.html").exists()
+    check_calibrated(project, p)
+    check_exported_detector(project, p)
     monitor = subprocess.run([str(VENV_BIN / "python"), "-m", "pipeline", "monitor", "--task", "lift", "--policy",
                               "flow", "--condition", "ood"], cwd=project, env=run_env(), capture_output=True,
                              text=True, timeout=600)
-    if "unavailable" in (project / "models/detectors/lift-flow-logpZO/detector.json").read_text():
-        # the tiny smoke policy may leave too few calibration successes: a clear error, no fake detector
-        assert monitor.returncode == 2 and "could not be calibrated" in monitor.stderr, monitor.stderr[-2000:]
-    else:
-        check_exported_detector(project, p)
-        assert monitor.returncode == 0, monitor.stderr[-3000:]
-        monitored = EpisodeStore(project / "data/monitor/lift-flow-ood.zarr")
-        assert monitored.n_episodes == p["rollouts"]["monitor_n"]["ood"] and "det_flag" in monitored.keys
+    assert monitor.returncode == 0, monitor.stderr[-3000:]
+    monitored = EpisodeStore(project / "data/monitor/lift-flow-ood.zarr")
+    assert monitored.n_episodes == p["rollouts"]["monitor_n"]["ood"] and "det_flag" in monitored.keys
     assert stale(project) == set()  # the monitor is not a DVC stage
+    page = project / "plots/index.html"
+    dvc(project, "plots", "show", "-o", "plots")
+    assert "vegaEmbed(" in page.read_text() and not REMOTE.search(page.read_text())
+    shutil.rmtree(project / "plots")
+
+    check_code_edits_invalidate_their_stages(project)
+    # a same-seed retrain writes the same policy bytes: nothing downstream re-runs
+    before = (project / "dvc.lock").read_text()
+    dvc(project, "repro", "--force", "--single-item", "train-policy@lift-flow")
+    assert stale(project) == set()
+    assert lock_outs(yaml.safe_load(before)) == lock_outs(yaml.safe_load((project / "dvc.lock").read_text()))
 
     original = (project / "params.yaml").read_text()
     p["conformal"]["alpha"] = 0.5

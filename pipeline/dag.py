@@ -98,14 +98,12 @@ STAGES: tuple[StageSpec, ...] = (
     StageSpec(
         "report", "report", (), ("tasks", "policies", "conditions", "methods", "conformal", "report"),
         "Figures, tables and HTML -> reports/index.html, reports/figures/, reports/metrics.json.",
-        inputs=(lambda **_: paths.reports() / "eval", lambda **_: paths.reports() / "bands",
-                lambda **_: paths.root() / "data/scores", lambda **_: paths.root() / "data/splits",
-                lambda **_: paths.root() / "data/rollouts"),
-        outputs=(lambda **_: paths.reports() / "index.html", lambda **_: paths.reports() / "figures",
-                 lambda **_: paths.reports() / "pdf"),
+        # the report reads the files params name inside these folders (never a glob)
+        inputs=tuple(paths.Artifact(folder, name) for folder, name in (
+            ("reports", "eval"), ("reports", "bands"), ("data", "scores"), ("data", "splits"), ("data", "rollouts"))),
+        outputs=tuple(paths.Artifact("reports", name) for name in ("index.html", "figures", "pdf")),
         metrics=(paths.metrics,),
-        plots=(lambda **_: paths.reports() / "plots/metrics.csv", lambda **_: paths.reports() / "plots/alpha_ablation.csv",
-               lambda **_: paths.reports() / "plots/success_rate.csv"),
+        plots=tuple(paths.Artifact("reports/plots", f"{name}.csv") for name in ("metrics", "alpha_ablation", "success_rate")),
     ),
 )
 BY_NAME = {s.name: s for s in STAGES}
@@ -117,11 +115,7 @@ def spec(name: str) -> StageSpec:
 
 def resolve(fn: PathFn, **axes: str) -> list[object]:
     """Call a table path function with the axes it names; tuples (several paths) are flattened."""
-    import inspect
-
-    sig = inspect.signature(fn)
-    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
-        out = fn(**axes)
-    else:
-        out = fn(**{k: v for k, v in axes.items() if k in sig.parameters})
+    if isinstance(fn, paths.Artifact):
+        return [fn(**{k: v for k, v in axes.items() if k in fn.axes})]
+    out = fn(**axes)
     return list(out) if isinstance(out, tuple) else [out]

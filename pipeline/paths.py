@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import string
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
@@ -35,68 +37,50 @@ def use_root(path: Path | str) -> Iterator[Path]:
         _root = old
 
 
-def demos(task: str) -> Path:
-    return root() / "data/demos" / f"{task}.zarr"
+@dataclass(frozen=True)
+class Artifact:
+    """One kind of artifact: `root()/folder/name`, where `name` may hold `{task}`, `{policy}`,
+    `{condition}` and `{method}`. Call it with those values, positionally in the order they
+    appear in `name` or by keyword: `paths.scores("can", "flow", "logpZO")`."""
+
+    folder: str
+    name: str
+    doc: str = ""
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(f for _, f, _, _ in string.Formatter().parse(self.name) if f))
+
+    def __call__(self, *args: str, **kwargs: str) -> Path:
+        if len(args) > len(self.axes):
+            raise TypeError(f"{self.name} takes {len(self.axes)} values ({', '.join(self.axes)}), got {len(args)}")
+        values = {**dict(zip(self.axes, args)), **kwargs}
+        missing = [a for a in self.axes if a not in values]
+        if missing:
+            raise TypeError(f"{self.name} needs {', '.join(missing)}")
+        return root() / self.folder / self.name.format(**values)
 
 
-def policy(task: str, policy: str) -> Path:
-    return root() / "models/policy" / f"{task}-{policy}"
-
-
-def train_curve(task: str, policy: str) -> Path:
-    """The training curve, outside the model dir (DVC outputs may not nest)."""
-    return root() / "reports/train" / f"{task}-{policy}.csv"
-
-
-def train_timing(task: str, policy: str) -> Path:
-    """Wall-clock facts of a training run: a `cache: false` metrics file, never inside the model."""
-    return root() / "reports/timings" / f"train-policy-{task}-{policy}.json"
-
-
-def rollouts(task: str, policy: str, condition: str) -> Path:
-    return root() / "data/rollouts" / f"{task}-{policy}-{condition}.zarr"
-
-
-def monitor(task: str, policy: str, condition: str) -> Path:
-    return root() / "data/monitor" / f"{task}-{policy}-{condition}.zarr"
-
-
-def features(task: str, policy: str) -> Path:
-    return root() / "data/features" / f"{task}-{policy}.zarr"
-
-
-def score_model(task: str, policy: str, method: str) -> Path:
-    return root() / "models/scores" / f"{task}-{policy}-{method}"
-
-
-def scores(task: str, policy: str, method: str) -> Path:
-    return root() / "data/scores" / f"{task}-{policy}-{method}.parquet"
-
-
-def splits(task: str, policy: str) -> Path:
-    return root() / "data/splits" / f"{task}-{policy}.parquet"
-
-
-def evaluation(task: str, policy: str, method: str) -> Path:
-    return root() / "reports/eval" / f"{task}-{policy}-{method}.parquet"
-
-
-def bands(task: str, policy: str, method: str) -> Path:
-    return root() / "reports/bands" / f"{task}-{policy}-{method}.json"
-
-
-def detector(task: str, policy: str, method: str) -> Path:
-    return root() / "models/detectors" / f"{task}-{policy}-{method}"
-
-
-def reports() -> Path:
-    return root() / "reports"
-
-
-def metrics() -> Path:
-    return reports() / "metrics.json"
-
-
-def latency() -> Path:
-    """Written by benchmarks/latency.py only; no stage reads it."""
-    return reports() / "latency.csv"
+# collect-demos
+demos = Artifact("data/demos", "{task}.zarr", "scripted-expert demos")
+# train-policy (the curve and the timing sit outside the model: DVC outs may not nest)
+policy = Artifact("models/policy", "{task}-{policy}", "a trained policy")
+train_curve = Artifact("reports/train", "{task}-{policy}.csv", "the loss curve, a DVC plot")
+train_timing = Artifact("reports/timings", "train-policy-{task}-{policy}.json", "wall-clock facts, a `cache: false` metric")
+# rollouts, and the monitor command
+rollouts = Artifact("data/rollouts", "{task}-{policy}-{condition}.zarr", "closed-loop rollouts")
+monitor = Artifact("data/monitor", "{task}-{policy}-{condition}.zarr", "rollouts with a detector online")
+# embed-demos, train-score, score
+features = Artifact("data/features", "{task}-{policy}.zarr", "demo windows through the policy encoder")
+score_model = Artifact("models/scores", "{task}-{policy}-{method}", "a fitted score method")
+scores = Artifact("data/scores", "{task}-{policy}-{method}.parquet", "per-call scores of every rollout")
+# split
+splits = Artifact("data/splits", "{task}-{policy}.parquet", "calibration roles per split seed")
+# evaluate
+evaluation = Artifact("reports/eval", "{task}-{policy}-{method}.parquet", "the evaluation table")
+bands = Artifact("reports/bands", "{task}-{policy}-{method}.json", "calibrated bands")
+detector = Artifact("models/detectors", "{task}-{policy}-{method}", "an exported runtime detector")
+# report (latency.csv is written by benchmarks/latency.py only; no stage reads it)
+reports = Artifact(".", "reports", "the report folder")
+metrics = Artifact("reports", "metrics.json", "headline metrics, `cache: false`")
+latency = Artifact("reports", "latency.csv", "per-step latency of the detectors on this machine")

@@ -1,4 +1,6 @@
-# Smoke profile: the full DAG on lift in a few minutes (used by the end-to-end test).
+# Smoke profile: the full DAG on lift in a few minutes (used by the end-to-end test). The policy
+# is trained just long enough to succeed on lift most of the time (8 of 12 ID rollouts here), so
+# that calibration finds enough successes for a finite band at alpha = 0.4 and Stage II runs.
 seed: 0
 tasks: [lift]
 policies: [flow]
@@ -9,11 +11,11 @@ compute:
   threads: 2          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each
 
 sim:
-  image_size: 84
+  image_size: 48
   max_steps: {lift: 120, can: 400, square: 400}
 
 demos:
-  n: 4
+  n: 12
   workers: 2
   noise: {lift: 0.07, can: 0.06, square: 0.03}
   max_attempts_factor: 2.0
@@ -21,23 +23,23 @@ demos:
 policy:
   cameras: [agentview, robot0_eye_in_hand]
   camera_dropout: {}
-  obs_horizon: 2
+  obs_horizon: 1
   pred_horizon: 16
   action_horizon: 8
-  crop: 76
+  crop: 48
   encoder: {channels: [8, 16], blocks: 1, keypoints: 8, feature_dim: 16}
   unet: {down_dims: [16, 32], kernel_size: 3, time_emb_dim: 16}
   flow: {sample_steps: 3}
   diffusion: {train_steps: 20, sample_steps: 4, sampler: ddim}
-  train: {epochs: 1, batch_size: 32, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 2, ema_decay: 0.9, max_steps: 6}
+  train: {epochs: 200, batch_size: 64, lr: 2.0e-3, weight_decay: 1.0e-6, warmup_steps: 50, ema_decay: 0.99, max_steps: 1500}
 
 rollouts:
-  n: {id: 4, ood: 4}
+  n: {id: 16, ood: 8}
   workers: 2
   stop_on_success: true
   stac_samples: 4
   frames_for: 2
-  checkpoint_every: 2
+  checkpoint_every: 4
   max_steps: {lift: 120}
   perturbations:
     ood: {name: camera_bump, offset: [0.0, 0.0, 0.10], trigger_step: 16}
@@ -59,13 +61,13 @@ scores:
 
 calibration:
   split_seeds: [0, 1]
-  n_pool: 3
+  n_pool: 10               # of 16 ID rollouts; the other 6 are the ID test set
   mean_fraction: 0.34
   ood_pool_fraction: 0.5
 
 conformal:
-  alpha: 0.2
-  alphas: [0.2, 0.5]
+  alpha: 0.4              # a finite band needs 2 width-set successes (4 for 0.2, 19 for 0.05)
+  alphas: [0.4, 0.5]
   modulations: [tfunc, const]
   min_active: 1
   quantile: rank

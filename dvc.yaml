@@ -9,7 +9,9 @@ stages:
     do:
       cmd: python -m pipeline collect-demos --task ${item}
       deps:
-        - pipeline/sim
+        - pipeline/sim/collect.py
+        - pipeline/sim/env.py
+        - pipeline/sim/experts.py
         - pipeline/seeds.py
         - pipeline/stages/collect_demos.py
         - pipeline/__init__.py
@@ -72,7 +74,8 @@ stages:
     cmd: python -m pipeline rollouts --task ${item.task} --policy ${item.policy} --condition ${item.condition}
     deps:
       - models/policy/${item.task}-${item.policy}
-      - pipeline/sim
+      - pipeline/sim/env.py
+      - pipeline/sim/perturbations.py
       - pipeline/policy
       - pipeline/closed_loop.py
       - pipeline/mmd.py

@@ -1,18 +1,26 @@
 import numpy as np
 import pytest
 
+import yaml
+
 from pipeline.param_schema import DemosConfig
 from pipeline.errors import PipelineError
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import make_env
 from pipeline.sim.experts import make_expert
+from tests.conftest import ROOT
+
+
+def demo_noise(task: str) -> float:
+    """The default profile's demo noise for `task` (the experts must succeed at it)."""
+    return DemosConfig.model_validate(yaml.safe_load((ROOT / "params.yaml").read_text())["demos"]).noise_for(task)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("task", ["lift", "can", "square"])
 def test_expert_succeeds_with_default_noise(task):
     env = make_env(task, image_size=32)
-    noise = DemosConfig().noise_for(task)
+    noise = demo_noise(task)
     # privileged-state experts: skip the cameras to keep this fast
     env.cfg.cameras = ()
     results = [expert_episode(env, seed, noise) for seed in (1, 2)]
@@ -30,7 +38,7 @@ def test_square_expert_recovers(seed, counter):
     before the recoveries); each must now use its recovery and succeed."""
     env = make_env("square", image_size=32)
     env.cfg.cameras = ()
-    expert = make_expert("square", noise=DemosConfig().noise_for("square"))
+    expert = make_expert("square", noise=demo_noise("square"))
     env.reset(seed)
     expert.reset(np.random.default_rng([seed, 1]))  # as expert_episode seeds it
     success = False

@@ -17,11 +17,12 @@ its per-episode state here between calls and needs the B chunks sampled at each 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -38,15 +39,39 @@ MODEL_DIR = "score"
 class Decision:
     score: float
     threshold: float
-    flagged: bool  # score > threshold at this call
+    flagged: bool  # score > threshold at this call, or an invalid input / score (fail closed)
     call_index: int
+    invalid: bool = False  # the input or the score was NaN or infinite
+
+
+def weights_digest(state_dict) -> str:
+    """A content hash of a policy's weights (names, dtypes, shapes, values), independent of how
+    they were serialized, so a policy loaded and traced in a worker hashes like its file."""
+    h = hashlib.sha256()
+    for name in sorted(state_dict):
+        t = state_dict[name].detach().cpu().contiguous()
+        h.update(f"{name}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.numpy().tobytes())
+    return h.hexdigest()
+
+
+def _finite(*arrays) -> bool:
+    return all(a is None or bool(np.isfinite(np.asarray(a, dtype=np.float64)).all()) for a in arrays)
 
 
 class FailureDetector:
-    """Stateful per episode (call counter, STAC's previous batch and running sum); `reset()`
-    returns it to the state of a fresh load."""
+    """Stateful per episode (call counter, a streaming method's state); `reset()` returns it to
+    the state of a fresh load.
 
-    def __init__(self, model: ScoreMethod, threshold: np.ndarray, meta: dict[str, Any]):
+    It fails closed: a NaN or infinite input, or a score that comes out non-finite, is an alarm
+    (`Decision.flagged` and `Decision.invalid`) and leaves a streaming method's state as it was,
+    so it recovers at the next finite call. `on_invalid="raise"` raises instead."""
+
+    def __init__(self, model: ScoreMethod, threshold: np.ndarray, meta: dict[str, Any],
+                 on_invalid: Literal["alarm", "raise"] = "alarm"):
+        if on_invalid not in ("alarm", "raise"):
+            raise PipelineError(f"on_invalid must be 'alarm' or 'raise', got {on_invalid!r}")
+        self.on_invalid = on_invalid
         threshold = np.atleast_1d(np.asarray(threshold, dtype=np.float64))
         if threshold.ndim != 1 or len(threshold) == 0:
             raise PipelineError("a detector needs a non-empty 1-D threshold curve")
@@ -80,9 +105,13 @@ class FailureDetector:
         (d / META_FILE).write_text(json.dumps(body, indent=1))
 
     @classmethod
-    def load(cls, directory: Path | str, policy: Any = None) -> "FailureDetector":
-        """Load an exported detector. With `policy` (a pipeline Policy), check that its
-        encoder output and action shapes are the ones the score model was trained on."""
+    def load(cls, directory: Path | str, policy: Any = None, on_invalid: Literal["alarm", "raise"] = "alarm",
+             allow_other_weights: bool = False) -> "FailureDetector":
+        """Load an exported detector. With `policy` (a pipeline Policy), check that its encoder
+        output and action shapes are the ones the score model was trained on, and that its
+        weights are the ones the detector was calibrated with (`allow_other_weights=True`
+        accepts another policy of the same shapes, e.g. a retrained one, at your own risk: the
+        scores of another policy's features are not calibrated)."""
         d = Path(directory)
         if not (d / META_FILE).exists():
             raise PipelineError(f"no detector in {d} (the evaluate stage exports it)")
@@ -101,11 +130,15 @@ class FailureDetector:
             if bad:
                 detail = ", ".join(f"{k} {v[0]} (detector expects {v[1]})" for k, v in bad.items())
                 raise PipelineError(f"{d}: the policy does not match the detector's encoder/action dims: {detail}")
+            digest = want.get("weights_digest")
+            if digest is not None and not allow_other_weights and weights_digest(policy.state_dict()) != digest:
+                raise PipelineError(f"{d}: the policy's weights differ from those the detector was calibrated with "
+                                    f"(weights digest {digest[:12]}); pass allow_other_weights=True to accept them")
         if not np.isfinite(threshold).all():
             warnings.warn(f"{d}: the threshold is +inf somewhere (too few width-set successes); it never flags there",
                           stacklevel=2)
         meta.pop("method", None)
-        return cls(model, threshold, meta)
+        return cls(model, threshold, meta, on_invalid=on_invalid)
 
     # -- streaming -------------------------------------------------------------------
     def reset(self) -> None:
@@ -121,11 +154,20 @@ class FailureDetector:
         normalized chunk [H, Da]; samples: the B chunks sampled at this call [B, H, Da]
         (normalized), needed by streaming methods (`self.model.streams`, e.g. STAC)."""
         k = self.call_index
-        score, self._state = self.model.stream_step(self._state, obs_features, action_chunk, samples, self.executed)
         thr = self.threshold_at(k)
-        flagged = bool(score > thr)
+        invalid = not _finite(obs_features, action_chunk, samples)
+        if not invalid:
+            score, state = self.model.stream_step(self._state, obs_features, action_chunk, samples, self.executed)
+            invalid = not np.isfinite(score)
+        if invalid:
+            if self.on_invalid == "raise":
+                raise PipelineError(f"call {k}: non-finite input or score (NaN or inf) in the detector's step")
+            score = float("nan")  # the streaming state stays at the last finite call
+        else:
+            self._state = state
+        flagged = invalid or bool(score > thr)
         if flagged and self.first_flag is None:
             self.first_flag = k
         self.call_index = k + 1
-        return Decision(score, thr, flagged, k)
+        return Decision(float(score), thr, flagged, k, invalid)
 

@@ -5,6 +5,7 @@ online decisions equal the offline ones on the same rollouts."""
 import numpy as np
 import pytest
 import yaml
+import torch
 
 from pipeline.conformal import Band, ConstantBand, pad_curves
 from pipeline.param_schema import ConformalConfig
@@ -141,3 +142,65 @@ def check_monitor(tmp_path, policy, params):
     for i in range(3):
         n_calls = len(stopped.episode(i, "t_env"))
         assert n_calls == (first[1][i] + 1 if first[1][i] >= 0 else len(curves[i]))
+
+
+def test_invalid_input_fails_closed(tmp_path):
+    policy = tiny_policy()
+    model = fitted("logpZO", policy.obs_dim)
+    band = Band(np.array([1e9, 1e9]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19)
+    FailureDetector.from_band(model, band, 0.05, meta(policy)).save(tmp_path / "det")
+    det = FailureDetector.load(tmp_path / "det")
+    obs, act = np.zeros(policy.obs_dim, np.float32), np.zeros((16, 7), np.float32)
+    assert not det.step(obs, act).flagged  # a finite call under a huge threshold
+    for bad in (np.nan, np.inf, -np.inf):
+        d = det.step(np.full(policy.obs_dim, bad, np.float32), act)
+        assert d.flagged and d.invalid and np.isnan(d.score)
+        d = det.step(obs, np.full((16, 7), bad, np.float32))
+        assert d.flagged and d.invalid
+    assert det.first_flag == 1
+    strict = FailureDetector.load(tmp_path / "det", on_invalid="raise")
+    with pytest.raises(PipelineError, match="non-finite input or score"):
+        strict.step(np.full(policy.obs_dim, np.nan, np.float32), act)
+    with pytest.raises(PipelineError, match="on_invalid must be"):
+        FailureDetector.load(tmp_path / "det", on_invalid="ignore")
+
+
+def test_stac_recovers_at_the_next_finite_batch(tmp_path):
+    policy = tiny_policy()
+    rng = np.random.default_rng(0)
+    model = get_method("STAC")(seed=0).fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)))
+    batches = [rng.normal(size=(6, 16, 7)).astype(np.float32) + 0.2 * k for k in range(6)]
+    finite = [b for i, b in enumerate(batches) if i != 3]
+    want = cumulative_by_episode(np.array([stac_divergence(p, b, 8) for p, b in zip([None] + finite[:-1], finite)],
+                                          dtype=np.float32), np.zeros(len(finite), int))
+    FailureDetector.from_band(model, ConstantBand(np.array([1e9]), np.array([0.05]), 3, 9), 0.05, meta(policy)).save(tmp_path / "s")
+    det = FailureDetector.load(tmp_path / "s")
+    det.reset()
+    got = []
+    for i, b in enumerate(batches):
+        if i == 3:
+            b = b.copy()
+            b[0, 0, 0] = np.nan
+        d = det.step(None, b[0], samples=b)
+        assert d.invalid == (i == 3) and d.flagged == (i == 3)
+        if not d.invalid:
+            got.append(d.score)
+    np.testing.assert_array_equal(got, want)  # the NaN batch is skipped, the sum goes on
+
+
+def test_a_policy_with_other_weights_is_refused(tmp_path):
+    from pipeline.detector import weights_digest
+
+    policy = tiny_policy()
+    model = fitted("logpZO", policy.obs_dim)
+    band = Band(np.array([1.0, 1.0]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19)
+    m = meta(policy)
+    m["policy"]["weights_digest"] = weights_digest(policy.state_dict())
+    FailureDetector.from_band(model, band, 0.05, m).save(tmp_path / "det")
+    FailureDetector.load(tmp_path / "det", policy=policy)  # the same weights: accepted
+    other = tiny_policy()
+    with torch.no_grad():
+        next(other.parameters()).add_(1e-3)
+    with pytest.raises(PipelineError, match="weights differ"):
+        FailureDetector.load(tmp_path / "det", policy=other)
+    FailureDetector.load(tmp_path / "det", policy=other, allow_other_weights=True)

@@ -13,11 +13,12 @@ import json
 from pathlib import Path
 
 import polars as pl
+import torch
 
 from pipeline import paths
-from pipeline.conformal import band_from_dict, band_key
+from pipeline.conformal import band_from_dict, band_key, min_width_set
 from pipeline.dag import spec
-from pipeline.detector import FailureDetector
+from pipeline.detector import FailureDetector, weights_digest
 from pipeline.errors import PipelineError
 from pipeline.eval_table import evaluate_method
 from pipeline.io import atomic_path, write_text_atomic
@@ -34,16 +35,12 @@ SPEC = spec("evaluate")
 DETECTOR_BAND = "id_only"
 
 
-def build_detector(task: str, policy: str, method: str, bands: dict, alpha: float, modulation: str) -> FailureDetector:
-    key = band_key(DETECTOR_BAND, "id", modulation)
-    if key not in bands:
-        raise PipelineError(f"no split seed gave an {key!r} band (too few calibration successes?); "
-                            f"bands: {', '.join(bands) or 'none'}")
+def build_detector(task: str, policy: str, model: ScoreMethod, band_dict: dict, alpha: float,
+                   modulation: str) -> FailureDetector:
     pdir = paths.policy(task, policy)
     pmeta = Policy.read_meta(pdir)
-    model = ScoreMethod.load(paths.score_model(task, policy, method))
-    band = band_from_dict(bands[key])
-    fingerprint = json.dumps({"band": bands[key], "alpha": alpha, "score": model.hparams, "policy": pmeta}, sort_keys=True)
+    band = band_from_dict(band_dict)
+    fingerprint = json.dumps({"band": band_dict, "alpha": alpha, "score": model.hparams, "policy": pmeta}, sort_keys=True)
     meta = {
         "task": task,
         "policy_kind": policy,
@@ -54,6 +51,7 @@ def build_detector(task: str, policy: str, method: str, bands: dict, alpha: floa
         "policy": {
             "dir": str(pdir),
             "model_sha256": hashlib.sha256((pdir / "model.pt").read_bytes()).hexdigest(),
+            "weights_digest": weights_digest(torch.load(pdir / "model.pt", weights_only=True)),
             "obs_dim": pmeta["obs_dim"],
             "action_dim": pmeta["action_dim"],
             "pred_horizon": pmeta["config"]["pred_horizon"],
@@ -64,34 +62,67 @@ def build_detector(task: str, policy: str, method: str, bands: dict, alpha: floa
     return FailureDetector.from_band(model, band, alpha, meta)
 
 
+def _read_parquet(path: Path, stage: str) -> pl.DataFrame:
+    if not path.exists():
+        raise PipelineError(f"missing input {path} (run the {stage} stage, or dvc repro)")
+    return pl.read_parquet(path)
+
+
+def uncalibrated_reason(df: pl.DataFrame, alpha: float, modulation: str) -> str:
+    """Why no split seed gave an ID-only band: the calibration counts of each split seed."""
+    rows = df.filter((pl.col("band") == DETECTOR_BAND) & (pl.col("condition") == "id")
+                     & (pl.col("modulation") == modulation) & (pl.col("alpha") == alpha)).sort("split_seed")
+    counts = ", ".join(f"seed {r['split_seed']}: {r['n_mean']} mean-set / {r['n_width']} width-set"
+                       for r in rows.iter_rows(named=True))
+    return (f"too few calibration successes for alpha={alpha:g}: a band needs at least 1 mean-set and "
+            f"{min_width_set(alpha)} width-set successes; found {counts or 'no split seeds'}")
+
+
 def run(task: str, policy: str, method: str, params: Path = Path("params.yaml")) -> None:
+    """Validate everything, compute, then write: an error leaves every previous output in place.
+    The one documented degraded case, too few calibration successes, exports an "unavailable"
+    detector whose message gives the counts (FailureDetector.load raises it)."""
     check_choice("task", task, TASKS)
     check_choice("policy", policy, KINDS)
     check_choice("method", method, METHOD_NAMES)
     p = load_params(params, SPEC.params_for())
     cfg = validate(ConformalConfig, p["conformal"], "conformal")
-    scores = pl.read_parquet(paths.scores(task, policy, method))
-    splits = pl.read_parquet(paths.splits(task, policy))
+    modulation = p["report"]["main_modulation"]
+    if modulation not in cfg.modulations:
+        raise PipelineError(f"report.main_modulation {modulation!r} is not in conformal.modulations "
+                            f"(allowed: {', '.join(cfg.modulations)})")
+    seeds = p["calibration"]["split_seeds"]
+    if not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds):
+        raise PipelineError(f"calibration.split_seeds must be a non-empty list of distinct seeds, got {seeds!r}")
+    Policy.read_meta(paths.policy(task, policy))  # the detector's policy must exist
+    model = ScoreMethod.load(paths.score_model(task, policy, method))
+    scores = _read_parquet(paths.scores(task, policy, method), "score")
+    splits = _read_parquet(paths.splits(task, policy), "split")
+    in_file = sorted(splits["split_seed"].unique().to_list())
+    if in_file != sorted(seeds):
+        raise PipelineError(f"data/splits has split seeds {in_file} but calibration.split_seeds is {seeds}: re-run split")
     df, bands = evaluate_method(method, scores, splits, cfg)
     df = df.with_columns(pl.lit(task).alias("task"), pl.lit(policy).alias("policy"))
+    key = band_key(DETECTOR_BAND, "id", modulation)
+    det = build_detector(task, policy, model, bands[key], cfg.alpha, modulation) if key in bands else None
     with atomic_path(paths.evaluation(task, policy, method)) as tmp:
         df.write_parquet(tmp)
     write_text_atomic(paths.bands(task, policy, method), json.dumps(bands, indent=1))
-    try:
-        det = build_detector(task, policy, method, bands, cfg.alpha, p["report"]["main_modulation"])
-    except PipelineError as exc:  # no calibration possible: the artifact says why, load() raises it
-        with atomic_path(paths.detector(task, policy, method)) as tmp:
-            tmp.mkdir(parents=True)
-            (tmp / "detector.json").write_text(json.dumps({"format_version": 1, "unavailable": str(exc)}, indent=1))
-        console.print(f"[yellow]warning: no detector exported for {task}-{policy}-{method}: {exc}")
-        return
     with atomic_path(paths.detector(task, policy, method)) as tmp:
-        det.save(tmp)
-    h = det.meta["calibration"]["h"]
-    console.print(f"[green]detector at alpha={cfg.alpha:g} (h={h}) -> {paths.detector(task, policy, method)}")
-    if not det.meta["finite"]:
-        console.print(f"[yellow]warning: the exported threshold is +inf somewhere (too few width-set successes for alpha={cfg.alpha:g})")
-    main = df.filter((pl.col("alpha") == cfg.alpha) & (pl.col("band") == "id_only") & (pl.col("modulation") == cfg.modulations[0]))
+        if det is None:
+            reason = uncalibrated_reason(df, cfg.alpha, modulation)
+            tmp.mkdir(parents=True)
+            (tmp / "detector.json").write_text(json.dumps({"format_version": 1, "unavailable": reason}, indent=1))
+            console.print(f"[yellow]warning: no detector exported for {task}-{policy}-{method}: {reason}")
+        else:
+            det.save(tmp)
+    if det is not None:
+        console.print(f"[green]detector at alpha={cfg.alpha:g} (h={det.meta['calibration']['h']}) -> "
+                      f"{paths.detector(task, policy, method)}")
+        if not det.meta["finite"]:
+            console.print(f"[yellow]warning: the exported threshold is +inf somewhere (too few width-set successes "
+                          f"for alpha={cfg.alpha:g}: {uncalibrated_reason(df, cfg.alpha, modulation)})")
+    main = df.filter((pl.col("alpha") == cfg.alpha) & (pl.col("band") == "id_only") & (pl.col("modulation") == modulation))
     summary = main.group_by("condition").agg(pl.col("tpr").mean(), pl.col("tnr").mean(), pl.col("detection_time").mean()).sort("condition")
-    console.print(f"[green]{task}-{policy}-{method} at alpha={cfg.alpha} (id_only, {cfg.modulations[0]}):")
+    console.print(f"[green]{task}-{policy}-{method} at alpha={cfg.alpha} (id_only, {modulation}):")
     console.print(summary)

@@ -1,8 +1,8 @@
 # FAIL-Detect pipeline. Fan-out lists come from params.yaml (tasks, policies, conditions, methods).
 # tests/test_dvc_yaml.py checks every stage against the stage table in pipeline/dag.py: the params
 # keys it reads, its outs, and code deps that cover every project file the stage imports. The
-# first deps of each stage are its own code; the last eleven are the core every stage imports
-# (params loading and schema, paths, the stage table, io, errors, progress, the episode store).
+# first deps of each stage are its own code; the last ones are the core every stage imports
+# (params loading and schema, seeds, paths, the stage table, io, errors, progress, the episode store).
 stages:
   collect-demos:
     foreach: ${tasks}
@@ -46,6 +46,7 @@ stages:
       - pipeline/io.py
       - pipeline/param_loader.py
       - pipeline/param_schema.py
+      - pipeline/seeds.py
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
@@ -122,6 +123,7 @@ stages:
       - pipeline/io.py
       - pipeline/param_loader.py
       - pipeline/param_schema.py
+      - pipeline/seeds.py
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
@@ -153,6 +155,7 @@ stages:
       - pipeline/io.py
       - pipeline/param_loader.py
       - pipeline/param_schema.py
+      - pipeline/seeds.py
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
@@ -188,6 +191,7 @@ stages:
       - pipeline/io.py
       - pipeline/param_loader.py
       - pipeline/param_schema.py
+      - pipeline/seeds.py
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
@@ -216,6 +220,7 @@ stages:
       - pipeline/io.py
       - pipeline/param_loader.py
       - pipeline/param_schema.py
+      - pipeline/seeds.py
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
@@ -255,6 +260,7 @@ stages:
       - pipeline/io.py
       - pipeline/param_loader.py
       - pipeline/param_schema.py
+      - pipeline/seeds.py
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
@@ -289,6 +295,7 @@ stages:
       - pipeline/io.py
       - pipeline/param_loader.py
       - pipeline/param_schema.py
+      - pipeline/seeds.py
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py

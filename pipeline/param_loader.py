@@ -18,6 +18,11 @@ from pipeline.errors import PipelineError
 
 M = TypeVar("M", bound=BaseModel)
 
+# every top-level key a params file may hold (docs/DESIGN.md, "Params"): a misspelt section
+# would otherwise be ignored while the stage reads the correctly spelt one or fails far later
+TOP_LEVEL = ("seed", "tasks", "policies", "conditions", "methods", "compute", "sim", "demos", "policy",
+             "rollouts", "scores", "calibration", "conformal", "report")
+
 
 def read_yaml(path: Path | str) -> dict[str, Any]:
     path = Path(path)
@@ -30,6 +35,9 @@ def read_yaml(path: Path | str) -> dict[str, Any]:
         raise PipelineError(f"{path} is not valid YAML: {first}") from None
     if not isinstance(data, dict):
         raise PipelineError(f"{path} must hold a mapping of params at the top level")
+    unknown = [k for k in data if k not in TOP_LEVEL]
+    if unknown:
+        raise PipelineError(f"{path}: unknown top-level key {unknown[0]!r} (allowed: {', '.join(TOP_LEVEL)})")
     return data
 
 

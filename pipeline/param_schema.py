@@ -7,9 +7,23 @@ method's `Config` (pipeline/scores)."""
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveInt, field_validator
 
+from pipeline.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim import TASKS
+
+
+def _known_keys(kind: str, value: dict, allowed) -> dict:
+    bad = [k for k in value if k not in allowed]
+    if bad:
+        raise ValueError(f"unknown {kind} {bad[0]!r} (allowed: {', '.join(allowed)})")
+    return value
+
+
+def _distinct(name: str, value: list) -> list:
+    if len(set(value)) != len(value):
+        raise ValueError(f"{name} must be distinct, got {value}")
+    return value
 
 
 class Strict(BaseModel):
@@ -23,17 +37,12 @@ class ComputeConfig(Strict):
 
 class SimConfig(Strict):
     image_size: int = Field(ge=16, le=512)
-    max_steps: dict[str, int]
+    max_steps: dict[str, PositiveInt]
 
     @field_validator("max_steps")
     @classmethod
     def _known_tasks(cls, v: dict[str, int]) -> dict[str, int]:
-        for task, steps in v.items():
-            if task not in TASKS:
-                raise ValueError(f"unknown task {task!r} in max_steps")
-            if steps < 1:
-                raise ValueError(f"max_steps for {task} must be >= 1")
-        return v
+        return _known_keys("task", v, TASKS)
 
     def steps_for(self, task: str) -> int:
         if task not in self.max_steps:
@@ -46,6 +55,13 @@ class DemosConfig(Strict):
     workers: int = Field(ge=1, le=64)
     noise: dict[str, float]
     max_attempts_factor: float = Field(ge=1.0, description="give up after n * factor episodes")
+
+    @field_validator("noise")
+    @classmethod
+    def _noise(cls, v: dict[str, float]) -> dict[str, float]:
+        if any(x < 0 for x in v.values()):
+            raise ValueError(f"noise must be >= 0, got {v}")
+        return _known_keys("task", v, TASKS)
 
     def noise_for(self, task: str) -> float:
         if task not in self.noise:
@@ -124,31 +140,51 @@ class PerturbationSpec(BaseModel):
 
 
 class RolloutsConfig(Strict):
-    n: dict[str, int]
+    n: dict[str, PositiveInt]
     workers: int = Field(ge=1, le=64)
     stop_on_success: bool
     stac_samples: int = Field(ge=2, description="B: chunks sampled per call for STAC")
     frames_for: int = Field(ge=0)
     checkpoint_every: int = Field(ge=1)
     perturbations: dict[str, PerturbationSpec]
-    max_steps: dict[str, int] = Field(description="per-task rollout horizon; a task not listed uses sim.max_steps")
+    max_steps: dict[str, PositiveInt] = Field(description="per-task rollout horizon; a task not listed uses sim.max_steps")
     # the monitor command's keys; the rollouts stage does not declare them, so they never re-run it
     monitor: str | None = Field(None, description="score method whose exported detector the monitor runs online")
     stop_on_detection: bool = Field(True, description="monitor: end an episode at the detector's first flag")
-    monitor_n: dict[str, int] = Field({}, description="monitor: rollouts per condition (seeds as in the rollouts stage)")
+    monitor_n: dict[str, PositiveInt] = Field({}, description="monitor: rollouts per condition (seeds as in the rollouts stage)")
+
+    @field_validator("n", "monitor_n")
+    @classmethod
+    def _conditions(cls, v: dict[str, int]) -> dict[str, int]:
+        return _known_keys("condition", v, ROLLOUT_SEED_BASE)
+
+    @field_validator("max_steps")
+    @classmethod
+    def _tasks(cls, v: dict[str, int]) -> dict[str, int]:
+        return _known_keys("task", v, TASKS)
+
+    @field_validator("perturbations")
+    @classmethod
+    def _shifted(cls, v: dict) -> dict:
+        return _known_keys("shifted condition", v, [c for c in ROLLOUT_SEED_BASE if c != "id"])
 
 
 class CalibrationConfig(Strict):
-    split_seeds: list[int]
+    split_seeds: list[int] = Field(min_length=1)
     n_pool: int = Field(ge=2, description="ID rollouts per calibration pool")
     mean_fraction: float = Field(gt=0, lt=1)
     ood_pool_fraction: float = Field(gt=0, lt=1, description="share of shifted rollouts used to calibrate setting-dependent bands")
 
+    @field_validator("split_seeds")
+    @classmethod
+    def _seeds(cls, v: list[int]) -> list[int]:
+        return _distinct("split_seeds", v)
+
 
 class ConformalConfig(Strict):
     alpha: float = Field(gt=0, lt=1)
-    alphas: list[float]
-    modulations: list[str]
+    alphas: list[float] = Field(min_length=1)
+    modulations: list[str] = Field(min_length=1)
     min_active: int = Field(ge=1)
     quantile: str = Field(pattern="^(rank|linear)$")
     legacy_sign: bool
@@ -167,7 +203,7 @@ class ConformalConfig(Strict):
         for m in v:
             if m not in ("tfunc", "const"):
                 raise ValueError(f"modulation must be 'tfunc' or 'const', got {m!r}")
-        return v
+        return _distinct("modulations", v)
 
     def all_alphas(self) -> list[float]:
         return sorted(set(self.alphas) | {self.alpha})

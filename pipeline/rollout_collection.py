@@ -30,6 +30,7 @@ from pipeline.progress import console, progress
 from pipeline.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim import TASKS
 from pipeline.sim.env import EnvConfig
+from pipeline.sim.perturbations import make_perturbation
 from pipeline.store import EpisodeStore, EpisodeStoreWriter
 
 EPISODE_SCHEMA = {
@@ -117,10 +118,12 @@ def check_condition(cfg: RolloutsConfig, condition: str) -> None:
 
 def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: RolloutsConfig,
               monitor_dir: Path | None = None) -> RolloutSpec:
+    pert = cfg.perturbations[condition].model_dump() if condition != "id" else None
+    if pert is not None:  # build it once here, so bad options fail before any worker starts
+        make_perturbation(pert["name"], task, **{k: v for k, v in pert.items() if k != "name"})
     pdir = paths.policy(task, policy)
     if not (pdir / "model.pt").exists():
         raise PipelineError(f"no trained policy in {pdir} (run train-policy --task {task} --policy {policy})")
-    pert = cfg.perturbations[condition].model_dump() if condition != "id" else None
     # render only what the policy observes, plus agentview for the figures' frames
     cameras = tuple(dict.fromkeys(["agentview", *Policy.read_meta(pdir)["cameras"]]))
     return RolloutSpec(

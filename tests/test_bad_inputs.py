@@ -1,0 +1,72 @@
+"""Bad params fail closed: each case runs the CLI on the default profile with one value
+broken, and must exit 2 with one line naming the key, before any output is touched (an
+existing output is byte-identical afterwards). More cases (damaged stores, interrupts,
+concurrent writers) are listed in issue 15."""
+
+import hashlib
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from tests.conftest import ROOT, run_env
+
+STAGE = {
+    "rollouts": ["rollouts", "--task", "can", "--policy", "flow", "--condition", "id"],
+    "rollouts-ood": ["rollouts", "--task", "can", "--policy", "flow", "--condition", "ood"],
+    "monitor": ["monitor", "--task", "can", "--policy", "flow", "--condition", "ood"],
+    "split": ["split", "--task", "can", "--policy", "flow"],
+    "evaluate": ["evaluate", "--task", "can", "--policy", "flow", "--method", "logpZO"],
+    "train-score": ["train-score", "--task", "can", "--policy", "flow", "--method", "PCA_kmeans"],
+    "collect-demos": ["collect-demos", "--task", "can"],
+}
+MISSING = object()
+
+
+def edit(p: dict, dotted: str, value) -> None:
+    *parents, last = dotted.split(".")
+    node = p
+    for k in parents:
+        node = node[k]
+    if value is MISSING:
+        del node[last]
+    else:
+        node[last] = value
+
+
+CASES = [
+    ("rollouts", "rollouts.n.id", -5, "rollouts.n.id"),
+    ("monitor", "rollouts.monitor_n.ood", -3, "rollouts.monitor_n.ood"),
+    ("rollouts", "rollouts.n.idd", 5, "unknown condition 'idd'"),
+    ("rollouts", "rollouts.max_steps.cann", 250, "unknown task 'cann'"),
+    ("rollouts", "rollouts.max_steps.can", -1, "rollouts.max_steps.can"),
+    ("rollouts-ood", "rollouts.perturbations.ood.ofset", [0, 0, 0.1], "bad options for perturbation 'camera_bump'"),
+    ("split", "calibration.split_seeds", [0, 0], "split_seeds must be distinct"),
+    ("split", "calibration.split_seeds", [], "calibration.split_seeds"),
+    ("evaluate", "conformal.alpha", MISSING, "conformal.alpha: required key is missing"),
+    ("evaluate", "report.main_modulation", "tfunc2", "report.main_modulation"),
+    ("evaluate", "conformal.modulations", ["const"], "report.main_modulation 'tfunc' is not in conformal.modulations"),
+    ("train-score", "scores.PCA_kmeans.variance", 1.5, "scores.PCA_kmeans.variance"),
+    ("train-score", "scores.PCA_kmeans.clusters", "abc", "scores.PCA_kmeans.clusters"),
+    ("collect-demos", "demos.noise.cann", 0.1, "unknown task 'cann'"),
+    ("collect-demos", "sedd", 0, "unknown top-level key 'sedd'"),
+]
+
+
+@pytest.mark.parametrize("stage, key, value, message", CASES, ids=[f"{c[1]}={c[2]!r}" for c in CASES])
+def test_bad_param_exits_2_naming_it_and_touches_nothing(tmp_path, stage, key, value, message):
+    p = yaml.safe_load((ROOT / "params.yaml").read_text())
+    edit(p, key, value)
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(p))
+    existing = tmp_path / "data/rollouts/can-flow-id.zarr/episodes.parquet"  # a stand-in earlier output
+    existing.parent.mkdir(parents=True)
+    existing.write_bytes(b"an earlier output")
+    before = {f: hashlib.sha256(f.read_bytes()).hexdigest() for f in tmp_path.rglob("*") if f.is_file()}
+    r = subprocess.run([sys.executable, "-m", "pipeline", *STAGE[stage]], cwd=tmp_path, env=run_env(),
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert message in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    after = {f: hashlib.sha256(f.read_bytes()).hexdigest() for f in tmp_path.rglob("*") if f.is_file()}
+    assert after == before

@@ -68,7 +68,9 @@ def check_calibrated(project, p):
 
 
 def lock_outs(lock: dict) -> dict:
-    return {name: [o["md5"] for o in stage.get("outs", [])] for name, stage in lock["stages"].items()}
+    """The hashes of every cached out (the timings file is a `cache: false` metric that changes by design)."""
+    return {name: [o["md5"] for o in stage.get("outs", []) if not o["path"].startswith("reports/timings/")]
+            for name, stage in lock["stages"].items()}
 
 
 def check_code_edits_invalidate_their_stages(project):

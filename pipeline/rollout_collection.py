@@ -91,7 +91,7 @@ def _merge(chunks: list[Path], out: Path, attrs: dict) -> EpisodeStore:
         fw = None
         for chunk in chunks:
             s = EpisodeStore(chunk)
-            arrays = {k: s.array(k)[:] for k in s.keys}
+            arrays = {k: s.read(k) for k in s.keys}
             for i, row in enumerate(s.episodes.iter_rows(named=True)):
                 a, b = s.bounds(i)
                 w.add({k: v[a:b] for k, v in arrays.items()}, row)

@@ -28,9 +28,9 @@ class DemoWindows:
 
     def __init__(self, store: EpisodeStore, cameras: list[str], obs_horizon: int, pred_horizon: int):
         self.cameras = cameras
-        self.images = {c: torch.from_numpy(np.asarray(store.array(f"{c}_image")[:])) for c in cameras}
-        self.proprio = torch.from_numpy(np.asarray(store.array("proprio")[:], dtype=np.float32))
-        self.actions = np.asarray(store.array("action")[:], dtype=np.float32)
+        self.images = {c: torch.from_numpy(store.read(f"{c}_image")) for c in cameras}
+        self.proprio = torch.from_numpy(np.asarray(store.read("proprio"), dtype=np.float32))
+        self.actions = np.asarray(store.read("action"), dtype=np.float32)
         obs, act = window_indices(store.episode_ends, obs_horizon, pred_horizon)
         self.obs_idx, self.act_idx = torch.from_numpy(obs), torch.from_numpy(act)
 

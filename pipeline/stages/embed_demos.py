@@ -26,9 +26,9 @@ SPEC = spec("embed-demos")  # everything else it needs comes from the demos and 
 def embed(policy: Policy, store: EpisodeStore, batch: int = 256) -> tuple[np.ndarray, np.ndarray]:
     cfg = policy.cfg
     obs_idx, act_idx = window_indices(store.episode_ends, cfg.obs_horizon, cfg.pred_horizon)
-    images = {c: np.asarray(store.array(f"{c}_image")[:]) for c in policy.cameras}
-    proprio = np.asarray(store.array("proprio")[:], dtype=np.float32)
-    actions = policy.action_norm.normalize(np.asarray(store.array("action")[:], dtype=np.float32))
+    images = {c: store.read(f"{c}_image") for c in policy.cameras}
+    proprio = np.asarray(store.read("proprio"), dtype=np.float32)
+    actions = policy.action_norm.normalize(np.asarray(store.read("action"), dtype=np.float32))
     feats = []
     with torch.no_grad(), progress() as bar:
         job = bar.add_task("embed demos", total=len(obs_idx), info="")
@@ -46,7 +46,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     check_choice("policy", policy, KINDS)
     torch.set_num_threads(validate(ComputeConfig, p["compute"], "compute").threads)
     pol = Policy.load(paths.policy(task, policy))
-    store = EpisodeStore(paths.demos(task))
+    store = EpisodeStore(paths.demos(task), f"collect-demos --task {task}")
     obs, act = embed(pol, store)
     out = paths.features(task, policy)
     with atomic_path(out) as tmp:

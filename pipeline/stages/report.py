@@ -35,12 +35,12 @@ def gather(p: dict) -> ReportInputs:
         for pol in policies:
             inp.splits[(t, pol)] = pl.read_parquet(paths.splits(t, pol))
             for c in conditions:
-                store = EpisodeStore(paths.rollouts(t, pol, c))
+                store = EpisodeStore(paths.rollouts(t, pol, c), f"rollouts --task {t} --policy {pol} --condition {c}")
                 inp.episodes[(t, pol, c)] = store.episodes
                 fpath = store.path / "frames"
                 if (fpath / "zarr.json").exists():
-                    f = EpisodeStore(fpath)
-                    inp.frames[(t, pol, c)] = (np.asarray(f.array("agentview")[:]), f.episode_ends, f.episodes["episode_id"].to_list())
+                    f = EpisodeStore(fpath, "rollouts")
+                    inp.frames[(t, pol, c)] = (f.read("agentview"), f.episode_ends, f.episodes["episode_id"].to_list())
             for m in methods:
                 inp.eval[(t, pol, m)] = pl.read_parquet(paths.evaluation(t, pol, m))
                 inp.bands[(t, pol, m)] = json.loads(paths.bands(t, pol, m).read_text())

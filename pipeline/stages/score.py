@@ -25,16 +25,16 @@ SPEC = spec("score")
 
 
 def score_store(model: ScoreMethod, store: EpisodeStore, condition: str) -> pl.DataFrame:
-    obs, act = np.asarray(store.array("obs")[:]), np.asarray(store.array("action")[:])
+    obs, act = store.read("obs"), store.read("action")
     ep = store.episode_index()
-    scores = model.score(obs, act, stac=np.asarray(store.array("stac")[:]), episode_index=ep)
+    scores = model.score(obs, act, stac=store.read("stac"), episode_index=ep)
     starts = np.r_[0, store.episode_ends[:-1]]
     return pl.DataFrame(
         {
             "episode_id": store.episodes["episode_id"].to_numpy()[ep],
             "condition": [condition] * len(ep),
             "call": np.arange(len(ep)) - starts[ep],
-            "t_env": np.asarray(store.array("t_env")[:]),
+            "t_env": store.read("t_env"),
             "score": scores,
         },
         schema={"episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64, "t_env": pl.Int64, "score": pl.Float64},
@@ -48,7 +48,7 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     p = load_params(params, SPEC.params_for())
     torch.set_num_threads(validate(ComputeConfig, p["compute"], "compute").threads)
     model = ScoreMethod.load(paths.score_model(task, policy, method))
-    frames = [score_store(model, EpisodeStore(paths.rollouts(task, policy, c)), c) for c in p["conditions"]]
+    frames = [score_store(model, EpisodeStore(paths.rollouts(task, policy, c), f"rollouts --task {task} --policy {policy} --condition {c}"), c) for c in p["conditions"]]
     df = pl.concat(frames)
     out = paths.scores(task, policy, method)
     with atomic_path(out) as tmp:

@@ -36,7 +36,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     check_choice("policy", policy, KINDS)
     cfg = validate(PolicyConfig, p["policy"], "policy")
     threads = validate(ComputeConfig, p["compute"], "compute").threads
-    store = EpisodeStore(paths.demos(task))
+    store = EpisodeStore(paths.demos(task), f"collect-demos --task {task}")
     result = train_policy(store, policy, cfg, seed=int(p["seed"]), threads=threads, label=f"{task}-{policy}")
     out = paths.policy(task, policy)
     summary = {

@@ -10,6 +10,8 @@ stages:
       cmd: python -m pipeline collect-demos --task ${item}
       deps:
         - pipeline/sim/collect.py
+        - pipeline/checkpoints.py
+        - pipeline/workers.py
         - pipeline/sim/env.py
         - pipeline/sim/experts.py
         - pipeline/seeds.py
@@ -81,6 +83,8 @@ stages:
       - pipeline/closed_loop.py
       - pipeline/mmd.py
       - pipeline/rollout_collection.py
+      - pipeline/checkpoints.py
+      - pipeline/workers.py
       - pipeline/seeds.py
       - pipeline/stages/rollouts.py
       - pipeline/__init__.py

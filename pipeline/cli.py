@@ -40,12 +40,14 @@ def _fail(msg: str, code: int = 2) -> None:
 
 
 def _run(module: str, **kwargs) -> None:
-    from pipeline.errors import PipelineError
+    from pipeline.errors import Interrupted, PipelineError
 
     try:
         importlib.import_module(f"pipeline.stages.{module}").run(**kwargs)
     except PipelineError as exc:
         _fail(str(exc))
+    except Interrupted as exc:
+        _fail(str(exc), code=130)
     except KeyboardInterrupt:
         _fail("interrupted; no partial output was written", code=130)
 

@@ -8,7 +8,6 @@ steps each call observes.
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from dataclasses import dataclass
 from typing import Callable, Iterator
 
@@ -18,6 +17,7 @@ import torch
 from pipeline.sim.env import EnvConfig, TaskEnv
 from pipeline.sim.perturbations import make_perturbation
 from pipeline.mmd import stac_divergence
+from pipeline.workers import ordered_map
 
 
 @dataclass
@@ -186,14 +186,7 @@ def run_rollouts(spec: RolloutSpec, jobs: list[tuple[int, bool]], workers: int,
                  initializer: Callable[[RolloutSpec], None] = init_worker) -> Iterator[dict]:
     """Yield finished episodes in job order; each episode depends only on its seed.
     `initializer(spec)` sets up each worker (a module-level function: workers are spawned)."""
-    if workers <= 1 or len(jobs) <= 1:
-        initializer(spec)
-        for job in jobs:
-            yield _work(job)
-        return
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(min(workers, len(jobs)), initializer=initializer, initargs=(spec,)) as pool:
-        yield from pool.imap(_work, jobs, chunksize=1)
+    yield from ordered_map(_work, jobs, workers, initializer, (spec,))
 
 
 __all__ = ["RolloutSpec", "attach_detector", "init_worker", "run_episode", "run_rollouts", "trace_for_inference", "worker_policy"]

@@ -1,17 +1,16 @@
 """Collecting closed-loop rollouts into an episode store, shared by the rollouts stage and the
 monitor command: the validated inputs, the run spec, and a checkpointed, resumable collection.
 
-Finished episodes are checkpointed in chunk stores under `.<store name>.partial/` next to the
-output, keyed by a fingerprint of the params and the policy weights. A restarted run reuses
-finished chunks; because every episode depends only on its seed, the merged store equals an
-uninterrupted run's. The final store is written atomically.
+Finished episodes are checkpointed in chunk stores (pipeline/checkpoints.py), keyed by the
+params, the policy weights and the code. A restarted run reuses finished chunks; because every
+episode depends only on its seed, the merged store equals an uninterrupted run's. The final
+store is written atomically.
 """
 
 from __future__ import annotations
 
-import hashlib
+import contextlib
 import json
-import shutil
 import time
 from pathlib import Path
 from typing import Callable
@@ -19,6 +18,7 @@ from typing import Callable
 import polars as pl
 
 from pipeline import paths
+from pipeline.checkpoints import Checkpoints, fingerprint
 from pipeline.closed_loop import RolloutSpec, init_worker, run_rollouts
 from pipeline.errors import PipelineError
 from pipeline.io import atomic_path
@@ -48,12 +48,11 @@ FRAME_SCHEMA = {"episode_id": pl.Int64}
 
 
 def _fingerprint(spec: RolloutSpec, cfg: RolloutsConfig, n: int) -> str:
-    h = hashlib.sha256()
-    h.update(json.dumps({"spec": repr(spec), "cfg": cfg.model_dump(), "n": n}, sort_keys=True, default=str).encode())
-    h.update((Path(spec.policy_dir) / "model.pt").read_bytes())
+    parts = [json.dumps({"spec": repr(spec), "cfg": cfg.model_dump(), "n": n}, sort_keys=True, default=str),
+             (Path(spec.policy_dir) / "model.pt").read_bytes()]
     if spec.monitor_dir:
-        h.update((Path(spec.monitor_dir) / "detector.json").read_bytes())
-    return h.hexdigest()[:16]
+        parts.append((Path(spec.monitor_dir) / "detector.json").read_bytes())
+    return fingerprint(*parts)
 
 
 def _row(ep: dict, episode_id: int, condition: str) -> dict:
@@ -90,13 +89,13 @@ def _merge(chunks: list[Path], out: Path, attrs: dict) -> EpisodeStore:
         w = EpisodeStoreWriter(tmp, attrs=attrs)
         fw = None
         for chunk in chunks:
-            s = EpisodeStore(chunk)
+            s = EpisodeStore(chunk, "rollouts")
             arrays = {k: s.read(k) for k in s.keys}
             for i, row in enumerate(s.episodes.iter_rows(named=True)):
                 a, b = s.bounds(i)
                 w.add({k: v[a:b] for k, v in arrays.items()}, row)
             if (chunk / "frames" / "zarr.json").exists():
-                f = EpisodeStore(chunk / "frames")
+                f = EpisodeStore(chunk / "frames", "rollouts")
                 fw = fw or EpisodeStoreWriter(tmp / "frames")
                 for i, row in enumerate(f.episodes.iter_rows(named=True)):
                     fw.add({"agentview": f.episode(i, "agentview")}, row)
@@ -157,43 +156,43 @@ def load_inputs(task: str, policy: str, condition: str, params: Path, keys: list
 def collect(spec: RolloutSpec, cfg: RolloutsConfig, condition: str, n: int, out: Path, label: str, attrs: dict,
             initializer: Callable[[RolloutSpec], None] = init_worker) -> EpisodeStore:
     """Run n seeded rollouts in worker processes, checkpointed per chunk, merged atomically.
-    `initializer` sets up each worker (the monitor's also loads its detector)."""
-    partial = out.parent / f".{out.name}.partial"
-    fp = _fingerprint(spec, cfg, n)
-    fp_file = partial / "fingerprint"
-    if partial.exists() and (not fp_file.exists() or fp_file.read_text().strip() != fp):
-        shutil.rmtree(partial)  # checkpoints of other params or another policy: not reusable
-    partial.mkdir(parents=True, exist_ok=True)
-    (partial / "fingerprint").write_text(fp)
+    `initializer` sets up each worker (the monitor's also loads its detector). Ctrl-C keeps
+    the finished chunks and raises `Interrupted` saying where they are."""
+    ck = Checkpoints(out, _fingerprint(spec, cfg, n))
     attrs = {**attrs, "stac_samples": cfg.stac_samples, "stop_on_success": cfg.stop_on_success,
              "perturbation": spec.perturbation, "monitor": spec.monitor_dir, "stop_on_detection": spec.stop_on_detection}
     seeds = [ROLLOUT_SEED_BASE[condition] + i for i in range(n)]
     size = cfg.checkpoint_every
-    chunk_paths = [partial / f"chunk-{i // size:05d}.zarr" for i in range(0, n, size)]
-    done = [c for c in chunk_paths if (c / "episodes.parquet").exists()]
-    todo = [i for i in range(n) if not (chunk_paths[i // size] / "episodes.parquet").exists()]
-    successes = sum(int(EpisodeStore(c).episodes["success"].sum()) for c in done)
+    n_chunks = -(-n // size)
+    todo = [i for i in range(n) if not ck.done(i // size)]
+    successes = sum(int(EpisodeStore(ck.chunk(c), "rollouts").episodes["success"].sum())
+                    for c in range(n_chunks) if ck.done(c))
     finished = n - len(todo)
     t0 = time.perf_counter()
     steps = 0
-    with progress() as bar:
-        job = bar.add_task(f"rollouts {label}", total=n, completed=finished, info="")
-        jobs = [(seeds[i], i < cfg.frames_for) for i in todo]
-        buffer: list[tuple[int, dict]] = []
-        for k, ep in enumerate(run_rollouts(spec, jobs, cfg.workers, initializer)):
-            i = todo[k]
-            buffer.append((i, ep))
-            finished += 1
-            successes += int(ep["success"])
-            steps += ep["length"]
-            rate = steps / (time.perf_counter() - t0)
-            bar.update(job, completed=finished, info=f"success {successes / finished:.2f} | {rate:.0f} steps/s")
-            nxt = todo[k + 1] if k + 1 < len(todo) else None
-            if nxt is None or nxt // size != i // size:  # this chunk is complete
-                _write_chunk(chunk_paths[i // size], buffer, condition, attrs)
-                buffer = []
-    store = _merge(chunk_paths, out, attrs)
-    shutil.rmtree(partial, ignore_errors=True)
+    try:
+        with progress() as bar:
+            job = bar.add_task(f"rollouts {label}", total=n, completed=finished, info="")
+            jobs = [(seeds[i], i < cfg.frames_for) for i in todo]
+            buffer: list[tuple[int, dict]] = []
+            with contextlib.closing(run_rollouts(spec, jobs, cfg.workers, initializer)) as episodes:
+                for k, ep in enumerate(episodes):
+                    i = todo[k]
+                    buffer.append((i, ep))
+                    finished += 1
+                    successes += int(ep["success"])
+                    steps += ep["length"]
+                    rate = steps / (time.perf_counter() - t0)
+                    bar.update(job, completed=finished, info=f"success {successes / finished:.2f} | {rate:.0f} steps/s")
+                    nxt = todo[k + 1] if k + 1 < len(todo) else None
+                    if nxt is None or nxt // size != i // size:  # this chunk is complete
+                        _write_chunk(ck.chunk(i // size), buffer, condition, attrs)
+                        buffer = []
+    except KeyboardInterrupt:
+        kept = sum(min(size, n - c * size) for c in range(n_chunks) if ck.done(c))
+        raise ck.interrupted(f"{kept} of {n} rollouts") from None
+    store = _merge([ck.chunk(c) for c in range(n_chunks)], out, attrs)
+    ck.clear()
     rate = float(store.episodes["success"].mean())
     console.print(
         f"[green]{label}: {store.n_episodes} rollouts, success {rate:.2f}, "

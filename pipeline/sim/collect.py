@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from typing import Iterator
 
 import numpy as np
 
 from pipeline.sim.env import CAMERAS, TaskEnv, EnvConfig
+from pipeline.workers import ordered_map
 from pipeline.sim.experts import make_expert
 
 _ENV: TaskEnv | None = None
@@ -55,15 +55,7 @@ def _work(job: tuple[int, float]) -> dict:
 
 def run_episodes(cfg: EnvConfig, seeds: list[int], noise: float, workers: int) -> Iterator[dict]:
     """Yield episodes in seed order (deterministic), computed by `workers` processes."""
-    jobs = [(s, noise) for s in seeds]
-    if workers <= 1:
-        _init(cfg)
-        for job in jobs:
-            yield _work(job)
-        return
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(workers, initializer=_init, initargs=(cfg,)) as pool:
-        yield from pool.imap(_work, jobs, chunksize=1)
+    yield from ordered_map(_work, [(s, noise) for s in seeds], workers, _init, (cfg,))
 
 
 __all__ = ["CAMERAS", "expert_episode", "run_episodes"]

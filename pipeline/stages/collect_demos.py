@@ -1,13 +1,20 @@
-"""collect-demos: scripted-expert demonstrations into data/demos/<task>.zarr."""
+"""collect-demos: scripted-expert demonstrations into data/demos/<task>.zarr.
+
+Attempts run in seed order until `demos.n` have succeeded; failed attempts are dropped. Every
+`CHUNK` attempts are checkpointed (pipeline/checkpoints.py), so Ctrl-C or a kill loses at
+most one chunk, and the next run resumes; the merged store equals an uninterrupted run's."""
 
 from __future__ import annotations
 
+import contextlib
+import json
 import time
 from pathlib import Path
 
 import polars as pl
 
 from pipeline import paths
+from pipeline.checkpoints import Checkpoints, fingerprint
 from pipeline.dag import spec
 from pipeline.errors import PipelineError
 from pipeline.io import atomic_path
@@ -18,11 +25,37 @@ from pipeline.sim import TASKS
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
 from pipeline.seeds import DEMO_SEED_BASE
-from pipeline.store import EpisodeStoreWriter
+from pipeline.store import EpisodeStore, EpisodeStoreWriter
 
 SPEC = spec("collect-demos")
+CHUNK = 10  # attempts per checkpoint
 
 EPISODE_SCHEMA = {"episode_id": pl.Int64, "seed": pl.Int64, "length": pl.Int64, "success": pl.Boolean}
+
+
+def _write_chunk(path: Path, kept: list[dict], failed: int, first_id: int) -> None:
+    with atomic_path(path) as tmp:
+        w = EpisodeStoreWriter(tmp, attrs={"failed_attempts": failed})
+        for k, ep in enumerate(kept):
+            w.add(ep["arrays"], {"episode_id": first_id + k, "seed": ep["seed"], "length": ep["length"], "success": True})
+        w.close(schema=EPISODE_SCHEMA)
+
+
+def _merge(chunks: list[Path], out: Path, attrs: dict) -> tuple[int, int]:
+    kept = failed = 0
+    with atomic_path(out) as tmp:
+        w = EpisodeStoreWriter(tmp, attrs=attrs)
+        for chunk in chunks:
+            s = EpisodeStore(chunk, "collect-demos")
+            arrays = {k: s.read(k) for k in s.keys}
+            for i, row in enumerate(s.episodes.iter_rows(named=True)):
+                a, b = s.bounds(i)
+                w.add({k: v[a:b] for k, v in arrays.items()}, row)
+            kept += s.n_episodes
+            failed += int(s.attrs["failed_attempts"])
+        w.root.attrs.update({"failed_attempts": failed, "attempts": kept + failed})
+        w.close(schema=EPISODE_SCHEMA)
+    return kept, failed
 
 
 def run(task: str, params: Path = Path("params.yaml")) -> None:
@@ -32,42 +65,52 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
     demos = validate(DemosConfig, p["demos"], "demos")
     env_cfg = EnvConfig(task=task, image_size=sim.image_size, max_steps=sim.steps_for(task))
     max_attempts = int(demos.n * demos.max_attempts_factor)
-    seeds = [DEMO_SEED_BASE + i for i in range(max_attempts)]
     noise = demos.noise_for(task)
-    t0 = time.perf_counter()
-    kept = failed = steps = 0
     out = paths.demos(task)
-    with atomic_path(out) as tmp:
-        writer = EpisodeStoreWriter(
-            tmp,
-            attrs={"task": task, "image_size": sim.image_size, "noise": noise, "kind": "demos"},
-        )
+    ck = Checkpoints(out, fingerprint(json.dumps({"env": repr(env_cfg), "noise": noise, "n": demos.n,
+                                                  "attempts": max_attempts}, sort_keys=True)))
+    # the finished prefix of chunks
+    done = kept = failed = 0
+    while done * CHUNK < max_attempts and ck.done(done) and kept < demos.n:
+        s = EpisodeStore(ck.chunk(done), "collect-demos")
+        kept, failed, done = kept + s.n_episodes, failed + int(s.attrs["failed_attempts"]), done + 1
+    start = done * CHUNK
+    seeds = [DEMO_SEED_BASE + i for i in range(start, max_attempts)] if kept < demos.n else []
+    t0 = time.perf_counter()
+    steps = 0
+    try:
         with progress() as bar:
-            job = bar.add_task(f"demos {task}", total=demos.n, info="")
-            episodes = run_episodes(env_cfg, seeds, noise, demos.workers)
-            for ep in episodes:
-                steps += ep["length"]
-                if not ep["success"]:
-                    failed += 1
-                else:
-                    row = {"episode_id": kept, "seed": ep["seed"], "length": ep["length"], "success": True}
-                    writer.add(ep["arrays"], row)
-                    kept += 1
-                rate = steps / (time.perf_counter() - t0)
-                bar.update(job, completed=kept, info=f"failed {failed} | {rate:.0f} steps/s")
-                if kept == demos.n:
-                    break
-            if hasattr(episodes, "close"):
-                episodes.close()
-        if kept < demos.n:
-            raise PipelineError(
-                f"only {kept} of {demos.n} demos succeeded in {max_attempts} attempts for {task}; "
-                f"lower demos.noise.{task} ({noise}) or raise demos.max_attempts_factor"
-            )
-        writer.root.attrs.update({"failed_attempts": failed, "attempts": kept + failed})
-        writer.close(schema=EPISODE_SCHEMA)
+            job = bar.add_task(f"demos {task}", total=demos.n, completed=kept, info="")
+            chunk: list[dict] = []
+            chunk_failed = 0
+            with contextlib.closing(run_episodes(env_cfg, seeds, noise, demos.workers)) as episodes:
+                for k, ep in enumerate(episodes):
+                    steps += ep["length"]
+                    if ep["success"]:
+                        chunk.append(ep)
+                    else:
+                        chunk_failed += 1
+                    rate = steps / (time.perf_counter() - t0)
+                    bar.update(job, completed=kept + len(chunk), info=f"failed {failed + chunk_failed} | {rate:.0f} steps/s")
+                    attempt = start + k
+                    if (attempt + 1) % CHUNK == 0 or attempt + 1 == max_attempts or kept + len(chunk) == demos.n:
+                        _write_chunk(ck.chunk(done), chunk, chunk_failed, kept)
+                        kept, failed, done = kept + len(chunk), failed + chunk_failed, done + 1
+                        chunk, chunk_failed = [], 0
+                    if kept == demos.n:
+                        break
+    except KeyboardInterrupt:
+        raise ck.interrupted(f"{kept} of {demos.n} demos ({done} chunks of {CHUNK} attempts)") from None
+    if kept < demos.n:
+        raise PipelineError(
+            f"only {kept} of {demos.n} demos succeeded in {max_attempts} attempts for {task}; "
+            f"lower demos.noise.{task} ({noise}) or raise demos.max_attempts_factor"
+        )
+    attrs = {"task": task, "image_size": sim.image_size, "noise": noise, "kind": "demos"}
+    _merge([ck.chunk(c) for c in range(done)], out, attrs)
+    ck.clear()
     wall = time.perf_counter() - t0
     console.print(
-        f"[green]{task}: kept {kept} demos ({steps} steps incl. {failed} failed attempts) "
-        f"in {wall:.1f} s, {steps / wall:.1f} env steps/s -> {out}"
+        f"[green]{task}: kept {kept} demos ({steps} steps simulated in this run, {failed} failed attempts "
+        f"in all) in {wall:.1f} s, {steps / max(wall, 1e-9):.1f} env steps/s -> {out}"
     )

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 import yaml
 
 from pipeline import paths
@@ -34,3 +35,43 @@ def test_collect_demos_deterministic_store(tmp_path):
         np.testing.assert_array_equal(a.array(key)[:], b.array(key)[:])
     # nothing but the store is left in data/demos (atomic write cleaned its temp dir)
     assert [p.name for p in (tmp_path / "a/data/demos").iterdir()] == ["lift.zarr"]
+
+
+def test_interrupted_collection_resumes_to_the_same_store(tmp_path, monkeypatch):
+    """Ctrl-C after the first chunk: Interrupted names the checkpoints; the rerun runs only the
+    attempts after them, and the merged store equals an uninterrupted run's."""
+    from pipeline.errors import Interrupted
+    from pipeline.sim import collect
+
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump({
+        "sim": {"image_size": 32, "max_steps": {"lift": 100}},
+        "demos": {"n": 3, "workers": 1, "noise": {"lift": 0.07}, "max_attempts_factor": 10.0},
+    }))
+    monkeypatch.setattr(collect_demos, "CHUNK", 2)
+    with paths.use_root(tmp_path / "ref"):
+        collect_demos.run("lift", params)
+    ref = EpisodeStore(tmp_path / "ref/data/demos/lift.zarr")
+
+    real = collect.expert_episode
+    calls: list[int] = []
+
+    def interrupting(env, seed, noise):
+        calls.append(seed)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(env, seed, noise)
+
+    monkeypatch.setattr(collect, "expert_episode", interrupting)
+    with paths.use_root(tmp_path / "run"):
+        with pytest.raises(Interrupted, match=r"demos \(1 chunks of 2 attempts\) checkpointed in .*\.lift\.zarr\.partial"):
+            collect_demos.run("lift", params)
+        assert not (tmp_path / "run/data/demos/lift.zarr").exists()
+        calls.clear()
+        collect_demos.run("lift", params)
+    assert calls[0] == 2  # resumed after the checkpointed chunk (seeds 0 and 1)
+    got = EpisodeStore(tmp_path / "run/data/demos/lift.zarr")
+    assert got.episodes.equals(ref.episodes) and got.attrs == ref.attrs
+    for key in ref.keys:
+        np.testing.assert_array_equal(got.read(key), ref.read(key))
+    assert [p.name for p in (tmp_path / "run/data/demos").iterdir()] == ["lift.zarr"]

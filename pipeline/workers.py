@@ -1,0 +1,49 @@
+"""An ordered, interruptible parallel map over seeded jobs, for the simulation stages.
+
+Workers are spawned (one MuJoCo/GL context each) and ignore SIGINT: on Ctrl-C only the main
+process sees KeyboardInterrupt. It waits for results with a timeout, so the interrupt is
+handled within a fraction of a second, and then terminates the pool. Without this, the
+interrupted workers die, the pool respawns them, and the main process waits forever for
+results that the dead workers took with them.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import signal
+from typing import Any, Callable, Iterator, Sequence
+
+POLL_S = 0.2
+
+
+def _init(initializer: Callable[..., None], initargs: tuple) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    initializer(*initargs)
+
+
+def ordered_map(func: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
+                initializer: Callable[..., None], initargs: tuple = ()) -> Iterator[Any]:
+    """Yield func(job) in job order. `initializer(*initargs)` sets up each worker (module-level
+    callables only: workers are spawned). Closing the generator early stops the workers."""
+    if not jobs:
+        return
+    if workers <= 1 or len(jobs) <= 1:
+        initializer(*initargs)
+        for job in jobs:
+            yield func(job)
+        return
+    pool = mp.get_context("spawn").Pool(min(workers, len(jobs)), initializer=_init, initargs=(initializer, initargs))
+    try:
+        results = pool.imap(func, jobs, chunksize=1)
+        for _ in range(len(jobs)):
+            while True:
+                try:
+                    item = results.next(timeout=POLL_S)
+                    break
+                except mp.TimeoutError:
+                    continue
+            yield item
+        pool.close()
+    finally:  # an interrupt, an error, or the consumer stopped early: no worker outlives us
+        pool.terminate()
+        pool.join()

@@ -1,0 +1,79 @@
+"""Ctrl-C (SIGINT to the process group, as a terminal sends it) stops the simulation stages
+within seconds with exit 130 and a message naming the checkpoints; the rerun resumes from
+them and gives the same store as an uninterrupted run. Two workers, so the pool is real."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from pipeline.store import EpisodeStore
+from tests.conftest import ROOT, run_env
+from tests.policy.test_model import tiny_policy
+
+pytestmark = pytest.mark.slow
+
+PARAMS = {
+    "sim": {"image_size": 32, "max_steps": {"lift": 100}},
+    "demos": {"n": 4, "workers": 2, "noise": {"lift": 0.07}, "max_attempts_factor": 5.0},
+    "rollouts": {
+        "n": {"id": 8}, "workers": 2, "stop_on_success": True, "stac_samples": 4,
+        "frames_for": 0, "checkpoint_every": 1, "max_steps": {"lift": 40}, "perturbations": {},
+    },
+}
+STAGES = {
+    "rollouts": (["rollouts", "--task", "lift", "--policy", "flow", "--condition", "id"],
+                 "data/rollouts/.lift-flow-id.zarr.partial", "data/rollouts/lift-flow-id.zarr"),
+    "collect-demos": (["collect-demos", "--task", "lift"], "data/demos/.lift.zarr.partial", "data/demos/lift.zarr"),
+}
+
+
+def _cli(cwd, args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "pipeline", *args], cwd=cwd, env=run_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+@pytest.mark.parametrize("stage", sorted(STAGES))
+def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage):
+    args, partial, out = STAGES[stage]
+    tiny_policy("flow").eval().save(tmp_path / "policy")
+    for d in ("ref", "run"):
+        (tmp_path / d).mkdir()
+        (tmp_path / d / "params.yaml").write_text(yaml.safe_dump(PARAMS))
+        shutil.copytree(tmp_path / "policy", tmp_path / d / "models/policy/lift-flow")
+    ref = _cli(tmp_path / "ref", args)
+    assert ref.wait(timeout=600) == 0, ref.communicate()[1][-2000:]
+
+    proc = _cli(tmp_path / "run", args, start_new_session=True)
+    first = tmp_path / "run" / partial / "chunk-00000.zarr" / "manifest.json"
+    deadline = time.time() + 300
+    while not first.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "finished before it could be interrupted: " + proc.communicate()[1][-2000:]
+    t0 = time.time()
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail("Ctrl-C did not stop the stage within 20 s")
+    assert proc.returncode == 130, err[-2000:]
+    assert time.time() - t0 < 10
+    assert "checkpointed in" in err and partial in err and "Traceback" not in err, err[-2000:]
+    assert not (tmp_path / "run" / out).exists()
+    kept = sorted((tmp_path / "run" / partial).glob("chunk-*.zarr"))
+    assert kept  # what was finished is kept
+
+    again = _cli(tmp_path / "run", args)
+    assert again.wait(timeout=600) == 0, again.communicate()[1][-2000:]
+    a, b = EpisodeStore(tmp_path / "ref" / out), EpisodeStore(tmp_path / "run" / out)
+    assert a.episodes.equals(b.episodes) and a.keys == b.keys
+    for key in a.keys:
+        np.testing.assert_array_equal(a.read(key), b.read(key))
+    assert not (tmp_path / "run" / partial).exists()

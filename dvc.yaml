@@ -188,6 +188,8 @@ stages:
       - pipeline/scores/${item.method}.py
       - pipeline/mmd.py
       - pipeline/policy/__init__.py
+      - pipeline/splits.py
+      - pipeline/tables.py
       - pipeline/stages/score.py
       - pipeline/__init__.py
       - pipeline/dag.py
@@ -257,6 +259,8 @@ stages:
       - pipeline/metrics.py
       - pipeline/eval_table.py
       - pipeline/detector.py
+      - pipeline/splits.py
+      - pipeline/tables.py
       - pipeline/stages/evaluate.py
       - pipeline/__init__.py
       - pipeline/dag.py
@@ -292,6 +296,8 @@ stages:
       - pipeline/conformal.py
       - pipeline/metrics.py
       - pipeline/report
+      - pipeline/splits.py
+      - pipeline/tables.py
       - pipeline/stages/report.py
       - pipeline/__init__.py
       - pipeline/dag.py

@@ -28,6 +28,7 @@ import numpy as np
 
 from pipeline.conformal import Band, ConstantBand
 from pipeline.errors import PipelineError
+from pipeline.io import read_json
 from pipeline.scores.base import ScoreMethod
 
 FORMAT_VERSION = 1
@@ -115,7 +116,7 @@ class FailureDetector:
         d = Path(directory)
         if not (d / META_FILE).exists():
             raise PipelineError(f"no detector in {d} (the evaluate stage exports it)")
-        meta = json.loads((d / META_FILE).read_text())
+        meta = read_json(d / META_FILE, "evaluate")
         if "unavailable" in meta:
             raise PipelineError(f"{d}: this detector could not be calibrated: {meta['unavailable']}")
         if meta.get("format_version") != FORMAT_VERSION:

@@ -13,8 +13,8 @@ from pipeline.errors import PipelineError
 from pipeline.metrics import detection_metrics
 from pipeline.param_schema import ConformalConfig
 from pipeline.scores import get_method
+from pipeline.splits import BANDS
 
-BANDS = ("id_only", "setting_dependent")
 
 
 def curves_by_episode(scores: pl.DataFrame, condition: str) -> dict[int, tuple[np.ndarray, np.ndarray]]:

@@ -8,6 +8,7 @@ import polars as pl
 from pipeline.errors import PipelineError
 
 ROLES = ("cal_mean", "cal_width", "cal_unused", "test")
+BANDS = ("id_only", "setting_dependent")  # band kinds: ID-only calibration, or per shifted condition
 SPLIT_SCHEMA = {
     "episode_id": pl.Int64, "condition": pl.Utf8, "role": pl.Utf8, "split_seed": pl.Int64, "band": pl.Utf8, "success": pl.Boolean,
 }

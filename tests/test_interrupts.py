@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from pipeline.store import EpisodeStore
-from tests.conftest import ROOT, run_env
+from tests.conftest import run_env
 from tests.policy.test_model import tiny_policy
 
 pytestmark = pytest.mark.slow

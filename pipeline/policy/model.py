@@ -17,6 +17,7 @@ from torch import nn
 
 from pipeline.param_schema import PolicyConfig
 from pipeline.errors import PipelineError
+from pipeline.io import damaged, load_torch, read_json
 from pipeline.policy import KINDS
 from pipeline.policy.encoder import ObsEncoder
 from pipeline.policy.heads import DiffusionHead, FlowHead
@@ -104,21 +105,26 @@ class Policy(nn.Module):
         directory = Path(directory)
         if not (directory / "model.pt").exists() or not (directory / "config.json").exists():
             raise PipelineError(f"no trained policy in {directory} (run train-policy first)")
-        return json.loads((directory / "config.json").read_text())
+        return read_json(directory / "config.json", "train-policy")
 
     @classmethod
     def load(cls, directory: Path | str) -> "Policy":
         directory = Path(directory)
         meta = cls.read_meta(directory)
-        norm = json.loads((directory / "normalizer.json").read_text())
-        policy = cls(
-            meta["kind"],
-            PolicyConfig.model_validate(meta["config"]),
-            meta["cameras"],
-            meta["proprio_dim"],
-            meta["action_dim"],
-            MinMaxNormalizer.from_dict(norm["action"]),
-            MinMaxNormalizer.from_dict(norm["proprio"]),
-        )
-        policy.load_state_dict(torch.load(directory / "model.pt", weights_only=True))
+        norm = read_json(directory / "normalizer.json", "train-policy")
+        try:
+            policy = cls(
+                meta["kind"],
+                PolicyConfig.model_validate(meta["config"]),
+                meta["cameras"],
+                meta["proprio_dim"],
+                meta["action_dim"],
+                MinMaxNormalizer.from_dict(norm["action"]),
+                MinMaxNormalizer.from_dict(norm["proprio"]),
+            )
+            policy.load_state_dict(load_torch(directory / "model.pt", "train-policy"))
+        except PipelineError:
+            raise
+        except Exception as exc:  # a config, normalizer or state dict that does not fit
+            raise damaged(directory, "train-policy", exc) from exc
         return policy.eval()

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from pipeline.errors import PipelineError
 from pipeline.param_schema import PolicyConfig
 from pipeline.policy.dataset import DemoWindows
 from pipeline.policy.model import Policy
@@ -80,6 +81,9 @@ def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, t
                     for pe, p in zip(ema.parameters(), policy.parameters()):
                         pe.mul_(d).add_(p.detach(), alpha=1 - d)
                 losses.append(loss.item())
+                if not math.isfinite(losses[-1]):
+                    raise PipelineError(f"policy training diverged: the loss is {losses[-1]} at step {step + 1} "
+                                        f"(epoch {epoch + 1}, lr {tc.lr}); lower policy.train.lr")
                 step += 1
                 bar.update(job, advance=1, info=f"epoch {epoch + 1} loss {np.mean(losses[-20:]):.4f}")
             if losses:

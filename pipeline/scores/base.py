@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from torch import nn
 
 from pipeline.errors import PipelineError
+from pipeline.io import damaged, load_torch, read_json
 from pipeline.param_loader import validate
 
 
@@ -50,6 +51,10 @@ class Standardizer:
     @classmethod
     def from_state(cls, s: dict) -> "Standardizer":
         return cls(np.asarray(s["mean"], np.float32), np.asarray(s["std"], np.float32))
+
+
+class TrainingDiverged(PipelineError):
+    """A score method's training loss became NaN or infinite."""
 
 
 class MethodConfig(BaseModel):
@@ -99,7 +104,10 @@ class ScoreMethod:
         obs, actions = self._check(obs, actions, fitting=True)
         self.dims = (obs.shape[1], actions.shape[1], actions.shape[2])
         torch.manual_seed(self.seed)
-        self._fit(obs, actions)
+        try:
+            self._fit(obs, actions)
+        except TrainingDiverged as exc:
+            raise PipelineError(f"scores.{self.name}: {exc}") from None
         for net in self.nets.values():
             net.eval()
         return self
@@ -124,19 +132,24 @@ class ScoreMethod:
         d = Path(directory)
         if not (d / "score.json").exists():
             raise PipelineError(f"no trained score model in {d} (run train-score first)")
-        meta = json.loads((d / "score.json").read_text())
+        meta = read_json(d / "score.json", "train-score")
         from pipeline.scores import get_method
 
-        sub = get_method(meta["name"])
-        m = sub(seed=meta["seed"], **meta["hparams"])
-        m.dims = tuple(meta["dims"]) if meta["dims"] else None
-        m.state = meta["state"]
-        m._build()
-        weights = torch.load(d / "nets.pt", weights_only=True)
-        for k, v in weights.items():
-            m.nets[k].load_state_dict(v)
-            m.nets[k].eval()
-        m._load_extra(d)
+        try:
+            sub = get_method(meta["name"])
+            m = sub(seed=meta["seed"], **meta["hparams"])
+            m.dims = tuple(meta["dims"]) if meta["dims"] else None
+            m.state = meta["state"]
+            m._build()
+            weights = load_torch(d / "nets.pt", "train-score")
+            for k, v in weights.items():
+                m.nets[k].load_state_dict(v)
+                m.nets[k].eval()
+            m._load_extra(d)
+        except PipelineError:
+            raise
+        except Exception as exc:  # a model file that does not fit its method
+            raise damaged(d, "train-score", exc) from exc
         return m
 
     # -- streaming (the runtime detector, one call at a time) -----------------------------
@@ -205,6 +218,9 @@ def train_loop(params, loss_fn, n: int, cfg: TrainedConfig, seed: int, weight_de
             loss.backward()
             opt.step()
             total += loss.item() * len(idx)
+        if not np.isfinite(total):
+            raise TrainingDiverged(f"training diverged: the loss is {total / n} in epoch {len(history) + 1} of "
+                                   f"{epochs} (lr {lr}); lower lr")
         history.append(total / n)
     return history
 

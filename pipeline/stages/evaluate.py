@@ -13,7 +13,6 @@ import json
 from pathlib import Path
 
 import polars as pl
-import torch
 
 from pipeline import paths
 from pipeline.conformal import band_from_dict, band_key, min_width_set
@@ -21,7 +20,7 @@ from pipeline.dag import spec
 from pipeline.detector import FailureDetector, weights_digest
 from pipeline.errors import PipelineError
 from pipeline.eval_table import evaluate_method
-from pipeline.io import atomic_path, write_text_atomic
+from pipeline.io import atomic_path, load_torch, write_text_atomic
 from pipeline.param_loader import check_choice, load_params, validate
 from pipeline.param_schema import ConformalConfig
 from pipeline.policy import KINDS
@@ -30,15 +29,15 @@ from pipeline.progress import console
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
+from pipeline.tables import check_scored, load_scores, load_splits
 
 SPEC = spec("evaluate")
 DETECTOR_BAND = "id_only"
 
 
 def build_detector(task: str, policy: str, model: ScoreMethod, band_dict: dict, alpha: float,
-                   modulation: str) -> FailureDetector:
+                   modulation: str, pmeta: dict) -> FailureDetector:
     pdir = paths.policy(task, policy)
-    pmeta = Policy.read_meta(pdir)
     band = band_from_dict(band_dict)
     fingerprint = json.dumps({"band": band_dict, "alpha": alpha, "score": model.hparams, "policy": pmeta}, sort_keys=True)
     meta = {
@@ -51,7 +50,7 @@ def build_detector(task: str, policy: str, model: ScoreMethod, band_dict: dict, 
         "policy": {
             "dir": str(pdir),
             "model_sha256": hashlib.sha256((pdir / "model.pt").read_bytes()).hexdigest(),
-            "weights_digest": weights_digest(torch.load(pdir / "model.pt", weights_only=True)),
+            "weights_digest": weights_digest(load_torch(pdir / "model.pt", "train-policy")),
             "obs_dim": pmeta["obs_dim"],
             "action_dim": pmeta["action_dim"],
             "pred_horizon": pmeta["config"]["pred_horizon"],
@@ -60,12 +59,6 @@ def build_detector(task: str, policy: str, model: ScoreMethod, band_dict: dict, 
         },
     }
     return FailureDetector.from_band(model, band, alpha, meta)
-
-
-def _read_parquet(path: Path, stage: str) -> pl.DataFrame:
-    if not path.exists():
-        raise PipelineError(f"missing input {path} (run the {stage} stage, or dvc repro)")
-    return pl.read_parquet(path)
 
 
 def uncalibrated_reason(df: pl.DataFrame, alpha: float, modulation: str) -> str:
@@ -94,17 +87,18 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     seeds = p["calibration"]["split_seeds"]
     if not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds):
         raise PipelineError(f"calibration.split_seeds must be a non-empty list of distinct seeds, got {seeds!r}")
-    Policy.read_meta(paths.policy(task, policy))  # the detector's policy must exist
+    pmeta = Policy.read_meta(paths.policy(task, policy))  # the detector's policy must exist
     model = ScoreMethod.load(paths.score_model(task, policy, method))
-    scores = _read_parquet(paths.scores(task, policy, method), "score")
-    splits = _read_parquet(paths.splits(task, policy), "split")
+    scores = load_scores(paths.scores(task, policy, method))
+    splits = load_splits(paths.splits(task, policy))
+    check_scored(scores, splits, paths.scores(task, policy, method))
     in_file = sorted(splits["split_seed"].unique().to_list())
     if in_file != sorted(seeds):
         raise PipelineError(f"data/splits has split seeds {in_file} but calibration.split_seeds is {seeds}: re-run split")
     df, bands = evaluate_method(method, scores, splits, cfg)
     df = df.with_columns(pl.lit(task).alias("task"), pl.lit(policy).alias("policy"))
     key = band_key(DETECTOR_BAND, "id", modulation)
-    det = build_detector(task, policy, model, bands[key], cfg.alpha, modulation) if key in bands else None
+    det = build_detector(task, policy, model, bands[key], cfg.alpha, modulation, pmeta) if key in bands else None
     with atomic_path(paths.evaluation(task, policy, method)) as tmp:
         df.write_parquet(tmp)
     write_text_atomic(paths.bands(task, policy, method), json.dumps(bands, indent=1))

@@ -9,17 +9,16 @@ import os
 import tempfile
 from pathlib import Path
 
-import numpy as np
-import polars as pl
 
 from pipeline import paths
 from pipeline.dag import spec
-from pipeline.io import atomic_path, write_text_atomic
+from pipeline.io import atomic_path, read_json, read_parquet, write_text_atomic
 from pipeline.param_loader import load_params, validate
 from pipeline.param_schema import ConformalConfig, ReportConfig
 from pipeline.progress import console
 from pipeline.report.build import ReportInputs, build
 from pipeline.store import EpisodeStore
+from pipeline.tables import load_scores, load_splits
 
 SPEC = spec("report")
 OUTPUTS = ("index.html", "figures", "pdf", "plots")  # each replaced atomically
@@ -33,7 +32,7 @@ def gather(p: dict) -> ReportInputs:
                        physical_examples=rep.physical_examples, bar_metrics=rep.bar_metrics)
     for t in tasks:
         for pol in policies:
-            inp.splits[(t, pol)] = pl.read_parquet(paths.splits(t, pol))
+            inp.splits[(t, pol)] = load_splits(paths.splits(t, pol))
             for c in conditions:
                 store = EpisodeStore(paths.rollouts(t, pol, c), f"rollouts --task {t} --policy {pol} --condition {c}")
                 inp.episodes[(t, pol, c)] = store.episodes
@@ -42,9 +41,9 @@ def gather(p: dict) -> ReportInputs:
                     f = EpisodeStore(fpath, "rollouts")
                     inp.frames[(t, pol, c)] = (f.read("agentview"), f.episode_ends, f.episodes["episode_id"].to_list())
             for m in methods:
-                inp.eval[(t, pol, m)] = pl.read_parquet(paths.evaluation(t, pol, m))
-                inp.bands[(t, pol, m)] = json.loads(paths.bands(t, pol, m).read_text())
-                inp.scores[(t, pol, m)] = pl.read_parquet(paths.scores(t, pol, m))
+                inp.eval[(t, pol, m)] = read_parquet(paths.evaluation(t, pol, m), "evaluate")
+                inp.bands[(t, pol, m)] = read_json(paths.bands(t, pol, m), "evaluate")
+                inp.scores[(t, pol, m)] = load_scores(paths.scores(t, pol, m))
     return inp
 
 

@@ -11,6 +11,7 @@ import torch
 
 from pipeline import paths
 from pipeline.dag import spec
+from pipeline.errors import PipelineError
 from pipeline.io import atomic_path
 from pipeline.param_loader import check_choice, load_params, validate
 from pipeline.param_schema import ComputeConfig
@@ -20,6 +21,7 @@ from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
 from pipeline.store import EpisodeStore
+from pipeline.tables import SCORES_SCHEMA
 
 SPEC = spec("score")
 
@@ -37,7 +39,7 @@ def score_store(model: ScoreMethod, store: EpisodeStore, condition: str) -> pl.D
             "t_env": store.read("t_env"),
             "score": scores,
         },
-        schema={"episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64, "t_env": pl.Int64, "score": pl.Float64},
+        schema=SCORES_SCHEMA,
     )
 
 
@@ -50,6 +52,10 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     model = ScoreMethod.load(paths.score_model(task, policy, method))
     frames = [score_store(model, EpisodeStore(paths.rollouts(task, policy, c), f"rollouts --task {task} --policy {policy} --condition {c}"), c) for c in p["conditions"]]
     df = pl.concat(frames)
+    bad = int((~np.isfinite(df["score"].to_numpy())).sum())
+    if bad:
+        raise PipelineError(f"{method} gave {bad} NaN or infinite scores of {len(df)} on the {task}-{policy} rollouts; "
+                            f"its model is unusable: check scores.{method} and re-run train-score")
     out = paths.scores(task, policy, method)
     with atomic_path(out) as tmp:
         df.write_parquet(tmp)

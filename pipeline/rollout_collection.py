@@ -123,6 +123,9 @@ def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: Rollo
     pdir = paths.policy(task, policy)
     if not (pdir / "model.pt").exists():
         raise PipelineError(f"no trained policy in {pdir} (run train-policy --task {task} --policy {policy})")
+    # load it once here: a damaged policy failing in a worker's initializer would make the
+    # pool respawn workers forever
+    Policy.load(pdir)
     # render only what the policy observes, plus agentview for the figures' frames
     cameras = tuple(dict.fromkeys(["agentview", *Policy.read_meta(pdir)["cameras"]]))
     return RolloutSpec(

@@ -128,7 +128,9 @@ def check_monitor(tmp_path, policy, params):
     monitor.run("lift", "flow", "id", tmp_path / "params.yaml")
     online = EpisodeStore(tmp_path / "data/monitor/lift-flow-id.zarr")
     for i in range(3):
-        np.testing.assert_array_equal(online.episode(i, "obs"), offline_store.episode(i, "obs"))
+        a, b = online.episode(i, "obs"), offline_store.episode(i, "obs")
+        bad = np.nonzero((a != b).any(axis=1))[0]
+        assert not len(bad), f"episode {i}: {len(bad)} of {len(a)} calls differ, first {bad[:3]}"
         flags = online.episode(i, "det_flag")
         np.testing.assert_array_equal(flags, pad_curves([curves[i]])[0] > band.upper_curves(len(curves[i]))[1])
         assert (int(np.argmax(flags)) if flags.any() else -1) == first[1][i]

@@ -35,9 +35,21 @@ SPEC = spec("evaluate")
 DETECTOR_BAND = "id_only"
 
 
-def build_detector(task: str, policy: str, model: ScoreMethod, band_dict: dict, alpha: float,
-                   modulation: str, pmeta: dict) -> FailureDetector:
+def policy_record(task: str, policy: str) -> dict:
+    """What the detector records of its policy (read and checked before anything is written)."""
     pdir = paths.policy(task, policy)
+    pmeta = Policy.read_meta(pdir)
+    return {
+        "meta": pmeta,
+        "dir": str(pdir),
+        "model_sha256": hashlib.sha256((pdir / "model.pt").read_bytes()).hexdigest(),
+        "weights_digest": weights_digest(load_torch(pdir / "model.pt", "train-policy")),
+    }
+
+
+def build_detector(task: str, policy: str, model: ScoreMethod, band_dict: dict, alpha: float,
+                   modulation: str, prec: dict) -> FailureDetector:
+    pmeta = prec["meta"]
     band = band_from_dict(band_dict)
     fingerprint = json.dumps({"band": band_dict, "alpha": alpha, "score": model.hparams, "policy": pmeta}, sort_keys=True)
     meta = {
@@ -48,9 +60,9 @@ def build_detector(task: str, policy: str, model: ScoreMethod, band_dict: dict, 
         "split_seed": band.split_seed,  # the first split seed that gave this band
         "params_hash": hashlib.sha256(fingerprint.encode()).hexdigest()[:16],
         "policy": {
-            "dir": str(pdir),
-            "model_sha256": hashlib.sha256((pdir / "model.pt").read_bytes()).hexdigest(),
-            "weights_digest": weights_digest(load_torch(pdir / "model.pt", "train-policy")),
+            "dir": prec["dir"],
+            "model_sha256": prec["model_sha256"],
+            "weights_digest": prec["weights_digest"],
             "obs_dim": pmeta["obs_dim"],
             "action_dim": pmeta["action_dim"],
             "pred_horizon": pmeta["config"]["pred_horizon"],
@@ -87,7 +99,7 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     seeds = p["calibration"]["split_seeds"]
     if not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds):
         raise PipelineError(f"calibration.split_seeds must be a non-empty list of distinct seeds, got {seeds!r}")
-    pmeta = Policy.read_meta(paths.policy(task, policy))  # the detector's policy must exist
+    prec = policy_record(task, policy)  # the detector's policy must exist and load
     model = ScoreMethod.load(paths.score_model(task, policy, method))
     scores = load_scores(paths.scores(task, policy, method))
     splits = load_splits(paths.splits(task, policy))
@@ -98,7 +110,7 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     df, bands = evaluate_method(method, scores, splits, cfg)
     df = df.with_columns(pl.lit(task).alias("task"), pl.lit(policy).alias("policy"))
     key = band_key(DETECTOR_BAND, "id", modulation)
-    det = build_detector(task, policy, model, bands[key], cfg.alpha, modulation, pmeta) if key in bands else None
+    det = build_detector(task, policy, model, bands[key], cfg.alpha, modulation, prec) if key in bands else None
     with atomic_path(paths.evaluation(task, policy, method)) as tmp:
         df.write_parquet(tmp)
     write_text_atomic(paths.bands(task, policy, method), json.dumps(bands, indent=1))

@@ -1,0 +1,155 @@
+"""Damaged upstream artifacts fail closed: a tiny real run (lift, a few demos and rollouts)
+is built once; each case damages one file of a copy, runs one stage through the CLI, and
+expects exit 2, one line naming the problem, no traceback, no hang, and every file of the
+project byte-identical afterwards (nothing replaced, nothing left behind)."""
+
+import hashlib
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import polars as pl
+import pytest
+import yaml
+
+from pipeline import paths
+from tests.conftest import ROOT, run_env
+
+pytestmark = pytest.mark.slow
+METHODS = ["logpZO", "RND", "SPARC", "PCA_kmeans"]
+
+
+def tiny_params() -> dict:
+    p = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
+    p["methods"] = METHODS
+    p["demos"].update(n=2, workers=1)
+    p["policy"]["train"].update(max_steps=10, epochs=1)
+    p["rollouts"].update(n={"id": 6, "ood": 3}, workers=1, checkpoint_every=2, frames_for=1, max_steps={"lift": 48})
+    p["calibration"].update(n_pool=4)
+    for m in METHODS:
+        if "epochs" in p["scores"][m]:
+            p["scores"][m]["epochs"] = 1
+    return p
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    from pipeline.stages import collect_demos, embed_demos, evaluate, rollouts, score, split, train_policy, train_score
+
+    root = tmp_path_factory.mktemp("built")
+    params = root / "params.yaml"
+    params.write_text(yaml.safe_dump(tiny_params()))
+    with paths.use_root(root):
+        collect_demos.run("lift", params)
+        train_policy.run("lift", "flow", params)
+        for c in ("id", "ood"):
+            rollouts.run("lift", "flow", c, params)
+        embed_demos.run("lift", "flow", params)
+        for m in METHODS:
+            train_score.run("lift", "flow", m, params)
+            score.run("lift", "flow", m, params)
+        split.run("lift", "flow", params)
+        for m in METHODS:
+            evaluate.run("lift", "flow", m, params)
+    shutil.rmtree(root / "reports/timings", ignore_errors=True)
+    return root
+
+
+def chunk(store: str) -> str:
+    return f"{store}/data/obs/c/0/0"
+
+
+def truncate(path, keep=0.5):
+    raw = path.read_bytes()
+    path.write_bytes(raw[: int(len(raw) * keep)])
+
+
+def flip_byte(path):
+    raw = bytearray(path.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    path.write_bytes(bytes(raw))
+
+
+def nan_score(path):
+    df = pl.read_parquet(path)
+    df.with_columns(pl.when(pl.int_range(pl.len()) == 3).then(np.nan).otherwise(pl.col("score")).alias("score")).write_parquet(path)
+
+
+def drop_episode(path):
+    df = pl.read_parquet(path)
+    df.filter(~((pl.col("condition") == "id") & (pl.col("episode_id") == df["episode_id"].max()))).write_parquet(path)
+
+
+def null_role(path):
+    df = pl.read_parquet(path)
+    df.with_columns(pl.when(pl.int_range(pl.len()) == 0).then(None).otherwise(pl.col("role")).alias("role")).write_parquet(path)
+
+
+def edit_params(**dotted):
+    def apply(root):
+        path = root / "params.yaml"
+        p = yaml.safe_load(path.read_text())
+        for key, value in dotted.items():
+            *parents, last = key.split(".")
+            node = p
+            for k in parents:
+                node = node[k]
+            node[last] = value
+        path.write_text(yaml.safe_dump(p))
+    return apply
+
+
+ROLL = "data/rollouts/lift-flow-id.zarr"
+EVAL = ["evaluate", "--task", "lift", "--policy", "flow", "--method", "logpZO"]
+SCORE = ["score", "--task", "lift", "--policy", "flow", "--method", "logpZO"]
+TRAIN = ["train-score", "--task", "lift", "--policy", "flow", "--method"]
+CASES = {
+    "deleted rollout chunk": (lambda r: (r / chunk(ROLL)).unlink(), SCORE, "data/obs/c/0/0 is missing"),
+    "truncated rollout chunk": (lambda r: truncate(r / chunk(ROLL)), SCORE, "the manifest records"),
+    "flipped byte in a rollout chunk": (lambda r: flip_byte(r / chunk(ROLL)), SCORE, "cannot read"),
+    "no episode_ends": (lambda r: shutil.rmtree(r / ROLL / "meta/episode_ends"), ["split", "--task", "lift", "--policy", "flow"], "meta/episode_ends/"),
+    "no manifest": (lambda r: (r / ROLL / "manifest.json").unlink(), SCORE, "no manifest.json"),
+    "truncated rollout episodes.parquet": (lambda r: truncate(r / ROLL / "episodes.parquet"), ["split", "--task", "lift", "--policy", "flow"], "episodes.parquet has"),
+    "truncated demos chunk": (lambda r: truncate(r / "data/demos/lift.zarr/data/action/c/0/0"), ["train-policy", "--task", "lift", "--policy", "flow"], "the manifest records"),
+    "truncated features chunk": (lambda r: truncate(r / chunk("data/features/lift-flow.zarr")), [*TRAIN, "RND"], "the manifest records"),
+    "truncated scores parquet": (lambda r: truncate(r / "data/scores/lift-flow-logpZO.parquet"), EVAL, "cannot read"),
+    "NaN in scores": (lambda r: nan_score(r / "data/scores/lift-flow-logpZO.parquet"), EVAL, "1 scores are NaN or infinite"),
+    "a test episode not scored": (lambda r: drop_episode(r / "data/scores/lift-flow-logpZO.parquet"), EVAL, "have no scores"),
+    "null role in splits": (lambda r: null_role(r / "data/splits/lift-flow.parquet"), EVAL, "missing values in role"),
+    "truncated splits parquet": (lambda r: truncate(r / "data/splits/lift-flow.parquet"), EVAL, "cannot read"),
+    "corrupt score nets.pt": (lambda r: truncate(r / "models/scores/lift-flow-logpZO/nets.pt"), EVAL, "nets.pt"),
+    "corrupt score.json": (lambda r: truncate(r / "models/scores/lift-flow-logpZO/score.json"), SCORE, "score.json"),
+    "missing score model": (lambda r: shutil.rmtree(r / "models/scores/lift-flow-logpZO"), EVAL, "no trained score model"),
+    "corrupt policy model.pt": (lambda r: truncate(r / "models/policy/lift-flow/model.pt"), ["rollouts", "--task", "lift", "--policy", "flow", "--condition", "id"], "model.pt"),
+    "corrupt policy model.pt (evaluate)": (lambda r: truncate(r / "models/policy/lift-flow/model.pt"), EVAL, "model.pt"),
+    "missing policy": (lambda r: shutil.rmtree(r / "models/policy/lift-flow"), EVAL, "no trained policy"),
+    "corrupt policy config.json": (lambda r: truncate(r / "models/policy/lift-flow/config.json"), ["embed-demos", "--task", "lift", "--policy", "flow"], "config.json"),
+    "score epochs 0": (edit_params(**{"scores.RND.epochs": 0}), [*TRAIN, "RND"], "scores.RND.epochs"),
+    "score lr -1": (edit_params(**{"scores.RND.lr": -1.0}), [*TRAIN, "RND"], "scores.RND.lr"),
+    "score lr that diverges": (edit_params(**{"scores.RND.lr": 1.0e30}), [*TRAIN, "RND"], "scores.RND: training diverged"),
+    "score hidden 'abc'": (edit_params(**{"scores.logpZO.hidden": "abc"}), [*TRAIN, "logpZO"], "scores.logpZO.hidden"),
+    "SPARC dims past the action": (edit_params(**{"scores.SPARC.dims": [0, 1, 99]}), [*TRAIN, "SPARC"], "scores.SPARC.dims"),
+    "missing scores file": (lambda r: (r / "data/scores/lift-flow-logpZO.parquet").unlink(), EVAL, "missing input data/scores/lift-flow-logpZO.parquet"),
+}
+
+
+def digest(root):
+    return {f.relative_to(root).as_posix(): hashlib.sha256(f.read_bytes()).hexdigest()
+            for f in sorted(root.rglob("*")) if f.is_file()}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_damaged_input_exits_2_and_touches_nothing(built, tmp_path, case):
+    damage, args, message = CASES[case]
+    root = tmp_path / "proj"
+    shutil.copytree(built, root)
+    damage(root)
+    before = digest(root)
+    r = subprocess.run([sys.executable, "-m", "pipeline", *args], cwd=root, env=run_env(),
+                       capture_output=True, text=True, timeout=180)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2, r.stderr[-3000:]
+    assert "Traceback" not in r.stderr and err and message in err[-1], r.stderr[-3000:]
+    assert err[-1].startswith("error: ")
+    assert digest(root) == before

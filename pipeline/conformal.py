@@ -1,17 +1,20 @@
-"""One-sided, time-varying functional conformal bands (Diquigiovanni et al.) and the
+"""One-sided, time-varying functional conformal bands (FAIL-Detect's eq. v2, after
+Diquigiovanni et al.) and the
 constant threshold of cumulative scores (STAC), as pure functions on arrays, and the two
 band classes that own their serialized form.
 
 Curves are score trajectories indexed by policy call k, stored as a padded matrix [N, K]
 with NaN after each rollout's end (rollouts stop at success, so lengths vary).
 
-Band (docs/DESIGN.md, "Conformal band"): mu_k from the mean set; modulation s_k (`tfunc`:
-the largest absolute deviation of *all* mean-set curves from mu_k, i.e. without the paper's
-trimmed set H, a known deviation; `const`: 1); nonconformity of width-set curve j
-S_j = max_k (D_j(k) - mu_k) / s_k over its own calls; h = the ceil((N2+1)(1-alpha))-th
-smallest S_j, +inf when that rank exceeds N2; upper_k = mu_k + h s_k. At call k only the
-calibration rollouts still running are used; past the last k with at least `min_active`
-of them the band holds its last value.
+Band (docs/DESIGN.md, "Conformal band"): mu_k from the mean set; modulation s_k per alpha
+(`tfunc`, the paper's eq. v2: with gamma the ceil((N1+1)(1-alpha))-th smallest sup-residual
+max_k |D_i(k) - mu_k| of the mean-set curves, s_k is the largest |D_i(k) - mu_k| over the
+trimmed set H = {i : sup-residual <= gamma}, the whole mean set when that rank exceeds N1;
+`const`: 1); nonconformity of width-set curve j S_j = max_k (D_j(k) - mu_k) / s_k over its own
+calls; h = the ceil((N2+1)(1-alpha))-th smallest S_j, +inf when that rank exceeds N2;
+upper_k = mu_k + h s_k. At call k only the calibration rollouts still running are used; past
+the last k with at least `min_active` of them the band holds its last value, and a call where
+no curve of H is running holds the previous s.
 
 Legacy switches: `quantile="linear"` is the authors' np.quantile of S; `legacy_sign=True`
 (nonconformity mu - D) is the paper's appendix and the authors' code before their
@@ -54,7 +57,7 @@ class Band:
     """A functional band: upper_k = mu_k + h s_k per alpha, held at its last value past its end."""
 
     mu: np.ndarray  # [K]
-    s: np.ndarray  # [K]
+    s: np.ndarray  # [n_alpha, K] (tfunc's trimmed set depends on alpha); a [K] input is shared by all alphas
     h: np.ndarray  # [n_alpha]
     alphas: np.ndarray  # [n_alpha]
     active: np.ndarray  # [K] mean-set rollouts still running at k
@@ -64,12 +67,19 @@ class Band:
 
     kind = "functional"
 
+    def __post_init__(self) -> None:
+        self.s = np.asarray(self.s, dtype=np.float64)
+        if self.s.ndim == 1:
+            self.s = np.tile(self.s, (len(self.alphas), 1))
+        if self.s.shape != (len(self.alphas), len(self.mu)):
+            raise PipelineError(f"band modulation has shape {self.s.shape}, expected {(len(self.alphas), len(self.mu))}")
+
     def upper_curves(self, length: int | None = None) -> np.ndarray:
         """[n_alpha, length] upper bounds, held at the last value past the band's end."""
         k = len(self.mu) if length is None else length
-        mu, s = _hold(self.mu, k), _hold(self.s, k)
+        mu, s = _hold(self.mu, k), np.stack([_hold(row, k) for row in self.s])
         with np.errstate(invalid="ignore"):
-            return mu[None] + self.h[:, None] * s[None]
+            return mu[None] + self.h[:, None] * s
 
     def upper(self, alpha: float) -> np.ndarray:
         """The threshold curve [K] at one calibrated alpha (+inf where the width set is too small)."""
@@ -211,30 +221,51 @@ def functional_band(
         raise PipelineError(f"no call has {min_active} running mean-set rollouts; lower conformal.min_active")
     kmax = valid[-1] + 1
     active = active[:kmax]
+    if modulation not in ("tfunc", "const"):
+        raise PipelineError(f"modulation must be 'tfunc' or 'const', got {modulation!r}")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         mu = np.nanmean(mean_set[:, :kmax], axis=0)
-        if modulation == "tfunc":
-            s = np.nanmax(np.abs(mean_set[:, :kmax] - mu), axis=0)
-        elif modulation == "const":
-            s = np.ones(kmax)
-        else:
-            raise PipelineError(f"modulation must be 'tfunc' or 'const', got {modulation!r}")
     # calls with too few running rollouts inside [0, kmax) hold the previous value
     for k in range(1, kmax):
         if active[k] < min_active:
-            mu[k], s[k] = mu[k - 1], s[k - 1]
-    floor = max(1e-8, 1e-6 * float(np.nanmax(s)) if np.isfinite(np.nanmax(s)) else 1e-8)
-    s = np.maximum(np.nan_to_num(s, nan=floor), floor)
+            mu[k] = mu[k - 1]
+    s = np.stack([modulation_curve(mean_set[:, :kmax], mu, a, active >= min_active) if modulation == "tfunc"
+                  else np.ones(kmax) for a in alphas])
     k2 = width_set.shape[1]
-    mu2, s2 = _hold(mu, k2), _hold(s, k2)
+    mu2 = _hold(mu, k2)
     dev = (mu2 - width_set) if legacy_sign else (width_set - mu2)
+    h = np.empty(len(alphas))
+    n_width = 0
+    for i, a in enumerate(alphas):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            scores = np.nanmax(dev / _hold(s[i], k2), axis=1)
+        scores = scores[np.isfinite(scores)]
+        h[i] = conformal_quantile(scores, np.array([a]), quantile)[0]
+        n_width = len(scores)
+    return Band(mu, s, h, alphas, active, int(len(mean_set)), int(n_width))
+
+
+def modulation_curve(mean_set: np.ndarray, mu: np.ndarray, alpha: float, usable: np.ndarray) -> np.ndarray:
+    """tfunc's s_k at one alpha (eq. v2): the largest |D_i(k) - mu_k| over the trimmed set H of
+    mean-set curves whose sup-residual is at most gamma, the ceil((N1+1)(1-alpha))-th smallest
+    (H = every curve when that rank exceeds N1). Calls that are not `usable` (too few running
+    rollouts) or where no curve of H runs hold the previous value; a floor keeps s > 0."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        scores = np.nanmax(dev / s2, axis=1)
-    scores = scores[np.isfinite(scores)]
-    h = conformal_quantile(scores, alphas, quantile)
-    return Band(mu, s, h, alphas, active, int(len(mean_set)), int(len(scores)))
+        resid = np.abs(mean_set - mu)
+        sup = np.nanmax(resid, axis=1)  # each curve's sup-residual over its own calls
+        n1 = len(sup)
+        r = math.ceil((n1 + 1) * (1 - alpha) - 1e-12)
+        keep = np.ones(n1, bool) if r > n1 else sup <= np.sort(sup)[r - 1]
+        s = np.nanmax(resid[keep], axis=0)
+    for k in range(len(s)):
+        if (not usable[k] or np.isnan(s[k])) and k > 0:
+            s[k] = s[k - 1]
+    top = np.nanmax(s) if np.isfinite(s).any() else 1.0
+    floor = max(1e-8, 1e-6 * float(top))
+    return np.maximum(np.nan_to_num(s, nan=floor), floor)
 
 
 def first_exceedance(curves: np.ndarray, upper: np.ndarray) -> np.ndarray:

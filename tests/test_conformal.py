@@ -25,13 +25,35 @@ def test_band_hand_computed():
     width = np.array([[1.0, 5.0, 5.0], [3.0, 3.0, 3.0], [0.0, 0.0, 9.0], [1.0, 3.0, 5.0]])
     b = functional_band(mean, width, [0.2], modulation="tfunc")
     np.testing.assert_allclose(b.mu, [1, 3, 5])
-    np.testing.assert_allclose(b.s, [1, 1, 1])
+    np.testing.assert_allclose(b.s, [[1, 1, 1]])
     # S = max_t (D - mu)/s = [2, 2, 4, 0]; n2=4, alpha=0.2: rank ceil(5*0.8)=4 -> 4
     assert b.h[0] == 4.0
     np.testing.assert_allclose(b.upper(0.2), [5, 7, 9])
     # const modulation: s = 1 as well here; a scaled mean set changes tfunc only
     b2 = functional_band(mean * [[1, 2, 1]], width, [0.2], modulation="tfunc")
-    assert b2.s[1] > b2.s[0]
+    assert b2.s[0, 1] > b2.s[0, 0]
+
+
+def test_tfunc_trims_the_mean_set_per_alpha():
+    """Eq. v2 by hand. mu = [2, 1]; sup-residuals of D1..D4 = [2, 1, 1, 3].
+    alpha 0.7: rank ceil(5 * 0.3) = 2, gamma = 1, H = {D2, D3}, s = [1, 1];
+    alpha 0.5: rank 3, gamma = 2, H = {D1, D2, D3}, s = [2, 1];
+    alpha 0.3: rank 4, gamma = 3, H = all, s = [3, 1]; alpha 0.1: rank 5 > 4, H = all.
+    Width set S_j = max_k (W_j - mu) / s: alpha 0.7 [2, 3, 6], 0.5 [1, 3, 3], 0.3 [1, 3, 2];
+    N2 = 3: h = the 2nd, 2nd, 3rd smallest = 3, 3, 3 and +inf at 0.1 (rank 4 > 3)."""
+    mean = np.array([[0.0, 0.0], [2.0, 2.0], [1.0, 1.0], [5.0, 1.0]])
+    width = np.array([[4.0, 2.0], [2.0, 4.0], [8.0, 1.0]])
+    alphas = [0.7, 0.5, 0.3, 0.1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = functional_band(mean, width, alphas, modulation="tfunc")
+    np.testing.assert_allclose(b.mu, [2, 1])
+    np.testing.assert_allclose(b.s, [[1, 1], [2, 1], [3, 1], [3, 1]])
+    np.testing.assert_array_equal(b.h, [3, 3, 3, np.inf])
+    np.testing.assert_allclose(b.upper_curves()[:3], [[5, 4], [8, 4], [11, 4]])
+    np.testing.assert_allclose(b.upper(0.5), [8, 4])
+    again = band_from_dict(b.to_dict())  # the per-alpha modulation survives serialization
+    np.testing.assert_array_equal(again.upper_curves(), b.upper_curves())
 
 
 def test_variable_lengths_and_hold():

@@ -69,6 +69,6 @@ def test_rows_match_the_hand_computed_values(method, curves, h, detection_time):
     band = bands["id_only/id/tfunc"]
     assert band["kind"] == kind and band["split_seed"] == 0
     if kind == "functional":
-        np.testing.assert_allclose(band["mu"], [2, 2, 2]) and np.testing.assert_allclose(band["s"], [1, 1, 1])
+        np.testing.assert_allclose(band["mu"], [2, 2, 2]) and np.testing.assert_allclose(band["s"], [[1, 1, 1]] * len(band["alphas"]))
     else:
         assert band["threshold"] == [5.0]

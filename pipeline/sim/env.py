@@ -10,6 +10,8 @@ core), and `hard_reset=False` keeps one model and GL context alive across episod
 
 from __future__ import annotations
 
+import gc
+
 import os
 from dataclasses import dataclass, field
 
@@ -99,6 +101,7 @@ class TaskEnv:
         self.t = 0
         self.perturbations: list = []
         self._fast_render()
+        self._closed = False
 
     def _fast_render(self) -> None:
         ctx = self.sim._render_context_offscreen
@@ -142,12 +145,19 @@ class TaskEnv:
         """Upright uint8 frames [S, S, 3] for every camera, rendered now."""
         s = self.cfg.image_size
         # robosuite renders into whichever GL context is current; with several envs in one
-        # process (tests, notebooks) that may be another env's, so make ours current.
-        self.sim._render_context_offscreen.gl_ctx.make_current()
-        return {
-            cam: np.ascontiguousarray(self.sim.render(s, s, camera_name=cam)[::-1])
-            for cam in self.cfg.cameras
-        }
+        # process (tests, notebooks) that may be another env's, so make ours current, and keep
+        # the garbage collector from closing another env (which switches contexts) meanwhile.
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            self.sim._render_context_offscreen.gl_ctx.make_current()
+            return {
+                cam: np.ascontiguousarray(self.sim.render(s, s, camera_name=cam)[::-1])
+                for cam in self.cfg.cameras
+            }
+        finally:
+            if enabled:
+                gc.enable()
 
     def proprio(self) -> np.ndarray:
         quat = np.asarray(self.obs["robot0_eef_quat"], dtype=np.float64)
@@ -164,7 +174,23 @@ class TaskEnv:
         return self.sim.get_state().flatten().astype(np.float64)
 
     def close(self) -> None:
+        """Free the GL resources with this env's own context current. An env that is only
+        garbage-collected frees its MuJoCo render context in whatever context is current, i.e.
+        another env's, whose frames are then garbage (measured: every later frame differed)."""
+        if getattr(self, "_closed", True):
+            return
+        self._closed = True
+        ctx = self.sim._render_context_offscreen
+        if ctx is not None:
+            ctx.gl_ctx.make_current()
+            ctx.con.free()
         self.env.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: nothing left to protect
+            pass
 
 
 def make_env(task: str, image_size: int = 84, max_steps: int = DEFAULT_MAX_STEPS) -> TaskEnv:

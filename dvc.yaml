@@ -108,6 +108,7 @@ stages:
       - rollouts.checkpoint_every
       - rollouts.perturbations
       - rollouts.max_steps
+      - scores.STAC.units
     outs:
       - data/rollouts/${item.task}-${item.policy}-${item.condition}.zarr
 
@@ -145,6 +146,7 @@ stages:
       method: ${methods}
     cmd: python -m pipeline train-score --task ${item.task} --policy ${item.policy} --method ${item.method}
     deps:
+      - models/policy/${item.task}-${item.policy}
       - data/features/${item.task}-${item.policy}.zarr
       - pipeline/scores/__init__.py
       - pipeline/scores/base.py

@@ -59,7 +59,7 @@ scores:
   DER: {hidden: 512, epochs: 200, batch_size: 512, lr: 1.0e-3, reg: 0.01, activation: tanh}
   NatPN: {latent_dim: 16, clusters: 64, hidden: 256, transforms: 4, encoder: linear, epochs: 200, batch_size: 512, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
-  STAC: {}
+  STAC: {units: env}      # compare sampled chunks in env units (the authors') or normalized
   PCA_kmeans: {variance: 0.99, clusters: 64, n_init: 10}
 
 calibration:

@@ -56,7 +56,7 @@ scores:
   DER: {hidden: 32, epochs: 2, batch_size: 64, lr: 1.0e-3, reg: 0.01, activation: tanh}
   NatPN: {latent_dim: 4, clusters: 4, hidden: 32, transforms: 1, encoder: linear, epochs: 2, batch_size: 64, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
-  STAC: {}
+  STAC: {units: env}      # compare sampled chunks in env units (the authors') or normalized
   PCA_kmeans: {variance: 0.99, clusters: 4, n_init: 1}
 
 calibration:

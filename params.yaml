@@ -54,7 +54,7 @@ scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the pap
   DER: {hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh}
   NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
-  STAC: {}
+  STAC: {units: env}      # compare sampled chunks in env units (the authors') or normalized
   PCA_kmeans: {variance: 0.99, clusters: 64, n_init: 3}
 
 calibration:

@@ -27,6 +27,7 @@ class RolloutSpec:
     env: EnvConfig
     stop_on_success: bool
     stac_samples: int
+    stac_units: str  # scores.STAC.units: "env" or "normalized" (pipeline/mmd.py)
     perturbation: dict | None  # {"name": ..., **options} or None for in-distribution
     monitor_dir: str | None = None  # an exported detector run inside the loop (pipeline/monitoring.py)
     stop_on_detection: bool = False  # end the episode at the monitor's first flag
@@ -68,15 +69,17 @@ def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames:
         obs["proprio"] = np.stack([history[s][1] for s in steps])
         feats, batch = policy.sample(obs, spec.stac_samples, generator=gen)
         batch = batch.numpy()
+        env_batch = policy.action_norm.unnormalize(batch)  # [B, H, Da] in env units
+        compared = env_batch if spec.stac_units == "env" else batch
         rec["obs"].append(feats.numpy().astype(np.float32))
         rec["action"].append(batch[0].astype(np.float32))
-        rec["stac"].append(np.float32(stac_divergence(prev_batch, batch, h_exec)))
+        rec["stac"].append(np.float32(stac_divergence(prev_batch, compared, h_exec)))
         rec["t_env"].append(t)
         if keep_frames:
             rec["frame"].append(history[t][0]["agentview"])
-        prev_batch = batch
+        prev_batch = compared
         if detector is not None:
-            d = detector.step(rec["obs"][-1], rec["action"][-1], samples=batch)
+            d = detector.step(rec["obs"][-1], rec["action"][-1], samples=env_batch)
             rec["det_score"].append(d.score)
             rec["det_threshold"].append(d.threshold)
             rec["det_flag"].append(d.flagged)
@@ -87,7 +90,7 @@ def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames:
         for s in list(history):
             if s < t:
                 del history[s]
-        actions = policy.action_norm.unnormalize(batch[0, :h_exec])
+        actions = env_batch[0, :h_exec]
         for a in actions:
             env.step(a)
             if success_step < 0 and env.success():

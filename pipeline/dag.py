@@ -57,12 +57,13 @@ STAGES: tuple[StageSpec, ...] = (
         "rollouts", "rollouts", ("task", "policy", "condition"),
         # key level: the monitor's keys (rollouts.monitor, stop_on_detection, monitor_n) never re-run rollouts
         ("sim", "rollouts.n", "rollouts.workers", "rollouts.stop_on_success", "rollouts.stac_samples",
-         "rollouts.frames_for", "rollouts.checkpoint_every", "rollouts.perturbations", "rollouts.max_steps"),
+         "rollouts.frames_for", "rollouts.checkpoint_every", "rollouts.perturbations", "rollouts.max_steps",
+         "scores.STAC.units"),
         "Closed-loop rollouts (id, or a shift such as ood) -> data/rollouts/<task>-<policy>-<condition>.zarr.",
         inputs=(paths.policy,), outputs=(paths.rollouts,),
     ),
     StageSpec(
-        "monitor", "monitor", ("task", "policy", "condition"), ("sim", "rollouts"),
+        "monitor", "monitor", ("task", "policy", "condition"), ("sim", "rollouts", "scores.STAC.units"),
         "Rollouts with the rollouts.monitor detector running online (a command, not a DVC stage) "
         "-> data/monitor/<task>-<policy>-<condition>.zarr.",
         dvc=False,
@@ -75,7 +76,7 @@ STAGES: tuple[StageSpec, ...] = (
     StageSpec(
         "train-score", "train_score", ("task", "policy", "method"), ("seed", "compute", "scores.{method}"),
         "Fit one score method on successful demo features -> models/scores/<task>-<policy>-<method>/.",
-        inputs=(paths.features,), outputs=(paths.score_model,),
+        inputs=(paths.features, paths.policy), outputs=(paths.score_model,),
     ),
     StageSpec(
         "score", "score", ("task", "policy", "method"), ("compute", "conditions"),

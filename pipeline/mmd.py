@@ -5,22 +5,26 @@ from __future__ import annotations
 
 import numpy as np
 
+# the units STAC compares chunks in: "env" (what the robot executes; the authors' choice) or
+# "normalized" (the policy's [-1, 1] action space); params scores.STAC.units
+STAC_UNITS = ("env", "normalized")
+
 
 def rbf_mmd2(x: np.ndarray, y: np.ndarray) -> float:
-    """Biased (V-statistic) MMD^2 with an RBF kernel k(a, b) = exp(-|a-b|^2 / sigma^2), where
-    sigma^2 is the median of the pairwise squared distances of the pooled samples (off the
-    diagonal). x: [n, ...], y: [m, ...]; trailing dims are flattened."""
+    """Biased (V-statistic) MMD^2 with an RBF kernel k(a, b) = exp(-|a-b|^2 / beta), where
+    beta = 2 median(d)^2 and d are the pairwise distances of the pooled samples off the
+    diagonal (the authors' median trick). x: [n, ...], y: [m, ...]; trailing dims are flattened."""
     x = np.asarray(x, dtype=np.float64).reshape(len(x), -1)
     y = np.asarray(y, dtype=np.float64).reshape(len(y), -1)
     if x.shape[1] != y.shape[1]:
         raise ValueError(f"sample dims differ: {x.shape[1]} vs {y.shape[1]}")
     z = np.concatenate([x, y])
     sq = np.maximum(((z[:, None, :] - z[None, :, :]) ** 2).sum(-1), 0.0)
-    off = sq[~np.eye(len(z), dtype=bool)]
-    sigma2 = float(np.median(off)) if off.size else 1.0
-    if sigma2 <= 0:
-        sigma2 = 1.0
-    k = np.exp(-sq / sigma2)
+    off = np.sqrt(sq[~np.eye(len(z), dtype=bool)])
+    beta = 2.0 * float(np.median(off)) ** 2 if off.size else 1.0
+    if beta <= 0:
+        beta = 1.0
+    k = np.exp(-sq / beta)
     n = len(x)
     return float(k[:n, :n].mean() + k[n:, n:].mean() - 2 * k[:n, n:].mean())
 

@@ -20,6 +20,7 @@ import polars as pl
 from pipeline import paths
 from pipeline.checkpoints import Checkpoints, fingerprint
 from pipeline.closed_loop import RolloutSpec, init_worker, run_rollouts
+from pipeline.mmd import STAC_UNITS
 from pipeline.errors import PipelineError
 from pipeline.io import atomic_path
 from pipeline.param_loader import check_choice, load_params, validate
@@ -115,7 +116,7 @@ def check_condition(cfg: RolloutsConfig, condition: str) -> None:
         raise PipelineError(f"condition {condition!r} has no seed range; known: {', '.join(ROLLOUT_SEED_BASE)}")
 
 
-def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: RolloutsConfig,
+def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: RolloutsConfig, stac_units: str,
               monitor_dir: Path | None = None) -> RolloutSpec:
     pert = cfg.perturbations[condition].model_dump() if condition != "id" else None
     if pert is not None:  # build it once here, so bad options fail before any worker starts
@@ -139,21 +140,26 @@ def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: Rollo
         ),
         stop_on_success=cfg.stop_on_success,
         stac_samples=cfg.stac_samples,
+        stac_units=stac_units,
         perturbation=pert,
         monitor_dir=None if monitor_dir is None else str(monitor_dir),
         stop_on_detection=cfg.stop_on_detection if monitor_dir is not None else False,
     )
 
 
-def load_inputs(task: str, policy: str, condition: str, params: Path, keys: list[str]) -> tuple[SimConfig, RolloutsConfig]:
-    """The validated sim and rollouts params of a closed-loop stage (rollouts, monitor)."""
+def load_inputs(task: str, policy: str, condition: str, params: Path,
+                keys: list[str]) -> tuple[SimConfig, RolloutsConfig, str]:
+    """The validated sim and rollouts params of a closed-loop stage (rollouts, monitor), and the
+    units STAC's divergence is recorded in (scores.STAC.units)."""
     p = load_params(params, keys)
     check_choice("task", task, TASKS)
     check_choice("policy", policy, KINDS)
     sim = validate(SimConfig, p["sim"], "sim")
     cfg = validate(RolloutsConfig, p["rollouts"], "rollouts")
     check_condition(cfg, condition)
-    return sim, cfg
+    units = p["scores"]["STAC"]["units"]
+    check_choice("scores.STAC.units", units, STAC_UNITS)
+    return sim, cfg, units
 
 
 def collect(spec: RolloutSpec, cfg: RolloutsConfig, condition: str, n: int, out: Path, label: str, attrs: dict,

@@ -70,7 +70,8 @@ def test_round_trip_reproduces_offline_decisions(tmp_path):
 def test_stac_streaming_sum_equals_offline(tmp_path):
     policy = tiny_policy()
     rng = np.random.default_rng(0)
-    model = get_method("STAC")(seed=0).fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)))
+    model = get_method("STAC")(seed=0, units="env").fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)),
+                                                  action_norm=policy.action_norm.to_dict())
     batches = [rng.normal(size=(6, 16, 7)).astype(np.float32) + 0.2 * k for k in range(12)]
     div = np.array([stac_divergence(p, b, 8) for p, b in zip([None] + batches[:-1], batches)], dtype=np.float32)
     offline = cumulative_by_episode(div, np.zeros(len(div), int))
@@ -85,6 +86,28 @@ def test_stac_streaming_sum_equals_offline(tmp_path):
         assert [x.flagged for x in d] == list(offline > thr) and det.first_flag == 7
     with pytest.raises(PipelineError, match="sampled chunks"):
         det.step(None, batches[0][0])
+
+
+def test_stac_in_normalized_units_converts_env_chunks_with_the_policy_normalizer(tmp_path):
+    """The detector is given env-unit chunks; with units: normalized STAC compares them in the
+    policy's [-1, 1] action space, as the rollouts then record it."""
+    policy = tiny_policy()
+    rng = np.random.default_rng(1)
+    model = get_method("STAC")(seed=0, units="normalized").fit(
+        rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)), action_norm=policy.action_norm.to_dict())
+    norm = [rng.normal(size=(6, 16, 7)).astype(np.float32) * 0.5 + 0.1 * k for k in range(5)]
+    env = [policy.action_norm.unnormalize(b) for b in norm]
+    want = cumulative_by_episode(np.array([stac_divergence(p, b, 8) for p, b in zip([None] + norm[:-1], norm)],
+                                          dtype=np.float32), np.zeros(len(norm), int))
+    state, got = model.stream_start(), []
+    for b in env:
+        score, state = model.stream_step(state, None, b[0], b, 8)
+        got.append(score)
+    np.testing.assert_allclose(got, want, rtol=1e-5)
+    assert not np.allclose(got, cumulative_by_episode(np.array(
+        [stac_divergence(p, b, 8) for p, b in zip([None] + env[:-1], env)], dtype=np.float32), np.zeros(5, int)))
+    with pytest.raises(PipelineError, match="needs the policy's action normalizer"):
+        get_method("STAC")(seed=0, units="env").fit(np.zeros((4, 3)), np.zeros((4, 16, 7)))
 
 
 def test_mismatched_encoder_is_refused(tmp_path):
@@ -170,7 +193,8 @@ def test_invalid_input_fails_closed(tmp_path):
 def test_stac_recovers_at_the_next_finite_batch(tmp_path):
     policy = tiny_policy()
     rng = np.random.default_rng(0)
-    model = get_method("STAC")(seed=0).fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)))
+    model = get_method("STAC")(seed=0, units="env").fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)),
+                                                  action_norm=policy.action_norm.to_dict())
     batches = [rng.normal(size=(6, 16, 7)).astype(np.float32) + 0.2 * k for k in range(6)]
     finite = [b for i, b in enumerate(batches) if i != 3]
     want = cumulative_by_episode(np.array([stac_divergence(p, b, 8) for p, b in zip([None] + finite[:-1], finite)],

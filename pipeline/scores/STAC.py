@@ -1,8 +1,13 @@
 """STAC (Agia et al.): statistical temporal action consistency. Post-hoc: the per-call MMD^2
-divergences are recorded online by the rollouts (they need B sampled chunks per call); the
-score at call k is their cumulative sum over calls 0..k of the same episode."""
+divergences are recorded online by the rollouts (they need B sampled chunks per call), in the
+units `scores.STAC.units` names (env units by default, as the authors compute it); the score
+at call k is their cumulative sum over calls 0..k of the same episode. Online, the detector
+is given the B chunks in env units and converts them with the policy's action normalizer,
+which the model keeps from its fit."""
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 
@@ -12,7 +17,9 @@ from pipeline.scores.base import MethodConfig, ScoreMethod
 
 
 class STACConfig(MethodConfig):
-    """No params: B is `rollouts.stac_samples`, the rollouts record the divergences."""
+    """B is `rollouts.stac_samples`; the rollouts record the divergences in these units."""
+
+    units: Literal["env", "normalized"]
 
 
 def cumulative_by_episode(values: np.ndarray, episode_index: np.ndarray) -> np.ndarray:
@@ -32,9 +39,18 @@ class STAC(ScoreMethod):
     threshold = "constant"  # calibrated on the final cumulative score of calibration successes
     streams = True  # each call's divergence needs the previous call's sampled chunks
     cumulative = True
+    needs_action_norm = True
 
     def _fit(self, obs, actions) -> None:
         self.state["fit_samples"] = len(obs)  # nothing to learn; calibration is in evaluate
+
+    def _compared(self, samples: np.ndarray) -> np.ndarray:
+        """Env-unit chunks in the units the divergence is computed in."""
+        if self.cfg.units == "env":
+            return samples
+        norm = self.state["action_norm"]
+        low, high = np.asarray(norm["low"], np.float32), np.asarray(norm["high"], np.float32)
+        return ((samples - (high + low) / 2) / ((high - low) / 2)).astype(np.float32)
 
     def _score(self, obs, actions, stac=None, episode_index=None, **_):
         if stac is None or episode_index is None:
@@ -51,8 +67,9 @@ class STAC(ScoreMethod):
             raise PipelineError("STAC needs the B sampled chunks of every call: step(obs, action, samples=batch)")
         samples = np.asarray(samples, dtype=np.float32)
         if samples.ndim != 3:
-            raise PipelineError(f"STAC: samples must be [B, H, Da], got shape {samples.shape}")
+            raise PipelineError(f"STAC: samples must be [B, H, Da] in env units, got shape {samples.shape}")
         prev, total = state
+        compared = self._compared(samples)
         # float32 as the rollouts record it, so online sums equal the offline ones
-        total += float(np.float32(stac_divergence(prev, samples, executed)))
-        return total, (samples, total)
+        total += float(np.float32(stac_divergence(prev, compared, executed)))
+        return total, (compared, total)

@@ -90,6 +90,7 @@ class ScoreMethod:
     threshold: ClassVar[str] = "band"
     streams: ClassVar[bool] = False
     cumulative: ClassVar[bool] = False  # the score is a running sum over an episode's calls
+    needs_action_norm: ClassVar[bool] = False  # fit() must be given the policy's action normalizer
 
     def __init__(self, seed: int = 0, **hparams: Any):
         self.seed = seed
@@ -100,8 +101,15 @@ class ScoreMethod:
         self.dims: tuple[int, int, int] | None = None  # d_O, H, Da
 
     # -- protocol ----------------------------------------------------------------------
-    def fit(self, obs: np.ndarray, actions: np.ndarray) -> "ScoreMethod":
+    def fit(self, obs: np.ndarray, actions: np.ndarray, action_norm: dict | None = None) -> "ScoreMethod":
+        """Fit on demo features. `action_norm` ({"low", "high"} of the policy's min-max action
+        normalizer) is kept in the model's state by methods that convert env-unit actions."""
         obs, actions = self._check(obs, actions, fitting=True)
+        if self.needs_action_norm:
+            if action_norm is None:
+                raise PipelineError(f"{self.name} needs the policy's action normalizer: fit(..., action_norm=...)")
+            self.state["action_norm"] = {"low": list(map(float, action_norm["low"])),
+                                         "high": list(map(float, action_norm["high"]))}
         self.dims = (obs.shape[1], actions.shape[1], actions.shape[2])
         torch.manual_seed(self.seed)
         try:

@@ -9,7 +9,7 @@ import torch
 
 from pipeline import paths
 from pipeline.dag import spec
-from pipeline.io import atomic_path
+from pipeline.io import atomic_path, read_json
 from pipeline.param_loader import check_choice, load_params, validate
 from pipeline.param_schema import ComputeConfig
 from pipeline.policy import KINDS
@@ -31,7 +31,8 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     store = EpisodeStore(paths.features(task, policy), f"embed-demos --task {task} --policy {policy}")
     obs, act = store.read("obs"), store.read("action")
     t0 = time.perf_counter()
-    model.fit(obs, act)
+    norm = read_json(paths.policy(task, policy) / "normalizer.json", "train-policy")["action"]
+    model.fit(obs, act, action_norm=norm)
     out = paths.score_model(task, policy, method)
     with atomic_path(out) as tmp:
         model.save(tmp)

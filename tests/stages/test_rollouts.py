@@ -13,6 +13,7 @@ from pipeline.store import EpisodeStore
 from tests.policy.test_model import tiny_policy
 
 PARAMS = {
+    "scores": {"STAC": {"units": "env"}},
     "sim": {"image_size": 32, "max_steps": {"lift": 40}},
     "rollouts": {
         "n": {"id": 3, "ood": 2}, "workers": 1, "stop_on_success": True, "stac_samples": 4,

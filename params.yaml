@@ -69,7 +69,7 @@ conformal:
   modulations: [tfunc, const]
   min_active: 3
   quantile: rank           # `linear` reproduces the authors' np.quantile
-  legacy_sign: false       # `true` reproduces the authors' mu - D nonconformity
+  legacy_sign: false       # `true`: mu - D, the paper's appendix and the authors' pre-cp_hotfix code (their current code uses D - mu, as here)
 
 report:
   main_modulation: tfunc

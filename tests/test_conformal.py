@@ -150,3 +150,34 @@ def test_coverage_property(modulation):
     tol = 1.0 / (n2 + 1)
     assert np.all(fpr <= alphas + tol), fpr
     assert np.all(fpr >= alphas - tol), fpr
+
+
+def _authors_one_sided_upper(train, cal, alpha, modulation):
+    """The authors' current one-sided upper band (after their cp_hotfix), restated: mu the mean
+    of the training curves; tfunc s = max |D - mu| over the curves whose sup-residual is within
+    the ceil((n+1)(1-alpha))-th smallest (all curves when that rank exceeds n), plus 1e-8;
+    const s = 1/length; scores max((D - mu)/s); h = np.quantile(scores, 1 - alpha)."""
+    mu = train.mean(0, keepdims=True)
+    resid = np.abs(train - mu)
+    n, length = train.shape
+    r = int(np.ceil((n + 1) * (1 - alpha)))
+    if modulation == "const":
+        s = np.ones((1, length)) / length
+    elif r > n:
+        s = resid.max(0, keepdims=True) + 1e-8
+    else:
+        gamma = np.sort(resid.max(1))[r - 1]
+        s = resid[resid.max(1) <= gamma].max(0, keepdims=True) + 1e-8
+    h = np.quantile([np.max((c - mu) / s) for c in cal], 1 - alpha)
+    return (mu + h * s)[0]
+
+
+@pytest.mark.parametrize("modulation", ["tfunc", "const"])
+@pytest.mark.parametrize("alpha", [0.05, 0.2, 0.5])
+def test_quantile_linear_matches_the_authors_current_predictor(modulation, alpha):
+    """On equal-length curves, `quantile: linear` with the default sign (D - mu) gives the
+    authors' current FunctionalPredictor.get_one_sided_prediction_band(lower_bound=False)."""
+    rng = np.random.default_rng(3)
+    train, cal = rng.normal(size=(12, 9)).cumsum(1), rng.normal(size=(20, 9)).cumsum(1)
+    b = functional_band(train, cal, [alpha], modulation=modulation, quantile="linear", legacy_sign=False)
+    np.testing.assert_allclose(b.upper(alpha), _authors_one_sided_upper(train, cal, alpha, modulation), rtol=1e-6)

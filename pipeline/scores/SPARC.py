@@ -24,7 +24,10 @@ class SPARCConfig(MethodConfig):
 
 
 def sparc(speed: np.ndarray, fs: float = 20.0, pad_level: int = 4, fc: float = 10.0, amp_th: float = 0.05) -> np.ndarray:
-    """SPARC of each row of `speed` [N, T] (T samples at `fs` Hz). Returns [N] (<= 0)."""
+    """SPARC (Balasubramanian et al. 2015) of each row of `speed` [N, T] (T samples at `fs`
+    Hz): the arc length of the normalized magnitude spectrum (zero-padded to 2^(ceil(log2 T) +
+    pad_level) points) over [0, fc], cut to the span where it is at least `amp_th`, with
+    frequencies normalized by that span. Returns [N] (<= 0; smoother is closer to 0)."""
     speed = np.atleast_2d(np.asarray(speed, dtype=np.float64))
     n_fft = int(2 ** (np.ceil(np.log2(speed.shape[1])) + pad_level))
     freqs = np.arange(n_fft) * fs / n_fft
@@ -35,8 +38,8 @@ def sparc(speed: np.ndarray, fs: float = 20.0, pad_level: int = 4, fc: float = 1
     out = np.empty(len(speed))
     for i, row in enumerate(m):
         above = np.nonzero(row >= amp_th)[0]
-        last = above[-1] + 1 if above.size else 2
-        fi, mi = f[:last], row[:last]
+        first, last = (above[0], above[-1] + 1) if above.size else (0, 2)
+        fi, mi = f[first:last], row[first:last]
         out[i] = -np.sum(np.sqrt((np.diff(fi) / (fi[-1] - fi[0] if fi[-1] > fi[0] else 1.0)) ** 2 + np.diff(mi) ** 2))
     return out
 
@@ -45,6 +48,7 @@ class SPARC(ScoreMethod):
     name = "SPARC"
     Config = SPARCConfig
     uses = "action"
+    needs_action_norm = True  # the speed profile is taken in env units, where zero means still
 
     def _fit(self, obs, actions) -> None:
         self._check_dims(actions.shape[2])
@@ -57,5 +61,8 @@ class SPARC(ScoreMethod):
 
     def _score(self, obs, actions, **_):
         self._check_dims(actions.shape[2])
-        speed = np.linalg.norm(actions[:, :, self.cfg.dims], axis=-1)
+        norm = self.state["action_norm"]
+        low, high = np.asarray(norm["low"])[self.cfg.dims], np.asarray(norm["high"])[self.cfg.dims]
+        env = actions[:, :, self.cfg.dims] * ((high - low) / 2) + (high + low) / 2  # unnormalized commands
+        speed = np.linalg.norm(env, axis=-1)
         return -sparc(speed, fs=self.cfg.fs)

@@ -26,6 +26,9 @@ HPARAMS = {
 THRESHOLD = {"logpZO": 0.9, "logpO": 0.9, "CFM": 0.9, "RND": 0.9, "NatPN": 0.7, "PCA_kmeans": 0.7, "DER": 0.7, "SPARC": 0.7}
 
 
+IDENTITY = {"low": [-1.0] * DA, "high": [1.0] * DA}  # a policy normalizer that changes nothing
+
+
 def synthetic(n, rng, shift=0.0, jerky=False):
     mix = np.random.default_rng(123).normal(size=(D, D)) / np.sqrt(D)
     w = np.random.default_rng(321).normal(size=(D, DA)) / np.sqrt(D)
@@ -52,7 +55,7 @@ def data():
 @pytest.mark.parametrize("name", [m for m in METHOD_NAMES if m != "STAC"])
 def test_contract(name, data, tmp_path):
     torch.set_num_threads(1)
-    m = make_method(name, seed=0, **method_hparams(name, **HPARAMS[name])).fit(*data["train"])
+    m = make_method(name, seed=0, **method_hparams(name, **HPARAMS[name])).fit(*data["train"], action_norm=IDENTITY)
     ood = data["jerky"] if get_method(name).uses == "action" else data["shift"]
     s_id, s_ood = m.score(*data["id"]), m.score(*ood)
     assert s_id.shape == (300,) and np.isfinite(s_id).all() and np.isfinite(s_ood).all()
@@ -108,7 +111,36 @@ def test_configs_refuse_bad_values(name, key, value):
 def test_sparc_dims_past_the_action_dimension_are_refused():
     m = make_method("SPARC", **method_hparams("SPARC", dims=[0, 1, 99]))
     with pytest.raises(PipelineError, match=r"scores.SPARC.dims: \[0, 1, 99\] has an index past the action dimension 7"):
-        m.fit(np.zeros((4, 3)), np.zeros((4, 16, 7)))
+        m.fit(np.zeros((4, 3)), np.zeros((4, 16, 7)), action_norm={"low": [-1.0] * 7, "high": [1.0] * 7})
+
+
+def test_sparc_reference_values():
+    """The published algorithm's values (padding level 4, cut-off 10 Hz, threshold 0.05), 100 Hz."""
+    from pipeline.scores.SPARC import sparc
+
+    t = np.linspace(0, 1, 100)
+    min_jerk = 30 * t**2 - 60 * t**3 + 30 * t**4
+    bell = np.exp(-((t - 0.5) ** 2) / (2 * 0.15**2))
+    jitter = bell + np.random.default_rng(0).normal(0, 0.1, 100)
+    got = sparc(np.stack([min_jerk, bell, jitter]), fs=100.0)
+    np.testing.assert_allclose(got, [-1.40, -1.41, -1.70], atol=0.005)
+
+
+def test_sparc_takes_the_speed_of_unnormalized_commands():
+    """A chunk holding the same env-unit command at every step is a constant speed profile (the
+    smoothest, SPARC = the arc length of a pure DC spectrum), whatever the normalizer; in
+    normalized units the same chunk would shift zero and change the profile's shape."""
+    norm = {"low": [0.0, -2.0, -1.0, 0, 0, 0, 0], "high": [2.0, 0.0, 1.0, 1, 1, 1, 1]}
+    m = make_method("SPARC", **method_hparams("SPARC", dims=[0, 1, 2]))
+    m.fit(np.zeros((2, 3)), np.zeros((2, 16, 7)), action_norm=norm)
+    env = np.zeros((1, 16, 7))
+    env[0, :, 0] = np.linspace(0.0, 1.0, 16)  # speeding up along x from rest, in env units
+    low, high = np.array(norm["low"]), np.array(norm["high"])
+    normalized = ((env - (high + low) / 2) / ((high - low) / 2)).astype(np.float32)
+    from pipeline.scores.SPARC import sparc
+
+    want = -sparc(np.linspace(0.0, 1.0, 16)[None], fs=method_hparams("SPARC")["fs"])
+    np.testing.assert_allclose(m.score(np.zeros((1, 3), np.float32), normalized), want, rtol=1e-5)
 
 
 def test_methods_declare_how_they_are_thresholded():

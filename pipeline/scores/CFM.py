@@ -1,6 +1,9 @@
-"""CFM: a consistency flow (velocity-consistency regularized) on O. Score = variance of the
-velocity along the straight observation-to-noise path x_s = O + s (z - O): the consistency
-loss makes it constant for training-like O, so a varying velocity flags unfamiliar inputs."""
+"""CFM (the paper's): the curvature of the learned observation-to-noise flow. A flow f on O is
+trained with the Consistency-FM objective (flow matching plus a velocity-consistency term,
+pipeline/scores/flows.py), which makes the learned flow straight, i.e. its velocity constant,
+where training observations lie. The score integrates the learned flow from x_0 = O (s = 0)
+to s = 1 with `path_points` Euler steps and returns the empirical variance of the velocity
+along that path, summed over dims: high for unfamiliar O, whose flow bends."""
 
 from __future__ import annotations
 
@@ -12,7 +15,7 @@ from pipeline.scores.flows import FlowConfig, FlowOnObs
 
 class CFMConfig(FlowConfig):
     consistency: float = Field(ge=0, description="weight of the velocity-consistency loss")
-    path_points: int = Field(ge=2, description="points on the path where the velocity is sampled")
+    path_points: int = Field(ge=2, description="Euler steps along the learned flow; the velocity is sampled at each")
 
 
 class CFM(FlowOnObs):
@@ -23,14 +26,12 @@ class CFM(FlowOnObs):
         return self.cfg.consistency
 
     def _score(self, obs, actions, **_):
-        x0 = self._x(obs)
+        x = self._x(obs)
         k = self.cfg.path_points
-        gen = torch.Generator().manual_seed(self.seed + 2)
-        # one fixed noise point for every row, so a row's score does not depend on its batch
-        z = torch.randn((1, x0.shape[1]), generator=gen)
         vs = []
-        for s_val in torch.linspace(0.0, 1.0, k):
-            s = torch.full((len(x0),), float(s_val))
-            vs.append(self.nets["flow"](x0 + s[:, None] * (z - x0), s))
-        v = torch.stack(vs)  # [k, N, d]
-        return v.var(dim=0).sum(-1).numpy()
+        for i in range(k):  # deterministic: a row's score does not depend on its batch
+            s = torch.full((len(x),), i / k)
+            v = self.nets["flow"](x, s)
+            vs.append(v)
+            x = x + v / k
+        return torch.stack(vs).var(dim=0).sum(-1).numpy()  # [k, N, d] -> [N]

@@ -32,18 +32,21 @@ class VelocityNet(nn.Module):
 
 
 def fm_loss(net: VelocityNet, x0: torch.Tensor, gen: torch.Generator, consistency: float = 0.0, delta: float = 0.05) -> torch.Tensor:
+    """Flow matching from x0 (s = 0) to noise z (s = 1) along x_s = x0 + s (z - x0), with s
+    uniform on the whole path [0, 1]. With `consistency` > 0, the Consistency-FM term: the
+    velocity at s and at s + delta (s uniform on [0, 1 - delta], the later one detached) must
+    agree, which straightens the learned flow."""
     z = torch.randn(x0.shape, generator=gen)
-    s = torch.rand(len(x0), generator=gen) * (1 - delta)
+    s = torch.rand(len(x0), generator=gen)
     target = z - x0
-    xs = x0 + s[:, None] * target
-    v = net(xs, s)
+    v = net(x0 + s[:, None] * target, s)
     loss = ((v - target) ** 2).sum(-1).mean()
     if consistency > 0:
-        # velocity consistency (Consistency-FM): the velocity at s and at s + delta on the
-        # same straight path must agree, which straightens the learned flow
-        s2 = s + delta
+        sc = torch.rand(len(x0), generator=gen) * (1 - delta)
+        v1 = net(x0 + sc[:, None] * target, sc)
+        s2 = sc + delta
         v2 = net(x0 + s2[:, None] * target, s2).detach()
-        loss = loss + consistency * ((v - v2) ** 2).sum(-1).mean()
+        loss = loss + consistency * ((v1 - v2) ** 2).sum(-1).mean()
     return loss
 
 

@@ -50,7 +50,8 @@ def main() -> None:
     env = TaskEnv(env_cfg)
     policy = Policy.load(paths.policy(args.task, args.policy))
     trace_for_inference(policy)  # as the rollout workers do
-    spec = RolloutSpec(args.task, str(paths.policy(args.task, args.policy)), env_cfg, cfg.stop_on_success, cfg.stac_samples, None)
+    spec = RolloutSpec(args.task, str(paths.policy(args.task, args.policy)), env_cfg, cfg.stop_on_success, cfg.stac_samples,
+                       "env", None)
     run_episode(env, policy, spec, 100_000, False)  # warm-up
     t0 = time.perf_counter()
     steps = sum(run_episode(env, policy, spec, 100_000 + i, False)["length"] for i in range(args.episodes))

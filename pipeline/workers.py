@@ -4,7 +4,8 @@ Workers are spawned (one MuJoCo/GL context each) and ignore SIGINT: on Ctrl-C on
 process sees KeyboardInterrupt. It waits for results with a timeout, so the interrupt is
 handled within a fraction of a second, and then terminates the pool. Without this, the
 interrupted workers die, the pool respawns them, and the main process waits forever for
-results that the dead workers took with them.
+results that the dead workers took with them. For the same reason a worker that dies on its
+own (killed, out of memory, a segfault in native code) stops the map with an error.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from __future__ import annotations
 import multiprocessing as mp
 import signal
 from typing import Any, Callable, Iterator, Sequence
+
+from pipeline.errors import PipelineError
 
 POLL_S = 0.2
 
@@ -34,6 +37,7 @@ def ordered_map(func: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
         return
     pool = mp.get_context("spawn").Pool(min(workers, len(jobs)), initializer=_init, initargs=(initializer, initargs))
     try:
+        started = {w.pid for w in pool._pool}  # workers never exit before close(): a new pid means one died
         results = pool.imap(func, jobs, chunksize=1)
         for _ in range(len(jobs)):
             while True:
@@ -41,7 +45,10 @@ def ordered_map(func: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
                     item = results.next(timeout=POLL_S)
                     break
                 except mp.TimeoutError:
-                    continue
+                    if {w.pid for w in pool._pool} != started:
+                        raise PipelineError(
+                            "a worker process died (killed, out of memory, or a crash in native code) and its "
+                            "job is lost; finished work is kept: run the same command again to resume") from None
             yield item
         pool.close()
     finally:  # an interrupt, an error, or the consumer stopped early: no worker outlives us

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -78,3 +79,25 @@ def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage):
     for key in a.keys:
         np.testing.assert_array_equal(a.read(key), b.read(key))
     assert not (tmp_path / "run" / partial).exists()
+
+
+def test_a_killed_worker_stops_the_stage_instead_of_hanging(tmp_path):
+    args, partial, out = STAGES["rollouts"]
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(PARAMS))
+    tiny_policy("flow").eval().save(tmp_path / "models/policy/lift-flow")
+    proc = _cli(tmp_path, args)
+    first = tmp_path / partial / "chunk-00000.zarr" / "manifest.json"
+    deadline = time.time() + 300
+    while not first.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    workers = [c for c in children if "spawn_main" in (Path("/proc") / c / "cmdline").read_text(errors="ignore")]
+    assert workers, children
+    os.kill(int(workers[0]), signal.SIGKILL)
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail("the stage hung after a worker was killed")
+    assert proc.returncode == 2 and "a worker process died" in err and "Traceback" not in err, err[-2000:]
+    assert not (tmp_path / out).exists() and any((tmp_path / partial).glob("chunk-*.zarr"))

@@ -1,7 +1,17 @@
 """DER: multivariate deep evidential regression of A_t | O_t with a Normal-Inverse-Wishart
 head (Meinert & Lavin), with the true dimension p = H * Da (the official code's trap is a
 wrong p). Psi is diagonal. Predictive: Student-t with nu - p + 1 dof, scale
-Psi (kappa + 1) / (kappa (nu - p + 1)). Score = epistemic trace tr(Psi) / (kappa (nu - p - 1)).
+Psi (kappa + 1) / (kappa (nu - p + 1)). Score = the trace of the epistemic covariance:
+`epistemic: nu` (the authors' code, default) tr(Psi) / (nu (nu - p - 1)), i.e. the aleatoric
+covariance over nu; `epistemic: kappa` (Meinert & Lavin's NIW posterior of the mean)
+tr(Psi) / (kappa (nu - p - 1)).
+
+Known limitation, measured on the default profile's can-flow embeddings: the evidence head
+extrapolates, so shifted observations get *more* evidence (kappa higher: per-call AUROC of
+kappa, OOD after the bump vs ID, 0.57-0.61 for reg 0.01-1 and three input scalings) and a
+smaller tr(Psi). With `kappa` the score is inverted (per-call AUROC 0.42), with `nu` it is
+uninformative (0.51); logpZO reaches 0.88 on the same calls. Nothing in the likelihood ties
+evidence to data density, and no OOD data exists to train it; see docs/DESIGN.md.
 
 The body uses tanh: with SiLU the evidence outputs grow linearly off the training manifold,
 so shifted inputs looked *more* certain (AUROC 0.31 on the synthetic contract vs 0.88 with tanh)."""
@@ -23,6 +33,7 @@ class DERConfig(TrainedConfig):
     hidden: int = Field(ge=1)
     reg: float = Field(ge=0, description="weight of the evidence regularizer")
     activation: Literal["tanh", "silu"]
+    epistemic: Literal["nu", "kappa"] = Field(description="divisor of the epistemic trace: nu (the authors') or kappa (NIW posterior of the mean)")
 
 
 class NIWHead(nn.Module):
@@ -79,4 +90,5 @@ class DER(ScoreMethod):
         x = torch.from_numpy(Standardizer.from_state(self.state["scaler"])(obs))
         mu, psi, kappa, nu = self.nets["head"](x)
         p = psi.shape[1]
-        return (psi.sum(-1) / (kappa * (nu - p - 1))).numpy()
+        divisor = nu if self.cfg.epistemic == "nu" else kappa
+        return (psi.sum(-1) / (divisor * (nu - p - 1))).numpy()

@@ -90,16 +90,10 @@ def _merge(chunks: list[Path], out: Path, attrs: dict) -> EpisodeStore:
         w = EpisodeStoreWriter(tmp, attrs=attrs)
         fw = None
         for chunk in chunks:
-            s = EpisodeStore(chunk, "rollouts")
-            arrays = {k: s.read(k) for k in s.keys}
-            for i, row in enumerate(s.episodes.iter_rows(named=True)):
-                a, b = s.bounds(i)
-                w.add({k: v[a:b] for k, v in arrays.items()}, row)
+            w.extend(EpisodeStore(chunk, "rollouts"))
             if (chunk / "frames" / "zarr.json").exists():
-                f = EpisodeStore(chunk / "frames", "rollouts")
                 fw = fw or EpisodeStoreWriter(tmp / "frames")
-                for i, row in enumerate(f.episodes.iter_rows(named=True)):
-                    fw.add({"agentview": f.episode(i, "agentview")}, row)
+                fw.extend(EpisodeStore(chunk / "frames", "rollouts"))
         w.close(schema=EPISODE_SCHEMA)
         if fw is not None:
             fw.close(schema=FRAME_SCHEMA)

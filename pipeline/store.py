@@ -86,6 +86,13 @@ class EpisodeStoreWriter:
         self.ends.append(start + n)
         self.rows.append(row)
 
+    def extend(self, store: "EpisodeStore") -> None:
+        """Append every episode of another store (its arrays and table rows), in order."""
+        arrays = {k: store.read(k) for k in store.keys}
+        for i, row in enumerate(store.episodes.iter_rows(named=True)):
+            a, b = store.bounds(i)
+            self.add({k: v[a:b] for k, v in arrays.items()}, row)
+
     def close(self, schema: dict[str, Any] | None = None) -> None:
         ends = np.asarray(self.ends, dtype=np.int64)
         self.meta_group.create_array("episode_ends", data=ends, chunks=(max(len(ends), 1),))

@@ -47,10 +47,7 @@ def _merge(chunks: list[Path], out: Path, attrs: dict) -> tuple[int, int]:
         w = EpisodeStoreWriter(tmp, attrs=attrs)
         for chunk in chunks:
             s = EpisodeStore(chunk, "collect-demos")
-            arrays = {k: s.read(k) for k in s.keys}
-            for i, row in enumerate(s.episodes.iter_rows(named=True)):
-                a, b = s.bounds(i)
-                w.add({k: v[a:b] for k, v in arrays.items()}, row)
+            w.extend(s)
             kept += s.n_episodes
             failed += int(s.attrs["failed_attempts"])
         w.root.attrs.update({"failed_attempts": failed, "attempts": kept + failed})

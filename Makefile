@@ -48,6 +48,7 @@ bench: setup
 	$(PY) benchmarks/render_throughput.py
 	$(PY) benchmarks/rollout_throughput.py
 	$(PY) benchmarks/latency.py
+	$(PY) benchmarks/sampler_steps.py
 	$(PY) benchmarks/expert_success.py
 
 clean-venv:

@@ -41,6 +41,18 @@ def calibration_curves(rng, k: int, n: int, level: float) -> list[np.ndarray]:
     return [level + rng.normal(scale=0.3 * level, size=rng.integers(k // 2, k + 1)) for _ in range(n)]
 
 
+def fitted_stac(policy, rng, units: str = "env"):
+    """A STAC model holding the policy's action normalizer (it has nothing else to learn)."""
+    return get_method("STAC")(seed=0, units=units).fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)),
+                                                     action_norm=policy.action_norm.to_dict())
+
+
+def offline_sums(batches: list[np.ndarray]) -> np.ndarray:
+    """STAC's offline score: the cumulative sum of the per-call divergences, as rollouts record them."""
+    div = np.array([stac_divergence(p, b, 8) for p, b in zip([None] + batches[:-1], batches)], dtype=np.float32)
+    return cumulative_by_episode(div, np.zeros(len(div), int))
+
+
 def test_round_trip_reproduces_offline_decisions(tmp_path):
     policy = tiny_policy()
     model = fitted("logpZO", policy.obs_dim)
@@ -70,11 +82,9 @@ def test_round_trip_reproduces_offline_decisions(tmp_path):
 def test_stac_streaming_sum_equals_offline(tmp_path):
     policy = tiny_policy()
     rng = np.random.default_rng(0)
-    model = get_method("STAC")(seed=0, units="env").fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)),
-                                                  action_norm=policy.action_norm.to_dict())
+    model = fitted_stac(policy, rng)
     batches = [rng.normal(size=(6, 16, 7)).astype(np.float32) + 0.2 * k for k in range(12)]
-    div = np.array([stac_divergence(p, b, 8) for p, b in zip([None] + batches[:-1], batches)], dtype=np.float32)
-    offline = cumulative_by_episode(div, np.zeros(len(div), int))
+    offline = offline_sums(batches)
     thr = float(offline[6])
     band = ConstantBand(np.array([np.inf, thr]), np.array([0.05, 0.2]), 3, 9)
     FailureDetector.from_band(model, band, 0.2, meta(policy)).save(tmp_path / "stac")
@@ -93,19 +103,16 @@ def test_stac_in_normalized_units_converts_env_chunks_with_the_policy_normalizer
     policy's [-1, 1] action space, as the rollouts then record it."""
     policy = tiny_policy()
     rng = np.random.default_rng(1)
-    model = get_method("STAC")(seed=0, units="normalized").fit(
-        rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)), action_norm=policy.action_norm.to_dict())
+    model = fitted_stac(policy, rng, units="normalized")
     norm = [rng.normal(size=(6, 16, 7)).astype(np.float32) * 0.5 + 0.1 * k for k in range(5)]
     env = [policy.action_norm.unnormalize(b) for b in norm]
-    want = cumulative_by_episode(np.array([stac_divergence(p, b, 8) for p, b in zip([None] + norm[:-1], norm)],
-                                          dtype=np.float32), np.zeros(len(norm), int))
+    want = offline_sums(norm)
     state, got = model.stream_start(), []
     for b in env:
         score, state = model.stream_step(state, None, b[0], b, 8)
         got.append(score)
     np.testing.assert_allclose(got, want, rtol=1e-5)
-    assert not np.allclose(got, cumulative_by_episode(np.array(
-        [stac_divergence(p, b, 8) for p, b in zip([None] + env[:-1], env)], dtype=np.float32), np.zeros(5, int)))
+    assert not np.allclose(got, offline_sums(env))
     with pytest.raises(PipelineError, match="needs the policy's action normalizer"):
         get_method("STAC")(seed=0, units="env").fit(np.zeros((4, 3)), np.zeros((4, 16, 7)))
 
@@ -193,12 +200,9 @@ def test_invalid_input_fails_closed(tmp_path):
 def test_stac_recovers_at_the_next_finite_batch(tmp_path):
     policy = tiny_policy()
     rng = np.random.default_rng(0)
-    model = get_method("STAC")(seed=0, units="env").fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)),
-                                                  action_norm=policy.action_norm.to_dict())
+    model = fitted_stac(policy, rng)
     batches = [rng.normal(size=(6, 16, 7)).astype(np.float32) + 0.2 * k for k in range(6)]
-    finite = [b for i, b in enumerate(batches) if i != 3]
-    want = cumulative_by_episode(np.array([stac_divergence(p, b, 8) for p, b in zip([None] + finite[:-1], finite)],
-                                          dtype=np.float32), np.zeros(len(finite), int))
+    want = offline_sums([b for i, b in enumerate(batches) if i != 3])
     FailureDetector.from_band(model, ConstantBand(np.array([1e9]), np.array([0.05]), 3, 9), 0.05, meta(policy)).save(tmp_path / "s")
     det = FailureDetector.load(tmp_path / "s")
     det.reset()

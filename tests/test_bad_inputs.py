@@ -42,6 +42,7 @@ CASES = [
     ("rollouts", "rollouts.max_steps.cann", 250, "unknown task 'cann'"),
     ("rollouts", "rollouts.max_steps.can", -1, "rollouts.max_steps.can"),
     ("rollouts-ood", "rollouts.perturbations.ood.ofset", [0, 0, 0.1], "bad options for perturbation 'camera_bump'"),
+    ("rollouts", "scores.STAC.units", "cm", "scores.STAC.units"),
     ("split", "calibration.split_seeds", [0, 0], "split_seeds must be distinct"),
     ("split", "calibration.split_seeds", [], "calibration.split_seeds"),
     ("evaluate", "conformal.alpha", MISSING, "conformal.alpha: required key is missing"),

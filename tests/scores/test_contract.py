@@ -102,6 +102,7 @@ def test_configs_refuse_unknown_keys_and_need_every_field(name):
 @pytest.mark.parametrize("name, key, value", [
     ("RND", "epochs", 0), ("RND", "lr", -1.0), ("RND", "hidden", "abc"), ("PCA_kmeans", "variance", 1.5),
     ("logpO", "mode", "exact"), ("DER", "activation", "relu"), ("SPARC", "dims", [0, 0]),
+    ("DER", "epistemic", "sigma"), ("STAC", "units", "cm"),
 ])
 def test_configs_refuse_bad_values(name, key, value):
     with pytest.raises(PipelineError, match=rf"scores\.{name}\.{key}"):

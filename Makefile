@@ -9,7 +9,7 @@ export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
-.PHONY: setup apt venv install repro test bench clean-venv
+.PHONY: setup apt venv install repro test bench bench-diffusion clean-venv
 
 setup: apt install
 
@@ -51,6 +51,11 @@ bench: setup
 	$(PY) benchmarks/sampler_steps.py
 	$(PY) benchmarks/expert_success.py
 	$(PY) benchmarks/band_variants.py
+
+# the diffusion policy's levers (docs/DESIGN.md): one training per variant, ~50 min on 2 cores;
+# needs the demos (`dvc repro collect-demos`)
+bench-diffusion: setup
+	$(PY) benchmarks/diffusion_levers.py
 
 clean-venv:
 	rm -rf $(VENV)

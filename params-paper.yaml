@@ -32,8 +32,8 @@ policy:
   # ResNet18-like GroupNorm encoder with spatial softmax, diffusion_policy's UNet1D sizes
   encoder: {channels: [64, 64, 128, 256, 512], blocks: 2, keypoints: 32, feature_dim: 64}
   unet: {down_dims: [256, 512, 1024], kernel_size: 5, time_emb_dim: 128}
-  flow: {sample_steps: 10}
-  diffusion: {train_steps: 100, sample_steps: 100, sampler: ddpm}
+  flow: {sample_steps: 10, train: {}}
+  diffusion: {train_steps: 100, sample_steps: 100, sampler: ddpm, prediction: epsilon, clip_sample: true, train: {}}   # diffusion_policy's epsilon at 600 epochs; the CPU profile's 16 epochs need `sample`
   train: {epochs: 600, batch_size: 64, lr: 1.0e-4, weight_decay: 1.0e-6, warmup_steps: 500, ema_decay: 0.9999, max_steps: null}
 
 rollouts:

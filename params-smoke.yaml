@@ -29,8 +29,8 @@ policy:
   crop: 48
   encoder: {channels: [8, 16], blocks: 1, keypoints: 8, feature_dim: 16}
   unet: {down_dims: [16, 32], kernel_size: 3, time_emb_dim: 16}
-  flow: {sample_steps: 3}
-  diffusion: {train_steps: 20, sample_steps: 4, sampler: ddim}
+  flow: {sample_steps: 3, train: {}}
+  diffusion: {train_steps: 20, sample_steps: 4, sampler: ddim, prediction: sample, clip_sample: true, train: {}}   # as the default profile (tests/policy/test_diffusion_closed_loop.py trains it)
   train: {epochs: 200, batch_size: 64, lr: 2.0e-3, weight_decay: 1.0e-6, warmup_steps: 50, ema_decay: 0.99, max_steps: 1500}
 
 rollouts:

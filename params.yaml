@@ -27,8 +27,8 @@ policy:
   crop: 64             # = image_size: no random-crop shift augmentation (with it the camera bump did not lower success)
   encoder: {channels: [16, 32, 32], blocks: 1, keypoints: 32, feature_dim: 64}
   unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
-  flow: {sample_steps: 5}
-  diffusion: {train_steps: 100, sample_steps: 10, sampler: ddim}
+  flow: {sample_steps: 5, train: {}}
+  diffusion: {train_steps: 100, sample_steps: 5, sampler: ddim, prediction: sample, clip_sample: true, train: {}}   # predicting the clean chunk: 0.73 ID success on 30 rollouts where epsilon gave 0.13 at this budget; 5 DDIM steps = the flow's 5 Euler steps (docs/DESIGN.md)
   train: {epochs: 16, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}
 
 rollouts:

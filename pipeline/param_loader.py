@@ -82,6 +82,10 @@ def validate(model: type[M], data: Any, where: str) -> M:
             raise PipelineError(f"params {'.'.join([where, *path[:-1]])}: unknown key {path[-1]!r} (allowed: {allowed})") from None
         if err["type"] == "missing":
             raise PipelineError(f"params {loc}: required key is missing (no default in code: set it in the params file)") from None
+        if err["type"] == "value_error" and isinstance(err.get("input"), dict):
+            # a check across keys (model_post_init): its message names what is wrong, the
+            # whole section echoed back would bury it
+            raise PipelineError(f"params {loc}: {err['msg'].removeprefix('Value error, ')}") from None
         raise PipelineError(f"params {loc}: {err['msg']} (got {err.get('input')!r})") from None
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveInt, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError, field_validator
 
 from pipeline.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim import TASKS
@@ -84,16 +84,6 @@ class UnetConfig(Strict):
     time_emb_dim: int = Field(ge=2)
 
 
-class FlowConfig(Strict):
-    sample_steps: int = Field(ge=1, le=100, description="Euler steps from noise (s=1) to the chunk (s=0)")
-
-
-class DiffusionConfig(Strict):
-    train_steps: int = Field(ge=2)
-    sample_steps: int = Field(ge=1)
-    sampler: str = Field(pattern="^(ddim|ddpm)$")
-
-
 class TrainConfig(Strict):
     epochs: int = Field(ge=1)
     batch_size: int = Field(ge=1)
@@ -102,6 +92,20 @@ class TrainConfig(Strict):
     warmup_steps: int = Field(ge=0)
     ema_decay: float = Field(ge=0, lt=1)
     max_steps: int | None = Field(ge=1, description="cap on optimizer steps (smoke runs); null for none")
+
+
+class FlowConfig(Strict):
+    sample_steps: int = Field(ge=1, le=100, description="Euler steps from noise (s=1) to the chunk (s=0)")
+    train: dict = Field(description="overrides of policy.train for this policy ({} for none)")
+
+
+class DiffusionConfig(Strict):
+    train_steps: int = Field(ge=2)
+    sample_steps: int = Field(ge=1)
+    sampler: str = Field(pattern="^(ddim|ddpm)$")
+    prediction: Literal["epsilon", "sample"] = Field(description="what the net regresses: the noise, or the clean chunk")
+    clip_sample: bool = Field(description="clip each step's predicted clean chunk to the normalized range [-1, 1]")
+    train: dict = Field(description="overrides of policy.train for this policy ({} for none)")
 
 
 class PolicyConfig(Strict):
@@ -120,7 +124,19 @@ class PolicyConfig(Strict):
     diffusion: DiffusionConfig
     train: TrainConfig
 
+    def train_for(self, kind: str) -> TrainConfig:
+        """policy.train with the head's own overrides (policy.<kind>.train) on top."""
+        head = self.flow if kind == "flow" else self.diffusion
+        _known_keys(f"key in policy.{kind}.train", head.train, TrainConfig.model_fields)
+        try:
+            return TrainConfig.model_validate({**self.train.model_dump(), **head.train})
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            raise ValueError(f"policy.{kind}.train.{err['loc'][0]}: {err['msg']} (got {err.get('input')!r})") from None
+
     def model_post_init(self, __context) -> None:
+        for kind in ("flow", "diffusion"):
+            self.train_for(kind)
         known = ("agentview", "robot0_eye_in_hand")
         bad = [c for c in self.cameras if c not in known]
         if bad or len(set(self.cameras)) != len(self.cameras):

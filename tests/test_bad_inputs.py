@@ -20,6 +20,7 @@ STAGE = {
     "evaluate": ["evaluate", "--task", "can", "--policy", "flow", "--method", "logpZO"],
     "train-score": ["train-score", "--task", "can", "--policy", "flow", "--method", "PCA_kmeans"],
     "collect-demos": ["collect-demos", "--task", "can"],
+    "train-policy": ["train-policy", "--task", "can", "--policy", "diffusion"],
 }
 MISSING = object()
 
@@ -56,6 +57,11 @@ CASES = [
     ("train-score", "scores.PCA_kmeans.clusters", "abc", "scores.PCA_kmeans.clusters"),
     ("collect-demos", "demos.noise.cann", 0.1, "unknown task 'cann'"),
     ("collect-demos", "sedd", 0, "unknown top-level key 'sedd'"),
+    ("train-policy", "policy.diffusion.prediction", "v", "policy.diffusion.prediction"),
+    ("train-policy", "policy.diffusion.clip_sample", "maybe", "policy.diffusion.clip_sample"),
+    ("train-policy", "policy.diffusion.train", {"epoch": 40}, "unknown key in policy.diffusion.train 'epoch'"),
+    ("train-policy", "policy.diffusion.train", {"lr": -1.0}, "policy.diffusion.train.lr: Input should be greater than 0"),
+    ("train-policy", "policy.flow.train", {"epochs": 0}, "policy.flow.train.epochs"),
 ]
 
 

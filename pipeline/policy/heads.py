@@ -45,18 +45,24 @@ def cosine_alpha_bar(n: int, max_beta: float = 0.999) -> torch.Tensor:
 
 
 class DiffusionHead(nn.Module):
-    """Epsilon-prediction DDPM; samples with DDIM (eta = 0) or ancestral DDPM."""
+    """DDPM over action chunks; the net predicts the noise (`epsilon`) or the clean chunk
+    (`sample`), and sampling runs DDIM (eta = 0) or ancestral DDPM from either."""
 
-    def __init__(self, net: nn.Module, train_steps: int = 100, sample_steps: int = 10, sampler: str = "ddim"):
+    def __init__(self, net: nn.Module, train_steps: int = 100, sample_steps: int = 10, sampler: str = "ddim",
+                 prediction: str = "epsilon", clip_sample: bool = True):
         super().__init__()
         if sampler not in ("ddim", "ddpm"):
             raise ValueError(f"sampler must be 'ddim' or 'ddpm', got {sampler!r}")
+        if prediction not in ("epsilon", "sample"):
+            raise ValueError(f"prediction must be 'epsilon' or 'sample', got {prediction!r}")
         if not 1 <= sample_steps <= train_steps:
             raise ValueError(f"sample_steps must be in [1, {train_steps}], got {sample_steps}")
         self.net = net
         self.train_steps = train_steps
         self.sample_steps = sample_steps
         self.sampler = sampler
+        self.prediction = prediction
+        self.clip_sample = clip_sample
         self.register_buffer("alpha_bar", cosine_alpha_bar(train_steps), persistent=False)
 
     def loss(self, a: torch.Tensor, cond: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -64,7 +70,7 @@ class DiffusionHead(nn.Module):
         t = torch.randint(0, self.train_steps, (a.shape[0],), generator=generator)
         ab = self.alpha_bar[t][:, None, None]
         xt = ab.sqrt() * a + (1 - ab).sqrt() * eps
-        return F.mse_loss(self.net(xt, t.float(), cond), eps)
+        return F.mse_loss(self.net(xt, t.float(), cond), eps if self.prediction == "epsilon" else a)
 
     def timesteps(self, steps: int) -> list[int]:
         stride = self.train_steps / steps
@@ -82,8 +88,10 @@ class DiffusionHead(nn.Module):
             prev = ts[i + 1] if i + 1 < len(ts) else -1
             ab = self.alpha_bar[t]
             ab_prev = self.alpha_bar[prev] if prev >= 0 else torch.tensor(1.0)
-            eps = self.net(x, torch.full((b,), float(t)), cond)
-            x0 = ((x - (1 - ab).sqrt() * eps) / ab.sqrt()).clamp(-1, 1)
+            out = self.net(x, torch.full((b,), float(t)), cond)
+            x0 = (x - (1 - ab).sqrt() * out) / ab.sqrt() if self.prediction == "epsilon" else out
+            if self.clip_sample:
+                x0 = x0.clamp(-1, 1)
             if self.sampler == "ddim":
                 eps = (x - ab.sqrt() * x0) / (1 - ab).sqrt()
                 x = ab_prev.sqrt() * x0 + (1 - ab_prev).sqrt() * eps

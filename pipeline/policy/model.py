@@ -52,7 +52,7 @@ class Policy(nn.Module):
             self.head: nn.Module = FlowHead(net, cfg.flow.sample_steps)
         else:
             d = cfg.diffusion
-            self.head = DiffusionHead(net, d.train_steps, d.sample_steps, d.sampler)
+            self.head = DiffusionHead(net, d.train_steps, d.sample_steps, d.sampler, d.prediction, d.clip_sample)
 
     @property
     def obs_dim(self) -> int:

@@ -37,7 +37,7 @@ def lr_lambda(warmup: int, total: int):
 
 
 def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, threads: int, label: str = "") -> TrainResult:
-    tc = cfg.train
+    tc = cfg.train_for(kind)
     torch.manual_seed(seed)
     torch.set_num_threads(threads)
     gen = torch.Generator().manual_seed(seed)

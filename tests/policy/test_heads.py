@@ -35,7 +35,9 @@ def _fit(head, steps=300):
     return losses
 
 
-@pytest.mark.parametrize("make", [lambda: FlowHead(_net(), sample_steps=10), lambda: DiffusionHead(_net(), 50, 10, "ddim")])
+@pytest.mark.parametrize("make", [lambda: FlowHead(_net(), sample_steps=10), lambda: DiffusionHead(_net(), 50, 10, "ddim"),
+                                  lambda: DiffusionHead(_net(), 50, 10, "ddim", prediction="sample")],
+                         ids=["flow", "diffusion-epsilon", "diffusion-sample"])
 def test_loss_decreases_and_samples_cover_both_modes(make):
     torch.set_num_threads(2)
     head = make()
@@ -60,8 +62,39 @@ def test_ddpm_sampler_runs_and_schedule_is_monotone():
     assert DiffusionHead(_net(), 100, 4).timesteps(4) == [99, 74, 49, 24]
 
 
+class _Oracle(torch.nn.Module):
+    """A net that returns a fixed output, to pin what each prediction type's target is."""
+
+    def __init__(self, out):
+        super().__init__()
+        self.out = out
+
+    def forward(self, x, t, cond):
+        return self.out.expand_as(x)
+
+
+def test_prediction_targets_and_clipping():
+    """epsilon regresses the noise, sample the clean chunk: a net that outputs the clean chunk
+    has zero `sample` loss, and DDIM with it returns that chunk in one step; clipping bounds the
+    clean-chunk estimate to [-1, 1] and `clip_sample=False` does not."""
+    gen = torch.Generator().manual_seed(0)
+    a = torch.full((4, H, DA), 0.5)
+    exact = DiffusionHead(_Oracle(a[:1]), 20, 1, "ddim", prediction="sample")
+    assert exact.loss(a, torch.zeros(4, 4), gen).item() == 0.0
+    x = exact.sample(torch.zeros(4, 4), (H, DA), gen)
+    torch.testing.assert_close(x, a)
+    assert DiffusionHead(_Oracle(a[:1]), 20, 1, "ddim", prediction="epsilon").loss(a, torch.zeros(4, 4), gen).item() > 0.1
+    far = torch.full((1, H, DA), 3.0)
+    clipped = DiffusionHead(_Oracle(far), 20, 1, "ddim", prediction="sample").sample(torch.zeros(2, 4), (H, DA), gen)
+    free = DiffusionHead(_Oracle(far), 20, 1, "ddim", prediction="sample", clip_sample=False).sample(torch.zeros(2, 4), (H, DA), gen)
+    torch.testing.assert_close(clipped, torch.ones_like(clipped))
+    torch.testing.assert_close(free, torch.full_like(free, 3.0))
+
+
 def test_bad_head_options():
     with pytest.raises(ValueError, match="sampler"):
         DiffusionHead(_net(), 10, 5, "euler")
     with pytest.raises(ValueError, match="sample_steps"):
         DiffusionHead(_net(), 10, 50)
+    with pytest.raises(ValueError, match="prediction"):
+        DiffusionHead(_net(), 10, 5, prediction="v")

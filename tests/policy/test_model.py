@@ -15,7 +15,8 @@ TINY = {
     "cameras": CAMS, "camera_dropout": {}, "obs_horizon": 2, "pred_horizon": 16, "action_horizon": 8, "crop": 28,
     "encoder": {"channels": [8, 8], "blocks": 1, "keypoints": 4, "feature_dim": 8},
     "unet": {"down_dims": [16, 32], "kernel_size": 3, "time_emb_dim": 16},
-    "flow": {"sample_steps": 5}, "diffusion": {"train_steps": 100, "sample_steps": 10, "sampler": "ddim"},
+    "flow": {"sample_steps": 5, "train": {}},
+    "diffusion": {"train_steps": 100, "sample_steps": 10, "sampler": "ddim", "prediction": "epsilon", "clip_sample": True, "train": {}},
     "train": {"epochs": 1, "batch_size": 8, "lr": 1e-3, "weight_decay": 1e-6, "warmup_steps": 100, "ema_decay": 0.995,
               "max_steps": None},
 }

@@ -58,3 +58,16 @@ def test_train_policy_outputs_and_determinism(tmp_path):
     assert contents[0].keys() == contents[1].keys()
     for name in contents[0]:
         assert contents[0][name] == contents[1][name], f"{name} differs between two same-seed trainings"
+
+
+def test_per_policy_training_overrides(tmp_path):
+    """policy.diffusion.train overrides policy.train for the diffusion policy only: the two heads
+    can train on different budgets from one params file."""
+    fake_demos(tmp_path)
+    pol = {**PARAMS["policy"], "diffusion": {**PARAMS["policy"]["diffusion"], "train": {"epochs": 1, "lr": 5e-4}}}
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump({**PARAMS, "policy": pol}))
+    with paths.use_root(tmp_path):
+        train_policy.run("lift", "diffusion", tmp_path / "params.yaml")
+        train_policy.run("lift", "flow", tmp_path / "params.yaml")
+    epochs = {k: [int(r["epoch"]) for r in csv.DictReader(open(tmp_path / f"reports/train/lift-{k}.csv"))] for k in ("flow", "diffusion")}
+    assert epochs == {"flow": [1, 2], "diffusion": [1]}

@@ -41,7 +41,7 @@ repro: setup
 	$(VENV)/bin/dvc repro
 
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=15
 
 # benchmarks print ratios measured in one run; rollout/latency ones need `make repro` first
 bench: setup

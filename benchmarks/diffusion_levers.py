@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import copy
 import json
-import math
 import tempfile
 import time
 from pathlib import Path
@@ -31,6 +30,7 @@ from pipeline.policy.train import train_policy
 from pipeline.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim.env import EnvConfig
 from pipeline.store import EpisodeStore
+from stats import wilson  # benchmarks/stats.py
 
 # name -> overrides of the params' `policy` section (nested dicts merge key by key). Each
 # variant states its prediction type and sampler, so it means the same whatever the profile
@@ -57,13 +57,6 @@ def merged(base: dict, over: dict) -> dict:
     for k, v in over.items():
         out[k] = merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) and v else v
     return out
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def training_key(policy: dict) -> str:

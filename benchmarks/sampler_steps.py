@@ -10,7 +10,6 @@ The CPU profile samples with `policy.flow.sample_steps` = 5; the authors use 1.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import numpy as np
@@ -23,13 +22,9 @@ from pipeline.param_schema import RolloutsConfig, SimConfig
 from pipeline.policy.model import Policy
 from pipeline.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim.env import EnvConfig, TaskEnv
+from stats import wilson  # benchmarks/stats.py
 
 
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return centre - half, centre + half
 
 
 def main() -> None:

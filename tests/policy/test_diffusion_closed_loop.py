@@ -2,7 +2,8 @@
 loop: the heads' unit tests check shapes and sampling statistics, this checks that the trained
 head acts well enough to succeed (the smoke profile's nets and diffusion params, as the
 end-to-end test would train them with `policies: [diffusion]`). Measured on 12 seeds: 7 of 12
-with `prediction: sample` (the profile's), 1 of 12 with `epsilon`, which fails this test."""
+with `prediction: sample` (the profile's) at 1,000 or 1,500 steps, 1 of 12 with `epsilon` at 1,500,
+which fails this test."""
 
 import pytest
 import yaml
@@ -23,6 +24,7 @@ EPISODES = 8
 def test_short_diffusion_training_succeeds_on_lift(tmp_path):
     p = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
     p["tasks"], p["policies"] = ["lift"], ["diffusion"]
+    p["policy"]["diffusion"]["train"] = {"max_steps": 1000}  # 2/3 of the profile's budget: the same 7 of 12, 25 s less
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(p))
     with paths.use_root(tmp_path):
         collect_demos.run("lift", tmp_path / "params.yaml")

@@ -25,8 +25,6 @@ from pipeline.sim.env import EnvConfig, TaskEnv
 from stats import wilson  # benchmarks/stats.py
 
 
-
-
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--task", default="can")

@@ -19,6 +19,8 @@ stages:
         - pipeline/ray_pool.py
         - pipeline/sim/env.py
         - pipeline/sim/experts.py
+        - pipeline/sim/expert_base.py
+        - pipeline/sim/transport_expert.py
         - pipeline/seeds.py
         - pipeline/stages/collect_demos.py
         - pipeline/__init__.py
@@ -31,6 +33,7 @@ stages:
         - pipeline/paths.py
         - pipeline/progress.py
         - pipeline/sim/__init__.py
+        - pipeline/sim/tasks.py
         - pipeline/stages/__init__.py
         - pipeline/store.py
       params:
@@ -65,6 +68,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:
@@ -112,6 +116,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:
@@ -157,6 +162,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:
@@ -194,6 +200,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:
@@ -236,6 +243,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:
@@ -266,6 +274,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:
@@ -311,6 +320,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:
@@ -362,6 +372,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:
@@ -415,6 +426,7 @@ stages:
       - pipeline/paths.py
       - pipeline/progress.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
       - pipeline/store.py
     params:

@@ -15,12 +15,12 @@ compute:
 
 sim:
   image_size: 84
-  max_steps: {lift: 400, can: 400, square: 400}
+  max_steps: {lift: 400, can: 400, square: 400, transport: 700, tool_hang: 700}
 
 demos:
   n: 200
   workers: 16
-  noise: {lift: 0.07, can: 0.06, square: 0.03}
+  noise: {lift: 0.07, can: 0.06, square: 0.03, transport: 0.05, tool_hang: 0.02}
   max_attempts_factor: 2.0
   source: scripted         # the paper trains on robomimic's proficient-human demos: put can_ph / square_ph here and set
   robomimic: {}            #   source: robomimic, robomimic: {can: {path: data/robomimic/can_ph.hdf5, filter_key: null}, square: {...}}

@@ -1,7 +1,7 @@
 """Scripted-expert success over N seeded episodes at the default demo noise (physics only,
-no rendering), per task: the figure behind "each expert succeeds on >= 95 % of 50 episodes".
+no rendering), per task, within the demos' horizon (sim.max_steps), and the mean episode length.
 
-    python benchmarks/expert_success.py [--tasks lift can square] [--episodes 50] [--start 0]
+    python benchmarks/expert_success.py [--tasks lift can square transport tool_hang] [--episodes 50] [--start 0]
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from pipeline.param_schema import DemosConfig
+from pipeline.param_schema import DemosConfig, SimConfig
 from pipeline.seeds import DEMO_SEED_BASE
 from pipeline.param_loader import load_params, validate
 from pipeline.sim.collect import run_episodes
@@ -18,22 +18,26 @@ from pipeline.sim.env import EnvConfig
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--tasks", nargs="+", default=["lift", "can", "square"])
+    ap.add_argument("--tasks", nargs="+", default=["lift", "can", "square", "transport", "tool_hang"])
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--start", type=int, default=0, help="first episode index (demos use 0..)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--params", default="params.yaml", help="demos.noise is read from here")
     args = ap.parse_args()
-    demos = validate(DemosConfig, load_params(args.params, ["demos"])["demos"], "demos")
+    p = load_params(args.params, ["demos", "sim"])
+    demos = validate(DemosConfig, p["demos"], "demos")
+    sim = validate(SimConfig, p["sim"], "sim")
     for task in args.tasks:
         noise = demos.noise_for(task)
-        cfg = EnvConfig(task=task, image_size=32, cameras=())  # privileged experts need no frames
+        # privileged experts need no frames; the demos' horizon (sim.max_steps)
+        cfg = EnvConfig(task=task, image_size=32, cameras=(), max_steps=sim.steps_for(task))
         seeds = [DEMO_SEED_BASE + i for i in range(args.start, args.start + args.episodes)]
         t0 = time.perf_counter()
         results = list(run_episodes(cfg, seeds, noise, args.workers))
         failed = [r["seed"] for r in results if not r["success"]]
         ok = len(results) - len(failed)
-        print(f"{task:7s} noise {noise:.2f}: {ok}/{len(results)} = {ok / len(results):.0%} "
+        mean_len = sum(r["length"] for r in results) / len(results)
+        print(f"{task:9s} noise {noise:.2f}: {ok}/{len(results)} = {ok / len(results):.0%}, mean length {mean_len:.0f} steps "
               f"({time.perf_counter() - t0:.0f} s){'  failed seeds ' + str(failed) if failed else ''}", flush=True)
 
 

@@ -82,7 +82,7 @@ def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames:
         rec["ace"].append(np.float32(chunk_entropy(policy.action_norm.normalize(env_batch), spec.ace_bandwidth)))
         rec["t_env"].append(t)
         if keep_frames:
-            rec["frame"].append(history[t][0]["agentview"])
+            rec["frame"].append(history[t][0][spec.env.cameras[0]])  # the figure camera (make_spec puts it first)
         prev_batch = compared
         if detector is not None:
             d = detector.step(rec["obs"][-1], rec["action"][-1], samples=env_batch)

@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError,
 
 from pipeline.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim import TASKS
+from pipeline.sim.tasks import TASK_SPECS, all_cameras
 
 
 def _known_keys(kind: str, value: dict, allowed) -> dict:
@@ -148,7 +149,8 @@ class DiffusionConfig(Strict):
 
 
 class PolicyConfig(Strict):
-    cameras: list[str] = Field(min_length=1, description="cameras the policy observes; rollouts render only these")
+    cameras: list[str] | dict[str, list[str]] = Field(
+        description="cameras the policy observes, for every task or per task ({task: [...]}); rollouts render only these")
     camera_dropout: dict[str, float] = Field(
         description="per camera, the probability of zeroing its features for a training sample "
         "(modality dropout: a policy that may not lean on the wrist camera alone uses agentview too)",
@@ -173,15 +175,33 @@ class PolicyConfig(Strict):
             err = exc.errors()[0]
             raise ValueError(f"policy.{kind}.train.{err['loc'][0]}: {err['msg']} (got {err.get('input')!r})") from None
 
+    def cameras_for(self, task: str) -> list[str]:
+        """The cameras a policy of `task` observes (each must be one of the task's, pipeline/sim/tasks.py)."""
+        if isinstance(self.cameras, list):
+            cams = self.cameras
+        elif task in self.cameras:
+            cams = self.cameras[task]
+        else:
+            raise ValueError(f"policy.cameras has no entry for task {task!r}")
+        bad = [c for c in cams if c not in TASK_SPECS[task].cameras]
+        if bad:
+            raise ValueError(f"task {task!r} has no camera {bad[0]!r} (its cameras: {', '.join(TASK_SPECS[task].cameras)})")
+        return list(cams)
+
     def model_post_init(self, __context) -> None:
         for kind in ("flow", "diffusion"):
             self.train_for(kind)
-        known = ("agentview", "robot0_eye_in_hand")
-        bad = [c for c in self.cameras if c not in known]
-        if bad or len(set(self.cameras)) != len(self.cameras):
-            raise ValueError(f"cameras must be distinct names from {list(known)}, got {self.cameras}")
+        per_task = self.cameras if isinstance(self.cameras, dict) else {None: self.cameras}
+        _known_keys("task", {t: 0 for t in per_task if t is not None}, TASKS)
+        for task, cams in per_task.items():
+            known = TASK_SPECS[task].cameras if task else all_cameras()
+            bad = [c for c in cams if c not in known]
+            if not cams or bad or len(set(cams)) != len(cams):
+                where = f"cameras.{task}" if task else "cameras"
+                raise ValueError(f"{where} must be distinct names from {list(known)}, got {cams}")
+        observed = {c for cams in per_task.values() for c in cams}
         for cam, prob in self.camera_dropout.items():
-            if cam not in self.cameras or not 0 <= prob < 1:
+            if cam not in observed or not 0 <= prob < 1:
                 raise ValueError(f"camera_dropout needs observed cameras and probabilities in [0, 1), got {cam}: {prob}")
         if self.action_horizon > self.pred_horizon:
             raise ValueError(f"action_horizon ({self.action_horizon}) must be <= pred_horizon ({self.pred_horizon})")

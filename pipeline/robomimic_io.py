@@ -34,10 +34,10 @@ class RobomimicDemo:
     obs: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def env_args(env_name: str, robot: str, control_freq: int, camera_names: list[str], image_size: int) -> dict:
+def env_args(env_name: str, robot: str | list[str], control_freq: int, camera_names: list[str], image_size: int) -> dict:
     """The `env_args` a robosuite-made dataset records (robomimic's env metadata)."""
     return {"env_name": env_name, "type": ENV_TYPE_ROBOSUITE,
-            "env_kwargs": {"robots": [robot], "controller_configs": {"type": "OSC_POSE"}, "control_freq": control_freq,
+            "env_kwargs": {"robots": [robot] if isinstance(robot, str) else list(robot), "controller_configs": {"type": "OSC_POSE"}, "control_freq": control_freq,
                            "camera_names": list(camera_names), "camera_heights": image_size, "camera_widths": image_size,
                            "has_renderer": False, "has_offscreen_renderer": True, "use_object_obs": True,
                            "use_camera_obs": True, "reward_shaping": False, "ignore_done": True}}
@@ -55,8 +55,9 @@ def controller_type(controller_configs: dict) -> str | None:
     return controller_configs.get("type")
 
 
-def check_env(args: dict, env_name: str, robot: str, controller: str, path: Path | str) -> None:
-    """Refuse a file recorded in another env, with another robot or controller."""
+def check_env(args: dict, env_name: str, robot: str | list[str], controller: str, path: Path | str) -> None:
+    """Refuse a file recorded in another env, with other robots or controller (`robot`: one
+    name, or the list of a multi-arm task's robots)."""
     kwargs = args.get("env_kwargs", {})
     robots = kwargs.get("robots")
     robots = [robots] if isinstance(robots, str) else list(robots or [])

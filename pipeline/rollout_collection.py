@@ -34,6 +34,7 @@ from pipeline.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim import TASKS
 from pipeline.sim.env import EnvConfig
 from pipeline.sim.perturbations import make_perturbation
+from pipeline.sim.tasks import spec as task_spec
 from pipeline.store import EpisodeStore, EpisodeStoreWriter
 from pipeline.workers import PROCESSES, Backend, load_backend
 
@@ -73,7 +74,8 @@ def _row(ep: dict, episode_id: int, condition: str) -> dict:
     }
 
 
-def _write_chunk(path: Path, episodes: list[tuple[int, dict]], condition: str, attrs: dict) -> None:
+def _write_chunk(path: Path, episodes: list[tuple[int, dict]], condition: str, attrs: dict, camera: str) -> None:
+    """One checkpoint chunk; the kept frames (of `camera`, the figure camera) go to frames/."""
     with atomic_path(path) as tmp:
         w = EpisodeStoreWriter(tmp, attrs=attrs)
         frames = None
@@ -83,7 +85,7 @@ def _write_chunk(path: Path, episodes: list[tuple[int, dict]], condition: str, a
         for eid, ep in episodes:
             if ep["frames"] is not None:
                 frames = frames or EpisodeStoreWriter(tmp / "frames")
-                frames.add({"agentview": ep["frames"]}, {"episode_id": eid})
+                frames.add({camera: ep["frames"]}, {"episode_id": eid})
         if frames is not None:
             frames.close(schema=FRAME_SCHEMA)
 
@@ -141,8 +143,8 @@ def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: Rollo
     # load it once here: a damaged policy failing in a worker's initializer would make the
     # pool respawn workers forever
     Policy.load(pdir)
-    # render only what the policy observes, plus agentview for the figures' frames
-    cameras = tuple(dict.fromkeys(["agentview", *Policy.read_meta(pdir)["cameras"]]))
+    # render only what the policy observes, plus the task's figure camera for the figures' frames
+    cameras = tuple(dict.fromkeys([task_spec(task).figure_camera, *Policy.read_meta(pdir)["cameras"]]))
     return RolloutSpec(
         task=task,
         policy_dir=str(pdir),
@@ -221,7 +223,7 @@ def collect(spec: RolloutSpec, cfg: RolloutsConfig, condition: str, n: int, out:
                     bar.update(job, completed=finished, info=f"success {successes / finished:.2f} | {rate:.0f} steps/s")
                     nxt = todo[k + 1] if k + 1 < len(todo) else None
                     if nxt is None or nxt // size != i // size:  # this chunk is complete
-                        _write_chunk(ck.chunk(i // size), buffer, condition, attrs)
+                        _write_chunk(ck.chunk(i // size), buffer, condition, attrs, spec.env.cameras[0])
                         buffer = []
     except KeyboardInterrupt:
         kept = sum(min(size, n - c * size) for c in range(n_chunks) if ck.done(c))

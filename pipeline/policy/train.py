@@ -37,15 +37,20 @@ def lr_lambda(warmup: int, total: int):
 
 
 def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, threads: int, label: str = "",
-                 device: torch.device | str = "cpu") -> TrainResult:
+                 device: torch.device | str = "cpu", task: str | None = None) -> TrainResult:
     """Train on `device`. The demo windows move there once (`DemoWindows.to`), so a GPU gathers
-    its batches in its own memory; the random draws stay on a CPU generator (pipeline/device.py)."""
+    its batches in its own memory; the random draws stay on a CPU generator (pipeline/device.py).
+    `task` picks the cameras when policy.cameras is per task (default: the store's task)."""
     tc = cfg.train_for(kind)
     device = torch.device(device)
     torch.manual_seed(seed)
     torch.set_num_threads(threads)
     gen = torch.Generator().manual_seed(seed)
-    cameras = list(cfg.cameras)
+    try:
+        task = task or store.attrs.get("task")
+        cameras = cfg.cameras_for(task) if task or isinstance(cfg.cameras, dict) else list(cfg.cameras)
+    except ValueError as exc:
+        raise PipelineError(str(exc)) from None
     data = DemoWindows(store, cameras, cfg.obs_horizon, cfg.pred_horizon)
     action_norm = MinMaxNormalizer.fit(data.actions)
     proprio_norm = MinMaxNormalizer.fit(data.proprio.numpy())

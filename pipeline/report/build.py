@@ -20,6 +20,7 @@ from pipeline.param_schema import ConformalConfig
 from pipeline.report import figures
 from pipeline.report.ranking import is_control, rank_methods
 from pipeline.scores import get_method
+from pipeline.sim.tasks import spec as task_spec
 
 
 @dataclass(frozen=True)
@@ -362,7 +363,8 @@ def _physical_examples(inp: ReportInputs, task: str, policy: str) -> list[dict]:
             k = int(first_exceedance(s[None], up)[0]) if up is not None else -1
             start = int(ends[j - 1]) if j else 0
             frame = frames[start + (k if k >= 0 else len(s) - 1)]
-            out.append({"t_env": t, "score": s, "upper": up, "flag_index": k, "frame": frame, "title": f"{cond} episode {eid} (failure)"})
+            out.append({"t_env": t, "score": s, "upper": up, "flag_index": k, "frame": frame,
+                        "camera": task_spec(task).figure_camera, "title": f"{cond} episode {eid} (failure)"})
     return out
 
 

@@ -169,7 +169,7 @@ def recalibration(summary: pl.DataFrame, title: str, alpha: float, png: Path, pd
 
 
 def physical(examples: list[dict], png: Path, pdf_dir: Path | None = None) -> None:
-    """examples: dicts with t_env, score, upper, flag_index, frame (agentview image), title."""
+    """examples: dicts with t_env, score, upper, flag_index, frame (the figure camera's image), camera, title."""
     n = max(1, len(examples))
     fig, axes = plt.subplots(2, n, figsize=(3.2 * n, 5), squeeze=False)
     for i, ex in enumerate(examples):
@@ -184,7 +184,7 @@ def physical(examples: list[dict], png: Path, pdf_dir: Path | None = None) -> No
         ax.set_title(ex["title"])
         ax.set_xlabel("env step")
         axes[1, i].imshow(ex["frame"])
-        axes[1, i].set_title(f"agentview at t={ex['t_env'][k] if k >= 0 else ex['t_env'][-1]}")
+        axes[1, i].set_title(f"{ex['camera']} at t={ex['t_env'][k] if k >= 0 else ex['t_env'][-1]}")
         axes[1, i].axis("off")
     if not examples:
         axes[0, 0].text(0.5, 0.5, "no detected failure with stored frames", ha="center")

@@ -1,3 +1,5 @@
 """Simulation layer: robosuite env factory, scripted experts and perturbations."""
 
-TASKS = ("lift", "can", "square")
+from pipeline.sim.tasks import TASK_SPECS
+
+TASKS = tuple(TASK_SPECS)

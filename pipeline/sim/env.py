@@ -13,7 +13,7 @@ from __future__ import annotations
 import gc
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe: read when the GL driver loads
@@ -22,24 +22,32 @@ import numpy as np
 
 from pipeline.errors import PipelineError
 from pipeline.sim import TASKS
+from pipeline.sim.tasks import ARM_ACTION_DIM, ARM_PROPRIO_DIM, TASK_SPECS, spec
 
-ROBOSUITE_ENV = {"lift": "Lift", "can": "PickPlaceCan", "square": "NutAssemblySquare"}
-CAMERAS = ("agentview", "robot0_eye_in_hand")
-PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + gripper qpos (2)
-ACTION_DIM = 7
-DEFAULT_MAX_STEPS = 400  # robomimic horizon
+ROBOSUITE_ENV = {t: s.env_name for t, s in TASK_SPECS.items()}
+CAMERAS = TASK_SPECS["can"].cameras  # the one-arm tasks' cameras
+PROPRIO_DIM = ARM_PROPRIO_DIM  # per arm: eef pos (3) + eef quat (4) + gripper qpos (2)
+ACTION_DIM = ARM_ACTION_DIM  # per arm
+DEFAULT_MAX_STEPS = 400  # robomimic horizon of the one-arm tasks
 
 
 @dataclass
 class EnvConfig:
+    """`cameras` None: every camera of the task (pipeline/sim/tasks.py)."""
+
     task: str
     image_size: int = 84
     max_steps: int = DEFAULT_MAX_STEPS
-    cameras: tuple[str, ...] = field(default=CAMERAS)
+    cameras: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
             raise PipelineError(f"unknown task {self.task!r}; choose one of {', '.join(TASKS)}")
+        if self.cameras is None:
+            self.cameras = spec(self.task).cameras
+        unknown = [c for c in self.cameras if c not in spec(self.task).cameras]
+        if unknown:
+            raise PipelineError(f"task {self.task!r} has no camera {unknown[0]!r} (cameras: {', '.join(spec(self.task).cameras)})")
         if not 16 <= self.image_size <= 512:
             raise PipelineError(f"image_size must be in [16, 512], got {self.image_size}")
         if self.max_steps < 1:
@@ -79,11 +87,14 @@ class TaskEnv:
         logging.getLogger("robosuite").setLevel(logging.ERROR)
         self.cfg = cfg
         self.task = cfg.task
+        self.spec = spec(cfg.task)
         controller = load_composite_controller_config(robot="Panda")  # OSC_POSE arm, delta
+        robots = self.spec.robots
         self.env = suite.make(
-            ROBOSUITE_ENV[cfg.task],
-            robots="Panda",
+            self.spec.env_name,
+            robots=robots[0] if len(robots) == 1 else list(robots),
             controller_configs=controller,
+            **dict(self.spec.env_kwargs),
             has_renderer=False,
             has_offscreen_renderer=True,
             use_camera_obs=False,
@@ -130,8 +141,8 @@ class TaskEnv:
 
     def step(self, action: np.ndarray) -> dict[str, np.ndarray]:
         action = np.asarray(action, dtype=np.float64)
-        if action.shape != (ACTION_DIM,):
-            raise PipelineError(f"action must have shape ({ACTION_DIM},), got {action.shape}")
+        if action.shape != (self.action_dim,):
+            raise PipelineError(f"{self.task} actions must have shape ({self.action_dim},), got {action.shape}")
         self.obs, _, _, _ = self.env.step(np.clip(action, -1.0, 1.0))
         self.t += 1
         return self.obs
@@ -159,13 +170,19 @@ class TaskEnv:
             if enabled:
                 gc.enable()
 
+    @property
+    def action_dim(self) -> int:
+        return self.spec.action_dim
+
     def proprio(self) -> np.ndarray:
-        quat = np.asarray(self.obs["robot0_eef_quat"], dtype=np.float64)
-        if quat[np.argmax(np.abs(quat))] < 0:  # q and -q are the same rotation: pick one
-            quat = -quat
-        return np.concatenate(
-            [self.obs["robot0_eef_pos"], quat, self.obs["robot0_gripper_qpos"]]
-        ).astype(np.float32)
+        """Per arm, in robot order: eef pos, eef quat (sign fixed), gripper qpos."""
+        parts = []
+        for r in range(len(self.spec.robots)):
+            quat = np.asarray(self.obs[f"robot{r}_eef_quat"], dtype=np.float64)
+            if quat[np.argmax(np.abs(quat))] < 0:  # q and -q are the same rotation: pick one
+                quat = -quat
+            parts += [self.obs[f"robot{r}_eef_pos"], quat, self.obs[f"robot{r}_gripper_qpos"]]
+        return np.concatenate(parts).astype(np.float32)
 
     def success(self) -> bool:
         return bool(self.env._check_success())

@@ -1,78 +1,13 @@
-"""Scripted experts: phase machines on privileged object poses, emitting OSC_POSE deltas.
-
-Actions are 7-d: position delta (units of 5 cm), axis-angle delta (units of 0.5 rad) in the
-robot base frame, and the gripper (-1 open, +1 closed). Optional Gaussian noise on the six
-pose dims gives demo diversity; the *executed* (noisy, clipped) action is what gets recorded.
-"""
+"""Scripted experts of the one-arm tasks (lift, can, square) and the registry of every task's
+expert. The base class and the action convention are in pipeline/sim/expert_base.py."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from pipeline.errors import PipelineError
-
-POS_SCALE = 0.05  # metres per unit action
-ROT_SCALE = 0.5  # radians per unit action
-OPEN, CLOSE = -1.0, 1.0
-
-
-def _yaw_of_quat_xyzw(q: np.ndarray) -> float:
-    x, y, z, w = q
-    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-
-
-def _wrap(a: float) -> float:
-    return float((a + np.pi) % (2 * np.pi) - np.pi)
-
-
-class Expert:
-    """Base phase machine. Subclasses implement `_act(env) -> action`: the noiseless 7-d
-    OSC_POSE command (usually from `_move`), to which `act` adds the demo noise."""
-
-    gain = 12.0  # proportional gain on position error, in action units per metre
-
-    def __init__(self, noise: float = 0.0, rng: np.random.Generator | None = None):
-        if noise < 0:
-            raise PipelineError(f"expert noise must be >= 0, got {noise}")
-        self.noise = noise
-        self.rng = rng if rng is not None else np.random.default_rng(0)
-        self.phase = 0
-        self.timer = 0
-
-    def reset(self, rng: np.random.Generator) -> None:
-        self.rng = rng
-        self.phase = 0
-        self.timer = 0
-
-    def _goto(self, phase: int) -> None:
-        self.phase = phase
-        self.timer = 0
-
-    def _advance(self) -> None:
-        self._goto(self.phase + 1)
-
-    def _move(self, env, target: np.ndarray, grip: float, yaw: float = 0.0, max_u: float = 1.0):
-        eef = np.asarray(env.obs["robot0_eef_pos"])
-        u = np.clip((target - eef) * self.gain, -max_u, max_u)
-        a = np.zeros(7)
-        a[:3] = u
-        a[5] = np.clip(yaw / ROT_SCALE, -1, 1)
-        a[6] = grip
-        return a, float(np.linalg.norm(target - eef))
-
-    precise_phases: frozenset[int] = frozenset()  # phases near contact get a tenth of the noise
-
-    def act(self, env) -> np.ndarray:
-        phase = self.phase
-        a = self._act(env)
-        self.timer += 1
-        if self.noise > 0:
-            scale = 0.1 if phase in self.precise_phases else 1.0
-            a[:6] += self.rng.normal(0.0, self.noise * scale, 6)
-        return np.clip(a, -1.0, 1.0)
-
-    def _act(self, env) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+from pipeline.sim.expert_base import CLOSE, OPEN, Expert, wrap, yaw_of_quat_xyzw
+from pipeline.sim.transport_expert import TransportExpert
 
 
 class LiftExpert(Expert):
@@ -184,10 +119,10 @@ class SquareExpert(Expert):
         grasp = handle + self.grasp_out * out
         # yaw of the nut axis (centre -> handle) and the gripper yaw
         nut_yaw = float(np.arctan2(out[1], out[0]))
-        grip_yaw = _yaw_of_quat_xyzw(np.asarray(env.obs["robot0_eef_quat"]))
+        grip_yaw = yaw_of_quat_xyzw(np.asarray(env.obs["robot0_eef_quat"]))
         if self.phase == self.ALIGN:  # align gripper yaw perpendicular to the handle, above it
-            want = _wrap(nut_yaw - grip_yaw)
-            want = _wrap(want + np.pi) if abs(want) > np.pi / 2 else want
+            want = wrap(nut_yaw - grip_yaw)
+            want = wrap(want + np.pi) if abs(want) > np.pi / 2 else want
             a, err = self._move(env, grasp + [0, 0, 0.08], OPEN, yaw=want)
             if (err < 0.012 and abs(want) < 0.05) or self.timer > 100:
                 self._advance()
@@ -209,8 +144,8 @@ class SquareExpert(Expert):
                     self._advance()
         elif self.phase in (self.CENTRE, self.LOWER):  # yaw to a multiple of 90 deg (never 0), centre
             cands = np.array([np.pi / 2, np.pi, -np.pi / 2])
-            target_yaw = cands[np.argmin([abs(_wrap(c - nut_yaw)) for c in cands])]
-            dyaw = _wrap(target_yaw - nut_yaw)
+            target_yaw = cands[np.argmin([abs(wrap(c - nut_yaw)) for c in cands])]
+            dyaw = wrap(target_yaw - nut_yaw)
             offset = eef - center
             centre = self.phase == self.CENTRE
             z = peg[2] + (0.20 if centre else 0.07)
@@ -253,10 +188,12 @@ class SquareExpert(Expert):
         return a
 
 
-EXPERTS = {"lift": LiftExpert, "can": CanExpert, "square": SquareExpert}
+EXPERTS = {"lift": LiftExpert, "can": CanExpert, "square": SquareExpert, "transport": TransportExpert}
+# tool_hang has none yet (docs/DESIGN.md, "Simulation"): its demos come from robomimic (demos.source: robomimic)
 
 
 def make_expert(task: str, noise: float = 0.0, rng: np.random.Generator | None = None) -> Expert:
     if task not in EXPERTS:
-        raise PipelineError(f"no scripted expert for task {task!r}; choose one of {', '.join(EXPERTS)}")
+        hint = " (tool_hang: import robomimic's demos with demos.source: robomimic)" if task == "tool_hang" else ""
+        raise PipelineError(f"no scripted expert for task {task!r}; choose one of {', '.join(EXPERTS)}{hint}")
     return EXPERTS[task](noise=noise, rng=rng)

@@ -14,18 +14,19 @@ from typing import Callable
 import numpy as np
 
 from pipeline.errors import PipelineError
+from pipeline.sim.tasks import PAPER_BUMP_METRES, spec
 
-# The paper bumps the camera at the first policy call after t=50 (t=15 for Can).
-DEFAULT_BUMP_STEP = {"lift": 50, "can": 15, "square": 50}
+BUMP_VARIANTS = ("authors", "paper")
 
 
 @dataclass
 class CameraBump:
-    """Move a camera by `offset` metres (world frame; agentview's parent is the world)."""
+    """Move a camera by `offset` metres in its parent body's frame (MuJoCo's `cam_pos`; every
+    camera bumped by default hangs from the world)."""
 
-    camera: str = "agentview"
-    offset: tuple[float, float, float] = (0.0, 0.0, 0.10)
-    trigger_step: int = 50
+    camera: str
+    offset: tuple[float, float, float]
+    trigger_step: int
 
     def apply(self, env) -> None:
         cid = env.sim.model.camera_name2id(self.camera)
@@ -61,14 +62,37 @@ class DimLights:
 REGISTRY: dict[str, Callable[..., object]] = {"camera_bump": CameraBump, "dim_lights": DimLights}
 
 
+def _bump_defaults(task: str, kwargs: dict) -> dict:
+    """camera_bump's options with the task's defaults (pipeline/sim/tasks.py) filled in.
+    `variant: authors` (default) is the authors' code: shouldercamera0 +0.10 m and sideview
+    +0.02 m along x; `variant: paper` is the paper's "10 cm" for every task, along the default
+    offset's direction."""
+    variant = kwargs.pop("variant", "authors")
+    if variant not in BUMP_VARIANTS:
+        raise PipelineError(f"camera_bump variant must be one of {', '.join(BUMP_VARIANTS)}, got {variant!r}")
+    bump = spec(task).bump
+    offset = np.asarray(bump.offset, dtype=float)
+    if variant == "paper":
+        offset = offset / np.linalg.norm(offset) * PAPER_BUMP_METRES
+    kwargs.setdefault("camera", bump.camera)
+    kwargs.setdefault("offset", tuple(float(x) for x in offset))
+    kwargs.setdefault("trigger_step", bump.trigger_step)
+    if kwargs["camera"] not in spec(task).cameras:
+        raise PipelineError(f"camera_bump: task {task!r} has no camera {kwargs['camera']!r} "
+                            f"(its cameras: {', '.join(spec(task).cameras)})")
+    kwargs["offset"] = tuple(float(x) for x in kwargs["offset"])
+    if len(kwargs["offset"]) != 3:
+        raise PipelineError(f"camera_bump offset needs 3 values (metres), got {list(kwargs['offset'])}")
+    return kwargs
+
+
 def make_perturbation(name: str, task: str, **kwargs):
-    """Build a registered perturbation; camera_bump defaults to the paper's trigger step."""
+    """Build a registered perturbation; camera_bump takes the task's camera, offset and trigger
+    step unless given."""
     if name not in REGISTRY:
         raise PipelineError(f"unknown perturbation {name!r}; choose one of {', '.join(REGISTRY)}")
     if name == "camera_bump":
-        kwargs.setdefault("trigger_step", DEFAULT_BUMP_STEP[task])
-        if "offset" in kwargs:
-            kwargs["offset"] = tuple(float(x) for x in kwargs["offset"])
+        kwargs = _bump_defaults(task, dict(kwargs))
     try:
         return REGISTRY[name](**kwargs)
     except TypeError as exc:

@@ -50,8 +50,9 @@ def replay(env: TaskEnv, demo: RobomimicDemo) -> tuple[dict[str, np.ndarray], np
     if demo.states.shape[1] != dim:
         raise PipelineError(f"{demo.name}: states have {demo.states.shape[1]} entries, this model's flattened state "
                             f"{dim}: the file was recorded with another model")
-    if demo.actions.shape[1] != 7:
-        raise PipelineError(f"{demo.name}: actions have {demo.actions.shape[1]} dims, the Panda OSC_POSE controller takes 7")
+    if demo.actions.shape[1] != env.action_dim:
+        raise PipelineError(f"{demo.name}: actions have {demo.actions.shape[1]} dims, {env.task}'s OSC_POSE "
+                            f"controllers take {env.action_dim}")
     frames = {cam: [] for cam in env.cfg.cameras}
     proprio = []
     for s in demo.states:
@@ -62,7 +63,8 @@ def replay(env: TaskEnv, demo: RobomimicDemo) -> tuple[dict[str, np.ndarray], np
     set_state(env, demo.states[-1])  # states are recorded before each action: the last one finishes the task
     env.step(demo.actions[-1])
     success = env.success()
-    env.env.robots[0].reset(deterministic=True)  # a fresh controller, as after the demo's own reset
+    for robot in env.env.robots:  # fresh controllers, as after the demo's own reset
+        robot.reset(deterministic=True)
     set_state(env, demo.states[0])
     nq = env.sim.model.nq
     drift = np.zeros(len(demo.actions))

@@ -25,6 +25,8 @@ from pipeline.progress import console, progress
 from pipeline.sim import TASKS
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
+from pipeline.sim.experts import make_expert
+from pipeline.sim.tasks import spec as task_spec
 from pipeline.seeds import DEMO_SEED_BASE
 from pipeline.store import EpisodeStore, EpisodeStoreWriter
 from pipeline.workers import load_backend
@@ -68,7 +70,8 @@ def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Pat
         raise PipelineError(f"demos.source is robomimic but demos.robomimic has no entry for task {task!r}")
     src = demos.robomimic[task]
     args, file_demos = robomimic_io.read(paths.root() / src.path, src.filter_key)
-    robomimic_io.check_env(args, ROBOSUITE_ENV[task], "Panda", "OSC_POSE", src.path)
+    robots = task_spec(task).robots
+    robomimic_io.check_env(args, ROBOSUITE_ENV[task], robots[0] if len(robots) == 1 else list(robots), "OSC_POSE", src.path)
     if len(file_demos) < demos.n:
         raise PipelineError(f"{src.path} has {len(file_demos)} demos" + (f" under {src.filter_key!r}" if src.filter_key else "")
                             + f", demos.n asks for {demos.n}")
@@ -111,6 +114,7 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
     env_cfg = EnvConfig(task=task, image_size=sim.image_size, max_steps=sim.steps_for(task))
     if demos.source == "robomimic":
         return import_robomimic(task, demos, env_cfg, paths.demos(task))
+    make_expert(task)  # a task without a scripted expert fails here, before any worker starts
     max_attempts = int(demos.n * demos.max_attempts_factor)
     noise = demos.noise_for(task)
     out = paths.demos(task)

@@ -23,11 +23,12 @@ from pipeline.sim import TASKS
 from pipeline.store import EpisodeStore
 
 FORMATS = ("robomimic",)
-PROPRIO_KEYS = (("robot0_eef_pos", 3), ("robot0_eef_quat", 4), ("robot0_gripper_qpos", 2))
+ARM_PROPRIO_KEYS = (("eef_pos", 3), ("eef_quat", 4), ("gripper_qpos", 2))  # per arm, robot0 first: env.proprio's order
 
 
 def run(task: str, fmt: str, out: Path, params: Path = Path("params.yaml")) -> None:
-    from pipeline.sim.env import CAMERAS, ROBOSUITE_ENV, EnvConfig, TaskEnv
+    from pipeline.sim.env import ROBOSUITE_ENV, EnvConfig, TaskEnv
+    from pipeline.sim.tasks import spec as task_spec
 
     check_choice("task", task, TASKS)
     check_choice("format", fmt, FORMATS)
@@ -38,7 +39,8 @@ def run(task: str, fmt: str, out: Path, params: Path = Path("params.yaml")) -> N
     seeds = store.episodes["seed"].to_list()
     if any(s < 0 for s in seeds):
         raise PipelineError(f"{paths.demos(task)} holds imported demos (no reset seeds): export the original file")
-    size = int(store.read(f"{CAMERAS[0]}_image", 0, 1).shape[1])
+    robots = task_spec(task).robots
+    size = int(store.read(f"{task_spec(task).cameras[0]}_image", 0, 1).shape[1])
     env = TaskEnv(EnvConfig(task=task, image_size=size, max_steps=sim.steps_for(task)))
     demos = []
     keys = [k for k in store.keys if k.endswith("_image")]
@@ -48,14 +50,15 @@ def run(task: str, fmt: str, out: Path, params: Path = Path("params.yaml")) -> N
         proprio = store.read("proprio", a, b)
         obs = {k: store.read(k, a, b) for k in keys}
         start = 0
-        for key, n in PROPRIO_KEYS:
-            obs[key] = proprio[:, start : start + n].astype(np.float64)
-            start += n
+        for arm in range(len(robots)):
+            for key, n in ARM_PROPRIO_KEYS:
+                obs[f"robot{arm}_{key}"] = proprio[:, start : start + n].astype(np.float64)
+                start += n
         demos.append(RobomimicDemo(f"demo_{i}", store.read("state", a, b), store.read("action", a, b),
                                    env.sim.model.get_xml(), obs))
     env.close()
     names = [d.name for d in demos]
     with atomic_path(out) as tmp:
-        write(tmp, env_args(ROBOSUITE_ENV[task], "Panda", 20, [k[: -len("_image")] for k in keys], size), demos,
+        write(tmp, env_args(ROBOSUITE_ENV[task], list(robots), 20, [k[: -len("_image")] for k in keys], size), demos,
               {"train": names})
     console.print(f"[green]{task}: {len(demos)} demos ({sum(len(d.actions) for d in demos)} steps) -> {out} (robomimic layout)")

@@ -19,6 +19,7 @@ from pipeline.progress import console
 from pipeline.fusion import load_fusions
 from pipeline.report.build import ReportInputs, ScoreStudies, build
 from pipeline.scores import METHOD_NAMES
+from pipeline.sim.tasks import spec as task_spec
 from pipeline.store import EpisodeStore
 from pipeline.tables import load_scores, load_splits
 
@@ -46,7 +47,7 @@ def gather(p: dict) -> ReportInputs:
                 fpath = store.path / "frames"
                 if (fpath / "zarr.json").exists():
                     f = EpisodeStore(fpath, "rollouts")
-                    inp.frames[(t, pol, c)] = (f.read("agentview"), f.episode_ends, f.episodes["episode_id"].to_list())
+                    inp.frames[(t, pol, c)] = (f.read(task_spec(t).figure_camera), f.episode_ends, f.episodes["episode_id"].to_list())
             for m in methods:
                 inp.eval[(t, pol, m)] = read_parquet(paths.evaluation(t, pol, m), "evaluate")
                 inp.bands[(t, pol, m)] = read_json(paths.bands(t, pol, m), "evaluate")

@@ -57,7 +57,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     threads = compute.threads
     store = EpisodeStore(paths.demos(task), f"collect-demos --task {task}")
     result = train_policy(store, policy, cfg, seed=int(p["seed"]), threads=threads, label=f"{task}-{policy}",
-                          device=device)
+                          device=device, task=task)
     result.policy.cpu()  # saved weights are CPU tensors whatever the device
     out = paths.policy(task, policy)
     summary = {

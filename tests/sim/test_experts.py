@@ -69,3 +69,17 @@ def test_expert_errors():
         make_expert("stack")
     with pytest.raises(PipelineError, match="noise"):
         make_expert("lift", noise=-1)
+
+
+@pytest.mark.slow
+def test_transport_expert_hands_the_hammer_over():
+    """Two seeds whose hammers face opposite ways (seed 0: the head towards robot1, seed 2:
+    towards robot0), at the default demo noise, within the demos' 700-step horizon."""
+    env = make_env("transport", image_size=32, max_steps=700)
+    env.cfg.cameras = ()
+    results = [expert_episode(env, seed, demo_noise("transport")) for seed in (0, 2)]
+    env.close()
+    assert all(r["success"] for r in results), [(r["seed"], r["length"]) for r in results]
+    for r in results:
+        assert r["arrays"]["action"].shape == (r["length"], 14)
+        assert r["arrays"]["proprio"].shape == (r["length"], 18)

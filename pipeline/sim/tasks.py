@@ -1,0 +1,74 @@
+"""Per-task facts of the simulation layer: robosuite env, robots, cameras, horizons, OOD bump.
+
+Kept free of robosuite imports so that params validation can read it cheaply. Cameras are
+robomimic's image keys for the task (the policy observes a subset, `policy.cameras`); the
+first is the figure camera, whose frames the report shows. The camera bump is the authors'
+per task (docs/DESIGN.md, "Simulation"): a shift of `cam_pos`, i.e. in the camera's parent
+body frame (the world for every camera bumped here)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+ARM_ACTION_DIM = 7  # OSC_POSE delta (6) + gripper (1) per Panda
+ARM_PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + gripper qpos (2) per Panda
+
+
+@dataclass(frozen=True)
+class CameraBumpDefault:
+    camera: str
+    offset: tuple[float, float, float]
+    trigger_step: int
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    env_name: str
+    robots: tuple[str, ...]
+    cameras: tuple[str, ...]
+    max_steps: int  # robomimic's horizon for the task
+    bump: CameraBumpDefault
+    env_kwargs: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def figure_camera(self) -> str:
+        return self.cameras[0]
+
+    @property
+    def action_dim(self) -> int:
+        return ARM_ACTION_DIM * len(self.robots)
+
+    @property
+    def proprio_dim(self) -> int:
+        return ARM_PROPRIO_DIM * len(self.robots)
+
+
+_AGENTVIEW = ("agentview", "robot0_eye_in_hand")
+# The paper: "10 cm at the first step after t = 50 (t = 15 for can)". The project moves agentview
+# up (z) for the one-arm tasks; the authors' code moves shouldercamera0 and sideview along x.
+TASK_SPECS: dict[str, TaskSpec] = {
+    "lift": TaskSpec("Lift", ("Panda",), _AGENTVIEW, 400, CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 50)),
+    "can": TaskSpec("PickPlaceCan", ("Panda",), _AGENTVIEW, 400, CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 15)),
+    "square": TaskSpec("NutAssemblySquare", ("Panda",), _AGENTVIEW, 400,
+                       CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 50)),
+    "transport": TaskSpec("TwoArmTransport", ("Panda", "Panda"),
+                          ("shouldercamera0", "shouldercamera1", "robot0_eye_in_hand", "robot1_eye_in_hand"), 700,
+                          CameraBumpDefault("shouldercamera0", (0.10, 0.0, 0.0), 50), (("env_configuration", "opposed"),)),
+    "tool_hang": TaskSpec("ToolHang", ("Panda",), ("sideview", "robot0_eye_in_hand"), 700,
+                          CameraBumpDefault("sideview", (0.02, 0.0, 0.0), 50)),
+}
+
+# The paper's wording ("10 cm") for every task, against the authors' code (0.02 m for tool_hang).
+PAPER_BUMP_METRES = 0.10
+
+
+def spec(task: str) -> TaskSpec:
+    from pipeline.errors import PipelineError
+
+    if task not in TASK_SPECS:
+        raise PipelineError(f"unknown task {task!r}; choose one of {', '.join(TASK_SPECS)}")
+    return TASK_SPECS[task]
+
+
+def all_cameras() -> tuple[str, ...]:
+    return tuple(dict.fromkeys(c for s in TASK_SPECS.values() for c in s.cameras))

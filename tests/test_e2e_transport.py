@@ -1,0 +1,54 @@
+"""Transport end to end on a tiny profile: `dvc repro` of demos -> policy -> rollouts (ID and
+the shouldercamera0 bump) -> evaluate for two arms (14-d actions, 18-d proprio, four cameras),
+2 demos and 3 rollouts per condition (a calibration pool needs 2 and must leave a test rollout). Numbers mean nothing at this size; the test checks that
+every stage runs and writes what the next one reads."""
+
+import json
+
+import pytest
+import yaml
+
+from pipeline.store import EpisodeStore
+from tests.test_e2e import dvc
+
+METHODS = ["logpZO", "STAC", "duration"]
+
+
+def tiny_transport(smoke: dict) -> dict:
+    p = dict(smoke)
+    p.update(tasks=["transport"], policies=["flow"], conditions=["id", "ood"], methods=METHODS, fusions=[])
+    p["sim"] = {**p["sim"], "image_size": 32}
+    p["demos"] = {**p["demos"], "n": 2}
+    p["policy"] = {**p["policy"], "cameras": {"transport": ["shouldercamera0", "robot0_eye_in_hand", "robot1_eye_in_hand"]},
+                   "crop": 32, "train": {**p["policy"]["train"], "epochs": 1, "max_steps": 4}}
+    p["rollouts"] = {**p["rollouts"], "n": {"id": 3, "ood": 3}, "max_steps": {"transport": 64}, "frames_for": 1,
+                     "checkpoint_every": 2, "perturbations": {"ood": {"name": "camera_bump", "trigger_step": 16}},
+                     "monitor_n": {"id": 1, "ood": 1}}
+    p["calibration"] = {**p["calibration"], "split_seeds": [0], "n_pool": 2, "mean_fraction": 0.5}
+    return p
+
+
+@pytest.mark.slow
+def test_transport_tiny_repro(project):
+    smoke = yaml.safe_load((project / "params-smoke.yaml").read_text())
+    p = tiny_transport(smoke)
+    (project / "params.yaml").write_text(yaml.safe_dump(p, sort_keys=False))
+    targets = [f"evaluate@transport-flow-{m}" for m in METHODS]
+    dvc(project, "repro", *targets)
+    demos = EpisodeStore(project / "data/demos/transport.zarr")
+    assert demos.n_episodes == 2 and demos.episodes["success"].all()
+    assert demos.read("action").shape[1] == 14 and demos.read("proprio").shape[1] == 18
+    assert {"shouldercamera0_image", "shouldercamera1_image", "robot1_eye_in_hand_image"} <= set(demos.keys)
+    meta = json.loads((project / "models/policy/transport-flow/config.json").read_text())
+    assert meta["action_dim"] == 14 and meta["proprio_dim"] == 18
+    assert meta["cameras"] == ["shouldercamera0", "robot0_eye_in_hand", "robot1_eye_in_hand"]
+    for cond in ("id", "ood"):
+        store = EpisodeStore(project / f"data/rollouts/transport-flow-{cond}.zarr")
+        assert store.n_episodes == p["rollouts"]["n"][cond] and store.read("action").shape[-1] == 14
+        assert (store.episodes["length"] == 64).all()
+        frames = EpisodeStore(store.path / "frames")
+        assert "shouldercamera0" in frames.keys  # the figure camera
+    ood = EpisodeStore(project / "data/rollouts/transport-flow-ood.zarr")
+    assert ood.attrs["perturbation"]["name"] == "camera_bump"
+    for m in METHODS:
+        assert (project / f"reports/eval/transport-flow-{m}.parquet").exists()

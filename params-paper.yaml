@@ -1,10 +1,10 @@
-# Paper profile (Xu et al., RSS 2025): can and square, both policies, 200 demos, paper-size
+# Paper profile (Xu et al., RSS 2025): can, square, transport and tool_hang, both policies, 200 demos, paper-size
 # networks, 2,000 ID + 2,000 OOD rollouts, B = 256 STAC samples. Sized for a GPU machine with
 # many cores; on the 2-core CPU it would take days (see README, "Profiles").
 #   cp params-paper.yaml params.yaml && dvc repro
 # or, leaving params.yaml alone:  dvc exp run -S ... (one -S per key below that differs)
 seed: 0
-tasks: [can, square]
+tasks: [can, square, transport, tool_hang]   # tool_hang has no scripted expert: its demos come from robomimic (demos below)
 policies: [flow, diffusion]
 conditions: [id, ood]
 methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, ACE, VFD, PCA_kmeans, duration]   # duration: the length-only control
@@ -22,12 +22,19 @@ demos:
   workers: 16
   noise: {lift: 0.07, can: 0.06, square: 0.03, transport: 0.05, tool_hang: 0.02}
   max_attempts_factor: 2.0
-  source: scripted         # the paper trains on robomimic's proficient-human demos: put can_ph / square_ph here and set
-  robomimic: {}            #   source: robomimic, robomimic: {can: {path: data/robomimic/can_ph.hdf5, filter_key: null}, square: {...}}
+  # the paper trains on robomimic's proficient-human demos; tool_hang needs them (no scripted expert): download
+  # tool_hang_ph's image.hdf5 to data/robomimic/ (robomimic's download script). Set the other tasks to robomimic
+  # too (and add their files) to train on human demos everywhere.
+  source: {can: scripted, square: scripted, transport: scripted, tool_hang: robomimic}
+  robomimic: {tool_hang: {path: data/robomimic/tool_hang_ph_image.hdf5, filter_key: null}}
   replay_tolerance: 0.05   # robomimic: a demo whose replayed actions drift further (max |qpos|) is reported
 
 policy:
-  cameras: [agentview, robot0_eye_in_hand]
+  cameras:   # robomimic's image keys per task (the authors' configs)
+    can: [agentview, robot0_eye_in_hand]
+    square: [agentview, robot0_eye_in_hand]
+    transport: [shouldercamera0, shouldercamera1, robot0_eye_in_hand, robot1_eye_in_hand]
+    tool_hang: [sideview, robot0_eye_in_hand]
   camera_dropout: {}
   obs_horizon: 2
   pred_horizon: 16
@@ -48,9 +55,12 @@ rollouts:
   stac_samples: 256
   frames_for: 10
   checkpoint_every: 50
-  max_steps: {can: 400, square: 400}
+  max_steps: {can: 400, square: 400, transport: 700, tool_hang: 700}
   perturbations:
-    ood: {name: camera_bump, offset: [0.0, 0.0, 0.10]}   # t = 50 (square), 15 (can)
+    # each task's default bump (pipeline/sim/tasks.py): agentview 10 cm up at t = 15 (can) / 50 (square); the authors'
+    # shouldercamera0 +0.10 m (transport) and sideview +0.02 m (tool_hang) along x at t = 50. variant: paper gives
+    # tool_hang the paper's 10 cm instead.
+    ood: {name: camera_bump, variant: authors}
     light: {name: dim_lights, factor: 0.35}
   monitor: logpZO
   stop_on_detection: true

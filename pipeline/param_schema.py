@@ -89,7 +89,8 @@ class DemosConfig(Strict):
     workers: int = Field(ge=1, le=64)
     noise: dict[str, float]
     max_attempts_factor: float = Field(ge=1.0, description="give up after n * factor episodes")
-    source: Literal["scripted", "robomimic"] = Field(description="our scripted experts, or robomimic HDF5 files")
+    source: Literal["scripted", "robomimic"] | dict[str, Literal["scripted", "robomimic"]] = Field(
+        description="our scripted experts, or robomimic HDF5 files: for every task, or per task ({task: source})")
     robomimic: dict[str, RobomimicSource] = Field(description="per task, its file (source: robomimic)")
     replay_tolerance: float = Field(gt=0, description="robomimic: max |qpos| drift of replayed actions before a demo is reported")
 
@@ -97,6 +98,18 @@ class DemosConfig(Strict):
     @classmethod
     def _robomimic_tasks(cls, v: dict) -> dict:
         return _known_keys("task", v, TASKS)
+
+    @field_validator("source")
+    @classmethod
+    def _source_tasks(cls, v):
+        return _known_keys("task", v, TASKS) if isinstance(v, dict) else v
+
+    def source_for(self, task: str) -> str:
+        if isinstance(self.source, str):
+            return self.source
+        if task not in self.source:
+            raise ValueError(f"demos.source has no entry for task {task!r}")
+        return self.source[task]
 
     @field_validator("noise")
     @classmethod

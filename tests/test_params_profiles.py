@@ -48,6 +48,16 @@ def test_profile_is_valid(name):
 
 def test_paper_profile_is_the_paper_scale():
     p = yaml.safe_load((ROOT / "params-paper.yaml").read_text())
-    assert set(p["tasks"]) == {"can", "square"} and set(p["policies"]) == {"flow", "diffusion"}
+    assert set(p["tasks"]) == {"can", "square", "transport", "tool_hang"} and set(p["policies"]) == {"flow", "diffusion"}
     assert p["demos"]["n"] == 200 and p["rollouts"]["n"] == {"id": 2000, "ood": 2000}
     assert p["rollouts"]["stac_samples"] == 256 and p["conformal"]["alpha"] == 0.05
+    # every task can run: an expert or a robomimic file, the policy's cameras, each task's camera bump
+    from pipeline.sim.experts import EXPERTS
+    from pipeline.sim.perturbations import make_perturbation
+
+    demos, policy = C.DemosConfig.model_validate(p["demos"]), C.PolicyConfig.model_validate(p["policy"])
+    ood = {k: v for k, v in p["rollouts"]["perturbations"]["ood"].items() if k != "name"}
+    for task in p["tasks"]:
+        assert task in EXPERTS if demos.source_for(task) == "scripted" else task in demos.robomimic
+        assert policy.cameras_for(task)
+        assert make_perturbation("camera_bump", task, **ood).camera in policy.cameras_for(task)

@@ -37,24 +37,29 @@ class TransportExpert(Expert):
         super().reset(rng)
         self.p = [0, 0]
         self.t = [0, 0]
-        self.fixed: list[np.ndarray | None] = [None, None]  # a grasp point frozen for the descent and the close
+        self.fixed: dict[tuple[int, str], np.ndarray] = {}  # points frozen when a move began
         self.regrasps = 0
 
     def _go(self, arm: int, phase: int) -> None:
         self.p[arm] = phase
         self.t[arm] = 0
-        if phase not in (self.HAM_DOWN, self.HAM_GRASP, self.TAKE_DOWN, self.TAKE_GRASP):
-            self.fixed[arm] = None
+        if phase in (self.HAM_ABOVE, self.TAKE_ABOVE):  # a new grasp: forget the old points
+            self.fixed = {k: v for k, v in self.fixed.items() if k[0] != arm}
 
-    def _frozen(self, arm: int, point: np.ndarray) -> np.ndarray:
-        """`point` as it was when the descent began: fingers that touch the handle must not chase
+    def _frozen(self, arm: int, key: str, point: np.ndarray) -> np.ndarray:
+        """`point` as it was when this move began: fingers that touch the handle must not chase
         it down (or push a held hammer over)."""
-        if self.fixed[arm] is None:
-            self.fixed[arm] = np.array(point)
-        return self.fixed[arm]
+        return self.fixed.setdefault((arm, key), np.array(point))
 
     def _precise(self, phase: int) -> bool:
         return self.p[0] in (self.HAM_DOWN, self.HAM_HOLD) or self.p[1] in (self.TAKE_ABOVE, self.TAKE_DOWN)
+
+    def _cmd(self, env, arm: int, target: np.ndarray, grip: float, yaw: float = 0.0, max_u: float = 1.0):
+        """One arm's command. robot0 keeps its hand pointing down (it lifts and holds the
+        hammer); robot1 does not: it carries the hammer 9 cm from its centre of mass, and with a
+        level hand the hammer turned in the grasp and slipped out during the carry (both hands
+        level: 22 of 50 seeds succeeded)."""
+        return self._move_arm(env, arm, target, grip, yaw=yaw, max_u=max_u, level=arm == 0)
 
     @staticmethod
     def _over(eef: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -76,9 +81,13 @@ class TransportExpert(Expert):
         of mass is 6 cm from the handle's centre towards it) and faces either arm: the arm on the
         head's side holds at the centre of mass, the other 9 cm from it, near the handle's centre."""
         centre, axis = self._handle(env)
-        head_side = 0 if axis[1] < 0 else 1  # robot0 is on the -y side
-        along = self.near_head if arm == head_side else self.near_head - self.handover_gap
+        along = self.near_head if arm == self._head_side(axis) else self.near_head - self.handover_gap
         return centre + along * axis, axis
+
+    @staticmethod
+    def _head_side(axis: np.ndarray) -> int:
+        """The arm on the head's side (robot0 is on the -y side)."""
+        return 0 if axis[1] < 0 else 1
 
     @staticmethod
     def _yaw_to(env, arm: int, line: np.ndarray) -> float:
@@ -103,47 +112,48 @@ class TransportExpert(Expert):
         grasp, axis = self._grasp(env, 0)
         flat = np.array([axis[0], axis[1], 0.0])
         if p == self.LID_ABOVE:
-            a, err = self._move_arm(env, 0, lid + [0, 0, 0.06], OPEN)
+            a, err = self._cmd(env, 0, lid + [0, 0, 0.06], OPEN)
             if err < 0.012 or t > 80:
                 self._go(0, p + 1)
         elif p == self.LID_DOWN:
-            a, err = self._move_arm(env, 0, lid + [0, 0, -0.005], OPEN)
+            a, err = self._cmd(env, 0, lid + [0, 0, -0.005], OPEN)
             if err < 0.008 or t > 50:
                 self._go(0, p + 1)
         elif p == self.LID_GRASP:
-            a, _ = self._move_arm(env, 0, lid + [0, 0, -0.005], CLOSE)
+            a, _ = self._cmd(env, 0, lid + [0, 0, -0.005], CLOSE)
             if t >= 8:
                 self._go(0, p + 1)
         elif p == self.LID_UP:
-            a, _ = self._move_arm(env, 0, np.array([eef[0], eef[1], CARRY_Z]), CLOSE)
+            a, _ = self._cmd(env, 0, np.array([eef[0], eef[1], CARRY_Z]), CLOSE)
             if eef[2] > CARRY_Z - 0.02 or t > 60:
                 self._go(0, p + 1)
         elif p == self.LID_AWAY:
-            a, _ = self._move_arm(env, 0, np.array([*self.lid_drop, CARRY_Z]), CLOSE)
+            a, _ = self._cmd(env, 0, np.array([*self.lid_drop, CARRY_Z]), CLOSE)
             if np.linalg.norm(eef[:2] - self.lid_drop) < 0.02 or t > 100:
                 self._go(0, p + 1)
         elif p == self.LID_LOWER:
-            a, err = self._move_arm(env, 0, np.array([*self.lid_drop, 1.0]), CLOSE)
+            a, err = self._cmd(env, 0, np.array([*self.lid_drop, 1.0]), CLOSE)
             if err < 0.03 or t > 30:
                 self._go(0, p + 1)
         elif p == self.LID_OPEN:
-            a, _ = self._move_arm(env, 0, np.array([*self.lid_drop, 1.0]), OPEN)
+            a, _ = self._cmd(env, 0, np.array([*self.lid_drop, 1.0]), OPEN)
             if t >= 10:
                 self._go(0, p + 1)
         elif p == self.HAM_ABOVE:  # over the bin's walls first, turning the fingers across the handle
-            a, err = self._move_arm(env, 0, self._over(eef, grasp + [0, 0, 0.10]), OPEN, yaw=self._yaw_to(env, 0, flat))
+            a, err = self._cmd(env, 0, self._over(eef, grasp + [0, 0, 0.10]), OPEN, yaw=self._yaw_to(env, 0, flat))
             if (np.linalg.norm(eef - grasp - [0, 0, 0.10]) < 0.012 and abs(self._yaw_to(env, 0, flat)) < 0.05) or t > 150:
                 self._go(0, p + 1)
         elif p == self.HAM_DOWN:
-            a, err = self._move_arm(env, 0, self._frozen(0, grasp + [0, 0, -0.005]), OPEN, yaw=self._yaw_to(env, 0, flat))
+            a, err = self._cmd(env, 0, self._frozen(0, "grasp", grasp + [0, 0, -0.005]), OPEN, yaw=self._yaw_to(env, 0, flat))
             if err < 0.008 or t > 60:
                 self._go(0, p + 1)
         elif p == self.HAM_GRASP:
-            a, _ = self._move_arm(env, 0, self._frozen(0, grasp + [0, 0, -0.005]), CLOSE)
+            a, _ = self._cmd(env, 0, self._frozen(0, "grasp", grasp + [0, 0, -0.005]), CLOSE)
             if t >= 8:
                 self._go(0, p + 1)
-        elif p == self.HAM_UP:
-            a, _ = self._move_arm(env, 0, np.array([eef[0], eef[1], CARRY_Z]), CLOSE)
+        elif p == self.HAM_UP:  # up, and 3 cm away from the wall the head lies against (it would drag it down)
+            start = self._frozen(0, "lift", eef - 0.03 * flat)  # (axis points to the head)
+            a, _ = self._cmd(env, 0, np.array([start[0], start[1], CARRY_Z]), CLOSE)
             if eef[2] > CARRY_Z - 0.02 or t > 60:
                 if centre[2] < CARRY_Z - 0.12 and self.regrasps < self.max_regrasps:
                     self.regrasps += 1  # the hammer stayed in the bin (the fingers landed on it): again
@@ -152,15 +162,15 @@ class TransportExpert(Expert):
                     self._go(0, p + 1)
         elif p == self.HAM_HOLD:  # bring the handle's centre to the hand-over point and keep it there
             target = eef + (self.handover - centre)
-            a, _ = self._move_arm(env, 0, target, CLOSE, yaw=0.0, max_u=0.6)
+            a, _ = self._cmd(env, 0, target, CLOSE, yaw=0.0, max_u=0.6)
             if self.p[1] == self.TAKE_HOLD and self.t[1] >= 8:
                 self._go(0, p + 1)
         elif p == self.HAM_OPEN:
-            a, _ = self._move_arm(env, 0, eef, OPEN)
+            a, _ = self._cmd(env, 0, eef, OPEN)
             if t >= 10:
                 self._go(0, p + 1)
         else:  # back off towards robot0's own table, up and out of robot1's way
-            a, _ = self._move_arm(env, 0, np.array([eef[0], -0.35, CARRY_Z + 0.05]), OPEN)
+            a, _ = self._cmd(env, 0, np.array([eef[0], -0.35, CARRY_Z + 0.05]), OPEN)
         return a
 
     def _arm1(self, env):
@@ -174,64 +184,64 @@ class TransportExpert(Expert):
         grasp, axis = self._grasp(env, 1)
         flat = np.array([axis[0], axis[1], 0.0])
         if p == self.TR_ABOVE:  # over the target bin's wall first
-            a, err = self._move_arm(env, 1, self._over(eef, trash + [0, 0, 0.06]), OPEN)
+            a, err = self._cmd(env, 1, self._over(eef, trash + [0, 0, 0.06]), OPEN)
             if np.linalg.norm(eef - trash - [0, 0, 0.06]) < 0.012 or t > 100:
                 self._go(1, p + 1)
         elif p == self.TR_DOWN:
-            a, err = self._move_arm(env, 1, trash + [0, 0, -0.002], OPEN)
+            a, err = self._cmd(env, 1, trash + [0, 0, -0.002], OPEN)
             if err < 0.008 or t > 50:
                 self._go(1, p + 1)
         elif p == self.TR_GRASP:
-            a, _ = self._move_arm(env, 1, trash + [0, 0, -0.002], CLOSE)
+            a, _ = self._cmd(env, 1, trash + [0, 0, -0.002], CLOSE)
             if t >= 8:
                 self._go(1, p + 1)
         elif p == self.TR_UP:
-            a, _ = self._move_arm(env, 1, np.array([eef[0], eef[1], CARRY_Z]), CLOSE)
+            a, _ = self._cmd(env, 1, np.array([eef[0], eef[1], CARRY_Z]), CLOSE)
             if eef[2] > CARRY_Z - 0.02 or t > 60:
                 self._go(1, p + 1)
         elif p == self.TR_OVER:
-            a, _ = self._move_arm(env, 1, np.array([trash_bin[0], trash_bin[1], CARRY_Z]), CLOSE)
+            a, _ = self._cmd(env, 1, np.array([trash_bin[0], trash_bin[1], CARRY_Z]), CLOSE)
             if np.linalg.norm((eef - trash_bin)[:2]) < 0.02 or t > 100:
                 self._go(1, p + 1)
         elif p == self.TR_OPEN:
-            a, _ = self._move_arm(env, 1, np.array([trash_bin[0], trash_bin[1], CARRY_Z]), OPEN)
+            a, _ = self._cmd(env, 1, np.array([trash_bin[0], trash_bin[1], CARRY_Z]), OPEN)
             if t >= 10:
                 self._go(1, p + 1)
         elif p == self.WAIT:  # above the hand-over point until robot0 holds the hammer there
-            a, _ = self._move_arm(env, 1, self.handover + [0.0, 0.15, 0.12], OPEN)
+            a, _ = self._cmd(env, 1, self.handover + [0.0, 0.15, 0.12], OPEN)
             held = self.p[0] == self.HAM_HOLD and np.linalg.norm(centre - self.handover) < 0.02
             if held:
                 self._go(1, p + 1)
         elif p == self.TAKE_ABOVE:
-            a, err = self._move_arm(env, 1, grasp + [0, 0, 0.08], OPEN, yaw=self._yaw_to(env, 1, flat))
+            a, err = self._cmd(env, 1, grasp + [0, 0, 0.08], OPEN, yaw=self._yaw_to(env, 1, flat))
             if (err < 0.012 and abs(self._yaw_to(env, 1, flat)) < 0.05) or t > 120:
                 self._go(1, p + 1)
         elif p == self.TAKE_DOWN:
-            a, err = self._move_arm(env, 1, self._frozen(1, grasp + [0, 0, -0.003]), OPEN, yaw=self._yaw_to(env, 1, flat),
+            a, err = self._cmd(env, 1, self._frozen(1, "grasp", grasp + [0, 0, -0.003]), OPEN, yaw=self._yaw_to(env, 1, flat),
                                     max_u=0.5)
             if err < 0.006 or t > 60:
                 self._go(1, p + 1)
         elif p == self.TAKE_GRASP:
-            a, _ = self._move_arm(env, 1, self._frozen(1, grasp + [0, 0, -0.003]), CLOSE)
+            a, _ = self._cmd(env, 1, self._frozen(1, "grasp", grasp + [0, 0, -0.003]), CLOSE)
             if t >= 8:
                 self._go(1, p + 1)
         elif p == self.TAKE_HOLD:  # hold still while robot0 opens and backs off
-            a, _ = self._move_arm(env, 1, eef, CLOSE)
+            a, _ = self._cmd(env, 1, eef, CLOSE)
             if self.p[0] == self.HAM_BACK and self.t[0] >= 15:
                 self._go(1, p + 1)
         elif p == self.CARRY:  # the handle's centre over the bin
             over = eef + (target_bin - centre)
-            a, _ = self._move_arm(env, 1, np.array([over[0], over[1], CARRY_Z]), CLOSE, max_u=0.6)
+            a, _ = self._cmd(env, 1, np.array([over[0], over[1], CARRY_Z]), CLOSE, max_u=0.6)
             if np.linalg.norm((centre - target_bin)[:2]) < 0.03 or t > 150:
                 self._go(1, p + 1)
         elif p == self.PLACE:
-            a, err = self._move_arm(env, 1, np.array([eef[0], eef[1], target_bin[2] + 0.16]), CLOSE)
+            a, err = self._cmd(env, 1, np.array([eef[0], eef[1], target_bin[2] + 0.16]), CLOSE)
             if err < 0.02 or t > 50:
                 self._go(1, p + 1)
         elif p == self.DROP:
-            a, _ = self._move_arm(env, 1, eef, OPEN)
+            a, _ = self._cmd(env, 1, eef, OPEN)
             if t >= 10:
                 self._go(1, p + 1)
         else:
-            a, _ = self._move_arm(env, 1, np.array([eef[0], eef[1], CARRY_Z]), OPEN)
+            a, _ = self._cmd(env, 1, np.array([eef[0], eef[1], CARRY_Z]), OPEN)
         return a

@@ -112,7 +112,11 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
     demos = validate(DemosConfig, p["demos"], "demos")
     backend = load_backend(p)
     env_cfg = EnvConfig(task=task, image_size=sim.image_size, max_steps=sim.steps_for(task))
-    if demos.source == "robomimic":
+    try:
+        source = demos.source_for(task)
+    except ValueError as exc:
+        raise PipelineError(str(exc)) from None
+    if source == "robomimic":
         return import_robomimic(task, demos, env_cfg, paths.demos(task))
     make_expert(task)  # a task without a scripted expert fails here, before any worker starts
     max_attempts = int(demos.n * demos.max_attempts_factor)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from pipeline import paths
 from pipeline.dag import spec
+from pipeline.errors import PipelineError
 from pipeline.device import describe
 from pipeline.io import atomic_path, write_text_atomic
 from pipeline.param_loader import check_choice, load_params, validate
@@ -52,6 +53,10 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     if policy == "external":
         return stand_in(task)
     cfg = validate(PolicyConfig, p["policy"], "policy")
+    try:
+        cfg.cameras_for(task)  # before any data is read
+    except ValueError as exc:
+        raise PipelineError(f"params policy.cameras: {exc}") from None
     compute = validate(ComputeConfig, p["compute"], "compute")
     device = compute.apply()
     threads = compute.threads

@@ -1,0 +1,72 @@
+"""What a task costs on this machine, measured in one run per task: physics throughput
+(scripted-expert steps, no rendering), one render of every camera the demos record at the
+profile's image size, and the wall time of a demo as collect-demos records it (a render per
+step). The README's "What each task costs" table comes from here.
+
+    python benchmarks/task_cost.py [--tasks lift can square transport] [--demos 3] [--params params.yaml]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from pipeline.param_loader import load_params, validate
+from pipeline.param_schema import DemosConfig, SimConfig
+from pipeline.seeds import DEMO_SEED_BASE
+from pipeline.sim.collect import expert_episode
+from pipeline.sim.env import EnvConfig, TaskEnv
+from pipeline.sim.experts import EXPERTS, make_expert
+
+
+def physics_rate(env: TaskEnv, noise: float, steps: int) -> float:
+    expert, done, seed = make_expert(env.task, noise=noise), 0, DEMO_SEED_BASE
+    t0 = time.perf_counter()
+    while done < steps:
+        env.reset(seed)
+        expert.reset(np.random.default_rng([seed, 1]))
+        seed += 1
+        for _ in range(env.cfg.max_steps):
+            env.step(expert.act(env))
+            done += 1
+            if env.success() or done >= steps:
+                break
+    return done / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--tasks", nargs="+", default=list(EXPERTS))
+    ap.add_argument("--demos", type=int, default=3, help="demo episodes timed per task")
+    ap.add_argument("--steps", type=int, default=600, help="physics steps timed per task")
+    ap.add_argument("--params", default="params.yaml", help="sim.image_size, sim.max_steps and demos.noise")
+    args = ap.parse_args()
+    p = load_params(args.params, ["sim", "demos"])
+    sim, demos = validate(SimConfig, p["sim"], "sim"), validate(DemosConfig, p["demos"], "demos")
+    print(f"image_size {sim.image_size}; one process, one llvmpipe thread")
+    print(f"{'task':9s} {'cameras':>7s} {'physics steps/s':>15s} {'render ms (all cams)':>20s} {'demo s':>7s} {'demo steps':>10s}")
+    for task in args.tasks:
+        noise = demos.noise_for(task)
+        env = TaskEnv(EnvConfig(task=task, image_size=sim.image_size, max_steps=sim.steps_for(task)))
+        env.reset(0)
+        env.render()  # warm up GL
+        cams = env.cfg.cameras
+        env.cfg.cameras = ()
+        rate = physics_rate(env, noise, args.steps)
+        env.cfg.cameras = cams
+        env.reset(1)
+        t0 = time.perf_counter()
+        for _ in range(20):
+            env.render()
+        render_ms = (time.perf_counter() - t0) / 20 * 1e3
+        t0 = time.perf_counter()
+        lengths = [expert_episode(env, DEMO_SEED_BASE + i, noise)["length"] for i in range(args.demos)]
+        demo_s = (time.perf_counter() - t0) / args.demos
+        env.close()
+        print(f"{task:9s} {len(cams):7d} {rate:15.0f} {render_ms:20.1f} {demo_s:7.1f} {np.mean(lengths):10.0f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

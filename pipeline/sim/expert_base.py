@@ -25,15 +25,6 @@ def wrap(a: float) -> float:
     return float((a + np.pi) % (2 * np.pi) - np.pi)
 
 
-def quat_xyzw_to_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 class Expert:
     """Base phase machine. Subclasses implement `_act(env) -> action`: the noiseless 7-d
     OSC_POSE command (usually from `_move`), to which `act` adds the demo noise."""
@@ -87,28 +78,15 @@ class Expert:
     def _act(self, env) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    level_gain = 0.5  # share of the hand's tilt from pointing straight down corrected per step
-
-    def _move_arm(self, env, arm: int, target: np.ndarray, grip: float, yaw: float = 0.0, max_u: float = 1.0,
-                  level: bool = False):
+    def _move_arm(self, env, arm: int, target: np.ndarray, grip: float, yaw: float = 0.0, max_u: float = 1.0):
         """`_move` for arm `arm` of a multi-arm robot set: the world-frame position error turned
-        into that robot's base frame. `level`: keep the hand pointing straight down too (a zero
-        rotation command only holds the controller's current goal, which sags under a load, and
-        a held object tilts with the hand). The yaw command (about world z) is unchanged in a
-        base turned about z."""
+        into that robot's base frame (a base turned about z: the yaw command is unchanged)."""
         eef = np.asarray(env.obs[f"robot{arm}_eef_pos"])
         sim = env.sim
         rot = np.asarray(sim.data.body_xmat[sim.model.body_name2id(f"robot{arm}_base")]).reshape(3, 3)
         u = np.clip(rot.T @ ((target - eef) * self.gain), -max_u, max_u)
-        turn = np.array([0.0, 0.0, yaw])
-        if level:
-            approach = quat_xyzw_to_matrix(np.asarray(env.obs[f"robot{arm}_eef_quat"]))[:, 2]
-            down = np.array([0.0, 0.0, -1.0])
-            axis = np.cross(approach, down)
-            angle = float(np.arctan2(np.linalg.norm(axis), approach @ down))
-            turn = turn + axis / max(np.linalg.norm(axis), 1e-9) * angle * self.level_gain
         a = np.zeros(7)
         a[:3] = u
-        a[3:6] = np.clip(rot.T @ turn / ROT_SCALE, -1, 1)
+        a[5] = np.clip(yaw / ROT_SCALE, -1, 1)
         a[6] = grip
         return a, float(np.linalg.norm(target - eef))

@@ -55,11 +55,10 @@ class TransportExpert(Expert):
         return self.p[0] in (self.HAM_DOWN, self.HAM_HOLD) or self.p[1] in (self.TAKE_ABOVE, self.TAKE_DOWN)
 
     def _cmd(self, env, arm: int, target: np.ndarray, grip: float, yaw: float = 0.0, max_u: float = 1.0):
-        """One arm's command. robot0 keeps its hand pointing down (it lifts and holds the
-        hammer); robot1 does not: it carries the hammer 9 cm from its centre of mass, and with a
-        level hand the hammer turned in the grasp and slipped out during the carry (both hands
-        level: 22 of 50 seeds succeeded)."""
-        return self._move_arm(env, arm, target, grip, yaw=yaw, max_u=max_u, level=arm == 0)
+        """One arm's command, position and yaw only. (Keeping the hands pointing straight down
+        was tried: robot0's level hand let an off-centre hammer turn in its grasp, robot1's let
+        it slip out during the carry; 42 and 22 of 50 seeds against 45 without.)"""
+        return self._move_arm(env, arm, target, grip, yaw=yaw, max_u=max_u)
 
     @staticmethod
     def _over(eef: np.ndarray, target: np.ndarray) -> np.ndarray:

@@ -3,7 +3,7 @@
 profile's image size, and the wall time of a demo as collect-demos records it (a render per
 step). The README's "What each task costs" table comes from here.
 
-    python benchmarks/task_cost.py [--tasks lift can square transport] [--demos 3] [--params params.yaml]
+    python benchmarks/task_cost.py [--tasks lift can square transport tool_hang] [--demos 3] [--params params.yaml]
 """
 
 from __future__ import annotations
@@ -16,20 +16,24 @@ import numpy as np
 from pipeline.param_loader import load_params, validate
 from pipeline.param_schema import DemosConfig, SimConfig
 from pipeline.seeds import DEMO_SEED_BASE
+from pipeline.sim import TASKS
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import EnvConfig, TaskEnv
 from pipeline.sim.experts import EXPERTS, make_expert
 
 
 def physics_rate(env: TaskEnv, noise: float, steps: int) -> float:
-    expert, done, seed = make_expert(env.task, noise=noise), 0, DEMO_SEED_BASE
+    """Steps/s under the scripted expert, or under zero actions for a task without one."""
+    expert = make_expert(env.task, noise=noise) if env.task in EXPERTS else None
+    done, seed = 0, DEMO_SEED_BASE
     t0 = time.perf_counter()
     while done < steps:
         env.reset(seed)
-        expert.reset(np.random.default_rng([seed, 1]))
+        if expert is not None:
+            expert.reset(np.random.default_rng([seed, 1]))
         seed += 1
         for _ in range(env.cfg.max_steps):
-            env.step(expert.act(env))
+            env.step(expert.act(env) if expert is not None else np.zeros(env.action_dim))
             done += 1
             if env.success() or done >= steps:
                 break
@@ -38,7 +42,7 @@ def physics_rate(env: TaskEnv, noise: float, steps: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--tasks", nargs="+", default=list(EXPERTS))
+    ap.add_argument("--tasks", nargs="+", default=list(TASKS))
     ap.add_argument("--demos", type=int, default=3, help="demo episodes timed per task")
     ap.add_argument("--steps", type=int, default=600, help="physics steps timed per task")
     ap.add_argument("--params", default="params.yaml", help="sim.image_size, sim.max_steps and demos.noise")
@@ -61,11 +65,13 @@ def main() -> None:
         for _ in range(20):
             env.render()
         render_ms = (time.perf_counter() - t0) / 20 * 1e3
-        t0 = time.perf_counter()
-        lengths = [expert_episode(env, DEMO_SEED_BASE + i, noise)["length"] for i in range(args.demos)]
-        demo_s = (time.perf_counter() - t0) / args.demos
+        demo = "      -          -  (no scripted expert)"
+        if task in EXPERTS:
+            t0 = time.perf_counter()
+            lengths = [expert_episode(env, DEMO_SEED_BASE + i, noise)["length"] for i in range(args.demos)]
+            demo = f"{(time.perf_counter() - t0) / args.demos:7.1f} {np.mean(lengths):10.0f}"
         env.close()
-        print(f"{task:9s} {len(cams):7d} {rate:15.0f} {render_ms:20.1f} {demo_s:7.1f} {np.mean(lengths):10.0f}", flush=True)
+        print(f"{task:9s} {len(cams):7d} {rate:15.0f} {render_ms:20.1f} {demo}", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,7 @@
 # FAIL-Detect pipeline. Fan-out lists come from params.yaml (tasks, policies, conditions, methods).
 # tests/test_dvc_yaml.py checks every stage against the stage table in pipeline/dag.py: the params
-# keys it reads, its outs, and code deps that cover every project file the stage imports. The
-# first deps of each stage are its own code; the last ones are the core every stage imports
-# (params loading and schema, the torch device, seeds, paths, the stage table, io, errors,
-# progress, the episode store).
+# keys it reads, its outs, and its code deps, which are exactly the project files (or whole
+# subpackages) the stage imports, written by `python -m tools.dvc_deps` after the data deps.
 stages:
   collect-demos:
     foreach: ${tasks}
@@ -11,33 +9,27 @@ stages:
       cmd: python -m pipeline collect-demos --task ${item}
       deps:
         - data/robomimic
-        - pipeline/sim/collect.py
-        - pipeline/sim/replay.py
-        - pipeline/robomimic_io.py
-        - pipeline/checkpoints.py
-        - pipeline/workers.py
-        - pipeline/ray_pool.py
-        - pipeline/sim/env.py
-        - pipeline/sim/pusht_env.py
-        - pipeline/sim/experts.py
-        - pipeline/sim/pusht_expert.py
-        - pipeline/sim/expert_base.py
-        - pipeline/sim/transport_expert.py
-        - pipeline/seeds.py
-        - pipeline/stages/collect_demos.py
         - pipeline/__init__.py
+        - pipeline/core
         - pipeline/dag.py
-        - pipeline/errors.py
-        - pipeline/io.py
-        - pipeline/param_loader.py
-        - pipeline/param_schema.py
-        - pipeline/device.py
-        - pipeline/paths.py
-        - pipeline/progress.py
+        - pipeline/parallel
         - pipeline/sim/__init__.py
+        - pipeline/sim/collect.py
+        - pipeline/sim/env.py
+        - pipeline/sim/expert_base.py
+        - pipeline/sim/experts.py
+        - pipeline/sim/pusht_env.py
+        - pipeline/sim/pusht_expert.py
+        - pipeline/sim/replay.py
         - pipeline/sim/tasks.py
+        - pipeline/sim/transport_expert.py
+        - pipeline/sources/__init__.py
+        - pipeline/sources/robomimic.py
         - pipeline/stages/__init__.py
-        - pipeline/store.py
+        - pipeline/stages/collect_demos.py
+        - pipeline/stores/__init__.py
+        - pipeline/stores/checkpoints.py
+        - pipeline/stores/episodes.py
       params:
         - sim
         - demos
@@ -54,25 +46,19 @@ stages:
     deps:
       - data/demos/${item.task}.zarr
       - data/external
-      - pipeline/external.py
-      - pipeline/mmd.py
-      - pipeline/chunk_entropy.py
-      - pipeline/policy
-      - pipeline/stages/train_policy.py
       - pipeline/__init__.py
+      - pipeline/chunks
+      - pipeline/core
       - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/seeds.py
-      - pipeline/paths.py
-      - pipeline/progress.py
+      - pipeline/policy
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
+      - pipeline/sources/__init__.py
+      - pipeline/sources/external.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/train_policy.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/episodes.py
     params:
       - seed
       - compute
@@ -95,33 +81,32 @@ stages:
     deps:
       - models/policy/${item.task}-${item.policy}
       - data/external
-      - pipeline/external.py
-      - pipeline/sim/env.py
-      - pipeline/sim/pusht_env.py
-      - pipeline/sim/perturbations.py
-      - pipeline/policy
-      - pipeline/closed_loop.py
-      - pipeline/mmd.py
-      - pipeline/chunk_entropy.py
-      - pipeline/rollout_collection.py
-      - pipeline/checkpoints.py
-      - pipeline/workers.py
-      - pipeline/ray_pool.py
-      - pipeline/seeds.py
-      - pipeline/stages/rollouts.py
       - pipeline/__init__.py
+      - pipeline/chunks
+      - pipeline/core
       - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/paths.py
-      - pipeline/progress.py
+      - pipeline/parallel
+      - pipeline/policy/__init__.py
+      - pipeline/policy/encoder.py
+      - pipeline/policy/heads.py
+      - pipeline/policy/model.py
+      - pipeline/policy/normalizer.py
+      - pipeline/policy/unet.py
+      - pipeline/rollout/__init__.py
+      - pipeline/rollout/collection.py
+      - pipeline/rollout/episode.py
       - pipeline/sim/__init__.py
+      - pipeline/sim/env.py
+      - pipeline/sim/perturbations.py
+      - pipeline/sim/pusht_env.py
       - pipeline/sim/tasks.py
+      - pipeline/sources/__init__.py
+      - pipeline/sources/external.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/rollouts.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/checkpoints.py
+      - pipeline/stores/episodes.py
     params:
       - sim
       - compute.device
@@ -150,25 +135,25 @@ stages:
       - data/demos/${item.task}.zarr
       - models/policy/${item.task}-${item.policy}
       - data/external
-      - pipeline/external.py
-      - pipeline/mmd.py
-      - pipeline/chunk_entropy.py
-      - pipeline/policy
-      - pipeline/stages/embed_demos.py
       - pipeline/__init__.py
+      - pipeline/chunks
+      - pipeline/core
       - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/seeds.py
-      - pipeline/paths.py
-      - pipeline/progress.py
+      - pipeline/policy/__init__.py
+      - pipeline/policy/dataset.py
+      - pipeline/policy/encoder.py
+      - pipeline/policy/heads.py
+      - pipeline/policy/model.py
+      - pipeline/policy/normalizer.py
+      - pipeline/policy/unet.py
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
+      - pipeline/sources/__init__.py
+      - pipeline/sources/external.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/embed_demos.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/episodes.py
     params:
       - compute
     outs:
@@ -183,30 +168,23 @@ stages:
     deps:
       - models/policy/${item.task}-${item.policy}
       - data/features/${item.task}-${item.policy}.zarr
-      - pipeline/scores/__init__.py
-      - pipeline/scores/base.py
-      - pipeline/scores/flows.py
-      - pipeline/scores/${item.method}.py
-      - pipeline/mmd.py
-      - pipeline/chunk_entropy.py
+      - pipeline/__init__.py
+      - pipeline/chunks
+      - pipeline/core
+      - pipeline/dag.py
       - pipeline/policy/__init__.py
       - pipeline/policy/heads.py
       - pipeline/policy/unet.py
-      - pipeline/stages/train_score.py
-      - pipeline/__init__.py
-      - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/seeds.py
-      - pipeline/paths.py
-      - pipeline/progress.py
+      - pipeline/scores/${item.method}.py
+      - pipeline/scores/__init__.py
+      - pipeline/scores/base.py
+      - pipeline/scores/flows.py
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/train_score.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/episodes.py
     params:
       - seed
       - compute
@@ -223,32 +201,26 @@ stages:
     deps:
       - models/scores/${item.task}-${item.policy}-${item.method}
       - data/rollouts
-      - pipeline/scores/__init__.py
-      - pipeline/scores/base.py
-      - pipeline/scores/flows.py
-      - pipeline/scores/${item.method}.py
-      - pipeline/mmd.py
-      - pipeline/chunk_entropy.py
+      - pipeline/__init__.py
+      - pipeline/calibration/__init__.py
+      - pipeline/calibration/splits.py
+      - pipeline/chunks
+      - pipeline/core
+      - pipeline/dag.py
       - pipeline/policy/__init__.py
       - pipeline/policy/heads.py
       - pipeline/policy/unet.py
-      - pipeline/splits.py
-      - pipeline/tables.py
-      - pipeline/stages/score.py
-      - pipeline/__init__.py
-      - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/seeds.py
-      - pipeline/paths.py
-      - pipeline/progress.py
+      - pipeline/scores/${item.method}.py
+      - pipeline/scores/__init__.py
+      - pipeline/scores/base.py
+      - pipeline/scores/flows.py
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/score.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/episodes.py
+      - pipeline/stores/tables.py
     params:
       - compute
       - conditions
@@ -262,23 +234,18 @@ stages:
     cmd: python -m pipeline split --task ${item.task} --policy ${item.policy}
     deps:
       - data/rollouts
-      - pipeline/policy/__init__.py
-      - pipeline/splits.py
-      - pipeline/stages/split.py
       - pipeline/__init__.py
+      - pipeline/calibration/__init__.py
+      - pipeline/calibration/splits.py
+      - pipeline/core
       - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/seeds.py
-      - pipeline/paths.py
-      - pipeline/progress.py
+      - pipeline/policy/__init__.py
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/split.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/episodes.py
     params:
       - conditions
       - calibration
@@ -296,35 +263,31 @@ stages:
       - data/splits/${item.task}-${item.policy}.parquet
       - models/scores/${item.task}-${item.policy}-${item.method}
       - models/policy/${item.task}-${item.policy}
+      - pipeline/__init__.py
+      - pipeline/calibration
+      - pipeline/chunks
+      - pipeline/core
+      - pipeline/dag.py
+      - pipeline/detector
+      - pipeline/evaluation/__init__.py
+      - pipeline/evaluation/metrics.py
+      - pipeline/evaluation/table.py
+      - pipeline/policy/__init__.py
+      - pipeline/policy/encoder.py
+      - pipeline/policy/heads.py
+      - pipeline/policy/model.py
+      - pipeline/policy/normalizer.py
+      - pipeline/policy/unet.py
+      - pipeline/scores/${item.method}.py
       - pipeline/scores/__init__.py
       - pipeline/scores/base.py
       - pipeline/scores/flows.py
-      - pipeline/scores/${item.method}.py
-      - pipeline/policy
-      - pipeline/mmd.py
-      - pipeline/chunk_entropy.py
-      - pipeline/conformal.py
-      - pipeline/metrics.py
-      - pipeline/eval_table.py
-      - pipeline/detector.py
-      - pipeline/detector_export.py
-      - pipeline/splits.py
-      - pipeline/tables.py
-      - pipeline/stages/evaluate.py
-      - pipeline/__init__.py
-      - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/seeds.py
-      - pipeline/paths.py
-      - pipeline/progress.py
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/evaluate.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/tables.py
     params:
       - conformal
       - calibration.split_seeds
@@ -348,35 +311,29 @@ stages:
       - models/scores/${item.task}-${item.policy}-${item.fusion.of[0]}
       - models/scores/${item.task}-${item.policy}-${item.fusion.of[1]}
       - models/policy/${item.task}-${item.policy}
-      - pipeline/scores
-      - pipeline/policy
-      - pipeline/mmd.py
-      - pipeline/chunk_entropy.py
-      - pipeline/conformal.py
-      - pipeline/metrics.py
-      - pipeline/eval_table.py
-      - pipeline/fusion.py
-      - pipeline/fusion_eval.py
-      - pipeline/detector.py
-      - pipeline/detector_export.py
-      - pipeline/fused_detector.py
-      - pipeline/splits.py
-      - pipeline/tables.py
-      - pipeline/stages/evaluate_fusion.py
       - pipeline/__init__.py
+      - pipeline/calibration
+      - pipeline/chunks
+      - pipeline/core
       - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/seeds.py
-      - pipeline/paths.py
-      - pipeline/progress.py
+      - pipeline/detector
+      - pipeline/evaluation/__init__.py
+      - pipeline/evaluation/fusion.py
+      - pipeline/evaluation/metrics.py
+      - pipeline/evaluation/table.py
+      - pipeline/policy/__init__.py
+      - pipeline/policy/encoder.py
+      - pipeline/policy/heads.py
+      - pipeline/policy/model.py
+      - pipeline/policy/normalizer.py
+      - pipeline/policy/unet.py
+      - pipeline/scores
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/evaluate_fusion.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/tables.py
     params:
       - conformal
       - calibration.split_seeds
@@ -400,37 +357,29 @@ stages:
       - data/scores
       - data/splits
       - data/rollouts
-      - pipeline/scores
+      - pipeline/__init__.py
+      - pipeline/calibration
+      - pipeline/chunks
+      - pipeline/core
+      - pipeline/dag.py
+      - pipeline/evaluation/__init__.py
+      - pipeline/evaluation/bootstrap.py
+      - pipeline/evaluation/calibration_size.py
+      - pipeline/evaluation/metrics.py
+      - pipeline/evaluation/recalibration.py
+      - pipeline/evaluation/table.py
       - pipeline/policy/__init__.py
       - pipeline/policy/heads.py
       - pipeline/policy/unet.py
-      - pipeline/mmd.py
-      - pipeline/chunk_entropy.py
-      - pipeline/bootstrap.py
-      - pipeline/calibration_size.py
-      - pipeline/eval_table.py
-      - pipeline/fusion.py
-      - pipeline/recalibration.py
-      - pipeline/conformal.py
-      - pipeline/metrics.py
       - pipeline/report
-      - pipeline/splits.py
-      - pipeline/tables.py
-      - pipeline/stages/report.py
-      - pipeline/__init__.py
-      - pipeline/dag.py
-      - pipeline/errors.py
-      - pipeline/io.py
-      - pipeline/param_loader.py
-      - pipeline/param_schema.py
-      - pipeline/device.py
-      - pipeline/seeds.py
-      - pipeline/paths.py
-      - pipeline/progress.py
+      - pipeline/scores
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
-      - pipeline/store.py
+      - pipeline/stages/report.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/episodes.py
+      - pipeline/stores/tables.py
     params:
       - tasks
       - policies

@@ -7,7 +7,7 @@ seed: 0
 tasks: [can, square, transport, tool_hang]   # tool_hang has no scripted expert: its demos come from robomimic (demos below)
 policies: [flow, diffusion]
 conditions: [id, ood]
-methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, ACE, VFD, PCA_kmeans, duration]   # duration: the length-only control
+methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, ACE, VFD, PCA_kmeans, kNN, duration]   # duration: the length-only control
 
 compute:
   threads: 8          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each
@@ -83,6 +83,7 @@ scores:
   ACE: {bandwidth: 0.1}   # FIPER's action-chunk entropy of the B STAC samples; kernel bandwidth per action dim (normalized units)
   VFD: {epochs: 100, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-6, seed_offset: 1, path_points: 10}   # velocity-field disagreement with a twin head (flow policies only)
   PCA_kmeans: {variance: 0.99, clusters: 64, n_init: 10}
+  kNN: {k: 1, features: l2}   # distance to the nearest demo embedding, unit-length rows (Sun et al. 2022)
   duration: {}       # the length-only control: score = env steps elapsed
 
 fusions:   # two calibrated methods combined into one detector (docs/DESIGN.md, "Fusion"): each at alpha (and) or alpha/2 (or)

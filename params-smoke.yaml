@@ -5,7 +5,7 @@ seed: 0
 tasks: [lift]
 policies: [flow]
 conditions: [id, ood]
-methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, ACE, PCA_kmeans, duration]   # duration: the length-only control
+methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, ACE, PCA_kmeans, kNN, duration]   # duration: the length-only control
 
 compute:
   threads: 2          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each
@@ -70,6 +70,7 @@ scores:
   ACE: {bandwidth: 0.1}   # FIPER's action-chunk entropy of the B STAC samples; kernel bandwidth per action dim (normalized units)
   VFD: {epochs: 8, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, seed_offset: 1, path_points: 5}   # not in methods (cost): dvc exp run -S 'methods=[...,VFD]' (README)
   PCA_kmeans: {variance: 0.99, clusters: 4, n_init: 1}
+  kNN: {k: 1, features: l2}   # distance to the nearest demo embedding, unit-length rows (Sun et al. 2022)
   duration: {}       # the length-only control: score = env steps elapsed
 
 fusions:   # two calibrated methods combined into one detector (docs/DESIGN.md, "Fusion"): each at alpha (and) or alpha/2 (or)

@@ -13,12 +13,12 @@ import argparse
 
 import polars as pl
 
-from pipeline import paths
-from pipeline.eval_table import evaluate_method
-from pipeline.param_loader import load_params, validate
-from pipeline.param_schema import ConformalConfig
+from pipeline.core import paths
+from pipeline.evaluation.table import evaluate_method
+from pipeline.core.params import load_params, validate
+from pipeline.core.schema import ConformalConfig
 from pipeline.report.build import CONTROL, ReportInputs, setting_uncertainty, summarize
-from pipeline.tables import load_scores, load_splits
+from pipeline.stores.tables import load_scores, load_splits
 
 GRID = [("tfunc", "none", 1), ("tfunc", "symlog", 1), ("tfunc", "none", 3), ("tfunc", "symlog", 3),
         ("robust", "none", 1), ("robust", "symlog", 1), ("robust", "symlog", 3), ("const", "none", 1)]

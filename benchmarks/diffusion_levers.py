@@ -22,14 +22,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from pipeline import paths
-from pipeline.closed_loop import RolloutSpec, run_rollouts
-from pipeline.param_loader import load_params, validate
-from pipeline.param_schema import PolicyConfig, RolloutsConfig, SimConfig
+from pipeline.core import paths
+from pipeline.rollout.episode import RolloutSpec, run_rollouts
+from pipeline.core.params import load_params, validate
+from pipeline.core.schema import PolicyConfig, RolloutsConfig, SimConfig
 from pipeline.policy.train import train_policy
-from pipeline.seeds import ROLLOUT_SEED_BASE
+from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim.env import EnvConfig
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from stats import wilson  # benchmarks/stats.py
 
 # name -> overrides of the params' `policy` section (nested dicts merge key by key). Each

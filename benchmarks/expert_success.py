@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from pipeline.param_schema import DemosConfig, SimConfig
-from pipeline.seeds import DEMO_SEED_BASE
-from pipeline.param_loader import load_params, validate
+from pipeline.core.schema import DemosConfig, SimConfig
+from pipeline.core.seeds import DEMO_SEED_BASE
+from pipeline.core.params import load_params, validate
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
 

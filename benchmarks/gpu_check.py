@@ -26,7 +26,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.stages import (collect_demos, embed_demos, evaluate, rollouts, score, split, train_policy,
                              train_score)
 

@@ -20,13 +20,13 @@ import numpy as np
 import polars as pl
 import torch
 
-from pipeline.fused_detector import load_detector
-from pipeline.param_loader import load_params
-from pipeline.errors import PipelineError
+from pipeline.detector.fused import load_detector
+from pipeline.core.params import load_params
+from pipeline.core.errors import PipelineError
 from pipeline.policy.model import Policy
 from pipeline.scores import METHOD_NAMES
-from pipeline import paths
-from pipeline.store import EpisodeStore
+from pipeline.core import paths
+from pipeline.stores.episodes import EpisodeStore
 
 
 def per_call(fn, calls: int, warmup: int = 5) -> np.ndarray:

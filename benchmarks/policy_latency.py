@@ -12,8 +12,8 @@ import time
 import numpy as np
 import torch
 
-from pipeline.param_loader import load_params, validate
-from pipeline.param_schema import PolicyConfig
+from pipeline.core.params import load_params, validate
+from pipeline.core.schema import PolicyConfig
 from pipeline.policy.model import Policy
 from pipeline.policy.normalizer import MinMaxNormalizer
 

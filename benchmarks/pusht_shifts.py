@@ -18,11 +18,11 @@ import time
 import numpy as np
 
 from stats import wilson
-from pipeline.closed_loop import run_rollouts
-from pipeline.param_loader import load_params, validate
-from pipeline.param_schema import RolloutsConfig, SimConfig
-from pipeline.rollout_collection import Recorded, make_spec
-from pipeline.seeds import ROLLOUT_SEED_BASE
+from pipeline.rollout.episode import run_rollouts
+from pipeline.core.params import load_params, validate
+from pipeline.core.schema import RolloutsConfig, SimConfig
+from pipeline.rollout.collection import Recorded, make_spec
+from pipeline.core.seeds import ROLLOUT_SEED_BASE
 
 SETTINGS = {
     "id": None,

@@ -25,13 +25,13 @@ import time
 import numpy as np
 import torch
 
-from pipeline.closed_loop import RolloutSpec, run_episode, run_rollouts, trace_for_inference
-from pipeline.param_loader import load_params, validate
-from pipeline.param_schema import RolloutsConfig, SimConfig
+from pipeline.rollout.episode import RolloutSpec, run_episode, run_rollouts, trace_for_inference
+from pipeline.core.params import load_params, validate
+from pipeline.core.schema import RolloutsConfig, SimConfig
 from pipeline.policy.model import Policy
-from pipeline.rollout_collection import Recorded, make_spec
+from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.sim.env import open_env
-from pipeline.workers import Backend
+from pipeline.parallel.workers import Backend
 
 PAPER = {"episodes": 2 * 2 * (2000 + 2000), "stac_samples": 256}  # tasks x policies x (ID + OOD)
 

@@ -12,14 +12,12 @@ import time
 import numpy as np
 import torch
 
-from pipeline.param_schema import RolloutsConfig, SimConfig
-from pipeline.param_loader import load_params, validate
+from pipeline.core.schema import RolloutsConfig, SimConfig
+from pipeline.core.params import load_params, validate
 from pipeline.policy.model import Policy
-from pipeline.closed_loop import RolloutSpec, run_episode, trace_for_inference
+from pipeline.rollout.episode import RolloutSpec, run_episode, trace_for_inference
 from pipeline.sim.env import EnvConfig, open_env
-from pipeline import paths
-
-
+from pipeline.core import paths
 def raw_rate(env, steps: int, t_o: int, h_exec: int) -> float:
     done, seed = 0, 0
     t0 = time.perf_counter()

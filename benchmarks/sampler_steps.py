@@ -15,12 +15,12 @@ import time
 import numpy as np
 import torch
 
-from pipeline import paths
-from pipeline.closed_loop import RolloutSpec, run_episode, trace_for_inference
-from pipeline.param_loader import load_params, validate
-from pipeline.param_schema import RolloutsConfig, SimConfig
+from pipeline.core import paths
+from pipeline.rollout.episode import RolloutSpec, run_episode, trace_for_inference
+from pipeline.core.params import load_params, validate
+from pipeline.core.schema import RolloutsConfig, SimConfig
 from pipeline.policy.model import Policy
-from pipeline.seeds import ROLLOUT_SEED_BASE
+from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim.env import EnvConfig, open_env
 from stats import wilson  # benchmarks/stats.py
 

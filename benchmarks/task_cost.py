@@ -13,9 +13,9 @@ import time
 
 import numpy as np
 
-from pipeline.param_loader import load_params, validate
-from pipeline.param_schema import DemosConfig, SimConfig
-from pipeline.seeds import DEMO_SEED_BASE
+from pipeline.core.params import load_params, validate
+from pipeline.core.schema import DemosConfig, SimConfig
+from pipeline.core.seeds import DEMO_SEED_BASE
 from pipeline.sim import TASKS
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import EnvConfig, open_env

@@ -1,5 +1,5 @@
 """A tiny synthetic "external policy" that logs its calls in the bring-your-own schema
-(pipeline/external.py), so the pipeline can evaluate it without knowing its code.
+(pipeline/sources/external.py), so the pipeline can evaluate it without knowing its code.
 
     python examples/external_policy.py --task lift        # writes data/external/lift/
     dvc exp run -S 'policies=[external]' -S 'tasks=[lift]'    # or: cp params-external.yaml params.yaml && dvc repro

@@ -41,7 +41,7 @@ def _fail(msg: str, code: int = 2) -> None:
 
 
 def _run(module: str, **kwargs) -> None:
-    from pipeline.errors import Interrupted, PipelineError
+    from pipeline.core.errors import Interrupted, PipelineError
 
     try:
         importlib.import_module(f"pipeline.stages.{module}").run(**kwargs)

@@ -4,7 +4,7 @@ keys it reads, which artifacts it reads and writes, and which module runs it.
 The Typer commands are generated from this table (pipeline/cli.py). dvc.yaml stays
 hand-written and readable; tests/test_dvc_yaml.py checks it against the table (params keys,
 outs, metrics, data deps) and checks that its code deps cover every file each stage imports.
-Paths come from pipeline/paths.py, so the table, the stages and the tests agree by
+Paths come from pipeline/core/paths.py, so the table, the stages and the tests agree by
 construction. Nothing here imports a heavy library: the CLI's `--help` stays instant.
 """
 
@@ -13,8 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from pipeline import paths
-
+from pipeline.core import paths
 AXES = ("task", "policy", "condition", "method", "fusion")
 PathFn = Callable[..., object]
 

@@ -1,10 +1,10 @@
-"""ACE (pipeline/chunk_entropy.py, pipeline/scores/ACE.py) against hand-computed values."""
+"""ACE (pipeline/chunks/entropy.py, pipeline/scores/ACE.py) against hand-computed values."""
 
 import numpy as np
 import pytest
 
-from pipeline.chunk_entropy import chunk_entropy
-from pipeline.errors import PipelineError
+from pipeline.chunks.entropy import chunk_entropy
+from pipeline.core.errors import PipelineError
 from pipeline.scores import get_method
 
 

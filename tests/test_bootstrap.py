@@ -1,15 +1,15 @@
-"""Stratified, paired bootstrap CIs (pipeline/bootstrap.py): multiplicities that keep the class
+"""Stratified, paired bootstrap CIs (pipeline/evaluation/bootstrap.py): multiplicities that keep the class
 balance, unit multiplicities that give the plain metrics, coverage of the CI over many seeds,
 and paired differences that detect a real gap and not a tie."""
 
 import numpy as np
 import pytest
 
-from pipeline.bootstrap import (
+from pipeline.evaluation.bootstrap import (
     SeedData, bootstrap_setting, paired_difference, replicate_metrics, significant, stratified_counts,
 )
-from pipeline.errors import PipelineError
-from pipeline.metrics import detection_metrics, earliness, time_matched_auroc, twa
+from pipeline.core.errors import PipelineError
+from pipeline.evaluation.metrics import detection_metrics, earliness, time_matched_auroc, twa
 
 
 def seed_data(rng, n=60, p_fail=0.3, skill=1.0, failed=None, thr=1.5):

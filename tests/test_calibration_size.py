@@ -5,10 +5,10 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.calibration_size import ALL, calibration_size_sweep, draw_sets, summarize_sweep
-from pipeline.param_schema import ConformalConfig
-from pipeline.splits import SPLIT_SCHEMA
-from pipeline.tables import SCORES_SCHEMA
+from pipeline.evaluation.calibration_size import ALL, calibration_size_sweep, draw_sets, summarize_sweep
+from pipeline.core.schema import ConformalConfig
+from pipeline.calibration.splits import SPLIT_SCHEMA
+from pipeline.stores.tables import SCORES_SCHEMA
 
 CFG = ConformalConfig(alpha=0.2, alphas=[0.2], modulations=["const"], min_active=1, quantile="rank",
                       legacy_sign=False, transform="none", smooth=1, robust_quantile=0.5)
@@ -61,7 +61,7 @@ def test_sweep_infinite_below_the_width_set_minimum_and_exact_above():
 
 def test_sweep_refuses_zero_draws():
     scores, splits = tables()
-    from pipeline.errors import PipelineError
+    from pipeline.core.errors import PipelineError
 
     with pytest.raises(PipelineError, match="draws must be >= 1"):
         calibration_size_sweep("logpZO", scores, splits, CFG, "const", 0.3, [3], draws=0)

@@ -4,11 +4,11 @@ import warnings
 import numpy as np
 import pytest
 
-from pipeline.conformal import (
+from pipeline.calibration.conformal import (
     Band, ConstantBand, CurveTransform, band_from_dict, band_key, constant_band, conformal_quantile, first_exceedance,
     functional_band, min_width_set, pad_curves,
 )
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 
 
 def test_order_statistic_and_infinite_band():

@@ -13,7 +13,7 @@ import polars as pl
 import pytest
 import yaml
 
-from pipeline import paths
+from pipeline.core import paths
 from tests.conftest import ROOT, run_env
 
 pytestmark = pytest.mark.slow

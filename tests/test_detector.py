@@ -7,17 +7,17 @@ import pytest
 import yaml
 import torch
 
-from pipeline.conformal import Band, ConstantBand, CurveTransform, pad_curves
-from pipeline.param_schema import ConformalConfig
-from pipeline.detector import FailureDetector
-from pipeline.errors import PipelineError
-from pipeline.eval_table import decide
+from pipeline.calibration.conformal import Band, ConstantBand, CurveTransform, pad_curves
+from pipeline.core.schema import ConformalConfig
+from pipeline.detector.single import FailureDetector
+from pipeline.core.errors import PipelineError
+from pipeline.evaluation.table import decide
 from pipeline.scores import get_method
 from pipeline.scores.STAC import cumulative_by_episode
-from pipeline.mmd import stac_divergence
-from pipeline import paths
+from pipeline.chunks.mmd import stac_divergence
+from pipeline.core import paths
 from pipeline.stages import monitor, rollouts
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from tests.policy.test_model import tiny_policy
 from tests.conftest import method_hparams
 from tests.stages.test_rollouts import PARAMS
@@ -228,7 +228,7 @@ def test_stac_recovers_at_the_next_finite_batch(tmp_path):
 
 
 def test_a_policy_with_other_weights_is_refused(tmp_path):
-    from pipeline.detector import weights_digest
+    from pipeline.detector.single import weights_digest
 
     policy = tiny_policy()
     model = fitted("logpZO", policy.obs_dim)

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline import device as dev
-from pipeline.errors import PipelineError
-from pipeline.param_schema import ComputeConfig
+from pipeline.core import device as dev
+from pipeline.core.errors import PipelineError
+from pipeline.core.schema import ComputeConfig
 from pipeline.scores import make_method
 from tests.conftest import method_hparams
 

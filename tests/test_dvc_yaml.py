@@ -6,7 +6,6 @@ function-level imports included), starting at the stage module, plus the score m
 module for stages that fan out over methods (the registry imports it by name), or every
 method's module for a stage without that axis that reaches the registry."""
 
-import ast
 import re
 
 import pytest
@@ -15,48 +14,12 @@ import yaml
 from pipeline import dag
 from pipeline.scores import METHOD_NAMES
 from tests.conftest import ROOT
+from tools.dvc_deps import closure, computed, imports_of, rewrite
 
 PKG = ROOT / "pipeline"
 PLACEHOLDER = {"task": "${item.task}", "policy": "${item.policy}", "condition": "${item.condition}",
                "method": "${item.method}", "fusion": "${item.fusion.name}"}
 DVC_STAGES = [s for s in dag.STAGES if s.dvc]
-
-
-def module_file(name: str):
-    """pipeline.a.b -> pipeline/a/b.py or pipeline/a/b/__init__.py (None outside the package)."""
-    parts = name.split(".")
-    if parts[0] != "pipeline":
-        return None
-    base = ROOT.joinpath(*parts)
-    for cand in (base.with_suffix(".py"), base / "__init__.py"):
-        if cand.is_file():
-            return cand
-    return None
-
-
-def imports_of(path) -> set[str]:
-    out = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module)
-            out |= {f"{node.module}.{a.name}" for a in node.names}  # `from pkg import submodule`
-    return out
-
-
-def closure(start: list[str]) -> set[str]:
-    """Project-relative files reached from the modules `start`, packages' __init__ included."""
-    seen, todo = set(), list(start)
-    while todo:
-        name = todo.pop()
-        parts = name.split(".")
-        for i in range(1, len(parts) + 1):  # importing a.b.c runs a/__init__ and a/b/__init__
-            f = module_file(".".join(parts[:i]))
-            if f is not None and f not in seen:
-                seen.add(f)
-                todo += sorted(imports_of(f))
-    return {str(f.relative_to(ROOT)) for f in seen}
 
 
 def stages_yaml() -> dict:
@@ -151,3 +114,10 @@ def test_no_comment_cites_a_file_outside_the_repository():
     for f in sorted(PKG.rglob("*.py")):
         for ref in re.findall(r"\b(DESIGN\.md|ARCHITECTURE\.md)\b", f.read_text()):
             assert (ROOT / "docs" / ref).exists(), f"{f}: cites {ref}, which is not in docs/"
+
+
+def test_code_deps_are_the_computed_minimal_set():
+    """dvc.yaml names exactly the files (or whole subpackages) each stage imports, no more:
+    an extra dep re-runs a stage for an edit it cannot see. `python -m tools.dvc_deps` fixes it."""
+    text = (ROOT / "dvc.yaml").read_text()
+    assert rewrite(text, computed()) == text, "stale code deps: run `python -m tools.dvc_deps`"

@@ -12,7 +12,7 @@ import subprocess
 import pytest
 import yaml
 
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import VENV_BIN, run_env
 from tests.test_plots_offline import REMOTE
 
@@ -23,7 +23,7 @@ def check_exported_detector(project, p):
     import numpy as np
     import polars as pl
 
-    from pipeline.detector import FailureDetector
+    from pipeline.detector.single import FailureDetector
 
     task, pol, alpha = p["tasks"][0], p["policies"][0], p["conformal"]["alpha"]
     for method in ("logpZO", "RND"):  # STAC's streaming sum is checked in tests/test_detector.py

@@ -8,7 +8,7 @@ next one reads."""
 import pytest
 import yaml
 
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from tests.test_e2e import repro_evaluate
 
 METHODS = ["logpZO", "STAC", "SPARC", "duration"]

@@ -7,7 +7,7 @@ every stage runs and writes what the next one reads."""
 import pytest
 import yaml
 
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from tests.test_e2e import repro_evaluate
 
 METHODS = ["logpZO", "STAC", "duration"]

@@ -1,4 +1,4 @@
-"""Bring your own rollouts (pipeline/external.py): the example script's synthetic "external
+"""Bring your own rollouts (pipeline/sources/external.py): the example script's synthetic "external
 policy" goes through train-policy (a stand-in), embed-demos, rollouts, score, split, evaluate
 and report unchanged; its detector loads without a Policy and reproduces the offline
 decisions; bad files are named with the field and shape at fault."""
@@ -10,11 +10,11 @@ import polars as pl
 import pytest
 import yaml
 
-from pipeline import paths
-from pipeline.detector import FailureDetector
-from pipeline.errors import PipelineError
+from pipeline.core import paths
+from pipeline.detector.single import FailureDetector
+from pipeline.core.errors import PipelineError
 from pipeline.stages import embed_demos, evaluate, report, rollouts, score, split, train_policy, train_score
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import ROOT
 
 METHODS = ["logpZO", "RND", "STAC", "ACE", "duration"]

@@ -1,14 +1,14 @@
 """The fusion's runtime detector: export -> load -> step gives exactly the offline fused
-decisions and scores (pipeline/fusion.py), and fails closed on a non-finite input."""
+decisions and scores (pipeline/calibration/fusion.py), and fails closed on a non-finite input."""
 
 import numpy as np
 import pytest
 
-from pipeline.conformal import CurveTransform, pad_curves
-from pipeline.eval_table import calibrate
-from pipeline.fused_detector import FusedDetector, load_detector
-from pipeline.errors import PipelineError
-from pipeline.fusion import conformal_level, exceedances, first_true, fuse, fused_score, windowed
+from pipeline.calibration.conformal import CurveTransform, pad_curves
+from pipeline.evaluation.table import calibrate
+from pipeline.detector.fused import FusedDetector, load_detector
+from pipeline.core.errors import PipelineError
+from pipeline.calibration.fusion import conformal_level, exceedances, first_true, fuse, fused_score, windowed
 from tests.policy.test_model import tiny_policy
 from tests.test_detector import CFG, calibration_curves, fitted, meta
 
@@ -64,9 +64,9 @@ def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
     and its per-call flags are the offline fused flags of the same rollouts."""
     import yaml
 
-    from pipeline import paths
+    from pipeline.core import paths
     from pipeline.stages import monitor, rollouts
-    from pipeline.store import EpisodeStore
+    from pipeline.stores.episodes import EpisodeStore
     from tests.stages.test_rollouts import PARAMS
 
     policy = tiny_policy().eval()

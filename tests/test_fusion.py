@@ -1,4 +1,4 @@
-"""Fusion (pipeline/fusion.py, pipeline/fusion_eval.py): AND / OR with windows on hand-made
+"""Fusion (pipeline/calibration/fusion.py, pipeline/evaluation/fusion.py): AND / OR with windows on hand-made
 flags, a golden evaluation on the hand-computed tables of tests/test_evaluate.py, and the
 false-positive bound of each rule over seeded trials."""
 
@@ -6,12 +6,12 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.conformal import Band, functional_band
-from pipeline.errors import PipelineError
-from pipeline.fusion import (component_alpha, conformal_level, exceedances, first_true, fuse, fused_score, load_fusions,
+from pipeline.calibration.conformal import Band, functional_band
+from pipeline.core.errors import PipelineError
+from pipeline.calibration.fusion import (component_alpha, conformal_level, exceedances, first_true, fuse, fused_score, load_fusions,
                              running_max, windowed)
-from pipeline.fusion_eval import evaluate_fusion
-from pipeline.param_schema import FusionConfig
+from pipeline.evaluation.fusion import evaluate_fusion
+from pipeline.core.schema import FusionConfig
 from pipeline.scores import METHOD_NAMES
 from tests.test_evaluate import CAL_MEAN, CAL_WIDTH, CFG, STAC_CAL_MEAN, STAC_CAL_WIDTH, STAC_TEST, TEST, scores_table, splits_table
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import run_env
 from tests.policy.test_model import tiny_policy
 

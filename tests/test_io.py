@@ -7,14 +7,14 @@ import textwrap
 
 import pytest
 
-from pipeline.errors import PipelineError
-from pipeline.io import atomic_path, load_torch, read_json, read_parquet
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import atomic_path, load_torch, read_json, read_parquet
 from tests.conftest import ROOT
 
 WRITER = textwrap.dedent("""
     import sys
     from pathlib import Path
-    from pipeline.io import atomic_path
+    from pipeline.core.io import atomic_path
     target, who, kind = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
     for i in range(300):
         with atomic_path(target) as tmp:

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.errors import PipelineError
-from pipeline.metrics import detection_metrics, earliness, mean_se, time_matched_auroc, twa
+from pipeline.core.errors import PipelineError
+from pipeline.evaluation.metrics import detection_metrics, earliness, mean_se, time_matched_auroc, twa
 
 
 def test_hand_computed():

@@ -4,7 +4,7 @@ cannot fail on a params typo hours into a run."""
 import pytest
 import yaml
 
-from pipeline import param_schema as C
+from pipeline.core import schema as C
 from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES, get_method
 from pipeline.sim import TASKS
@@ -20,7 +20,7 @@ PROFILES = ["params.yaml", "params-smoke.yaml", "params-paper.yaml", "params-ext
 @pytest.mark.parametrize("name", PROFILES)
 def test_profile_has_every_key_a_stage_declares(name):
     from pipeline.dag import STAGES
-    from pipeline.param_loader import load_params
+    from pipeline.core.params import load_params
 
     methods = yaml.safe_load((ROOT / name).read_text())["methods"]
     for stage in STAGES:

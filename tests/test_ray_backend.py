@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline import paths
-from pipeline.errors import PipelineError
+from pipeline.core import paths
+from pipeline.core.errors import PipelineError
 from pipeline.stages import collect_demos, rollouts
 from tests.conftest import ROOT
 from tests.policy.test_model import tiny_policy
@@ -120,8 +120,7 @@ def test_a_killed_ray_worker_is_retried_without_losing_or_repeating_an_episode(p
 
 
 def test_missing_ray_is_an_actionable_error(monkeypatch):
-    from pipeline import ray_pool
-
+    from pipeline.parallel import ray_pool
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError
     with pytest.raises(PipelineError, match=r"pip install -e '\.\[ray\]'"):
         ray_pool._import_ray()
@@ -149,7 +148,7 @@ def test_ray_address_joins_an_existing_cluster():
     head would be), runs in job order with the driver's GL settings, and leaves it running."""
     import subprocess
 
-    from pipeline.workers import Backend, ordered_map
+    from pipeline.parallel.workers import Backend, ordered_map
     from tests.conftest import run_env
 
     head = subprocess.Popen([sys.executable, "-c", HEAD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,

@@ -5,9 +5,9 @@ detector's own recorded episode recalibrates it exactly as the band would."""
 import numpy as np
 import pytest
 
-from pipeline.conformal import ConstantBand, band_from_dict, constant_band, first_exceedance, functional_band, pad_curves
-from pipeline.detector import FailureDetector
-from pipeline.errors import PipelineError
+from pipeline.calibration.conformal import ConstantBand, band_from_dict, constant_band, first_exceedance, functional_band, pad_curves
+from pipeline.detector.single import FailureDetector
+from pipeline.core.errors import PipelineError
 from tests.policy.test_model import tiny_policy
 from tests.test_detector import fitted, meta
 
@@ -93,21 +93,20 @@ def test_detector_add_success_uses_the_episode_it_stepped(tmp_path):
 
 
 def test_the_monitor_worker_adds_each_success_when_recalibrating(monkeypatch):
-    """closed_loop's worker loop: with `recalibrate`, a success calls the detector's
+    """The episode module's worker loop: with `recalibrate`, a success calls the detector's
     add_success before the next episode; a failure does not; without it nothing is added."""
-    from pipeline import closed_loop
-
+    from pipeline.rollout import episode
     added = []
 
     class Detector:
         def add_success(self):
             added.append(True)
 
-    monkeypatch.setattr(closed_loop, "run_episode", lambda env, pol, spec, seed, keep, det: {"success": seed % 2 == 0})
+    monkeypatch.setattr(episode, "run_episode", lambda env, pol, spec, seed, keep, det: {"success": seed % 2 == 0})
     for recalibrate, want in ((True, 2), (False, 0)):
         added.clear()
-        spec = closed_loop.RolloutSpec("lift", "", None, False, 2, "env", None, recalibrate=recalibrate)
-        monkeypatch.setattr(closed_loop, "_STATE", {"env": None, "policy": None, "spec": spec, "detector": Detector()})
+        spec = episode.RolloutSpec("lift", "", None, False, 2, "env", None, recalibrate=recalibrate)
+        monkeypatch.setattr(episode, "_STATE", {"env": None, "policy": None, "spec": spec, "detector": Detector()})
         for seed in range(4):
-            closed_loop._work((seed, False))
+            episode._work((seed, False))
         assert len(added) == want

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline import paths
-from pipeline.errors import PipelineError
-from pipeline.robomimic_io import RobomimicDemo, env_args, read, write
+from pipeline.core import paths
+from pipeline.core.errors import PipelineError
+from pipeline.sources.robomimic import RobomimicDemo, env_args, read, write
 from pipeline.stages import collect_demos, export_demos
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.slow

@@ -1,8 +1,8 @@
 import polars as pl
 import pytest
 
-from pipeline.errors import PipelineError
-from pipeline.splits import make_splits, split_condition
+from pipeline.core.errors import PipelineError
+from pipeline.calibration.splits import make_splits, split_condition
 
 
 def table(n, succ_every=3):

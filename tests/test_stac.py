@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from pipeline.scores.STAC import STAC, cumulative_by_episode
-from pipeline.mmd import rbf_mmd2, stac_divergence
+from pipeline.chunks.mmd import rbf_mmd2, stac_divergence
 
 
 def test_mmd_hand_computed():

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from pipeline.errors import PipelineError
-from pipeline.io import atomic_path
-from pipeline.store import EpisodeStore, EpisodeStoreWriter
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import atomic_path
+from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
 
 
 def test_round_trip(tmp_path):

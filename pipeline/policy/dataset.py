@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 
 
 def window_indices(episode_ends: np.ndarray, obs_horizon: int, pred_horizon: int) -> tuple[np.ndarray, np.ndarray]:

@@ -11,9 +11,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from pipeline import device as dev
-
-
+from pipeline.core import device as dev
 def _gn(c: int) -> nn.GroupNorm:
     return nn.GroupNorm(max(1, c // 8), c)
 

@@ -12,8 +12,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from pipeline import device as dev
-
+from pipeline.core import device as dev
 TIME_SCALE = 1000.0  # flow time s in [0, 1] is embedded as s * 1000, like diffusion steps
 
 

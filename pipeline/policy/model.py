@@ -15,9 +15,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from pipeline.param_schema import PolicyConfig
-from pipeline.errors import PipelineError
-from pipeline.io import damaged, load_torch, read_json
+from pipeline.core.schema import PolicyConfig
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import damaged, load_torch, read_json
 from pipeline.policy import TRAINED
 from pipeline.policy.encoder import ObsEncoder
 from pipeline.policy.heads import DiffusionHead, FlowHead

@@ -10,13 +10,13 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from pipeline.errors import PipelineError
-from pipeline.param_schema import PolicyConfig
+from pipeline.core.errors import PipelineError
+from pipeline.core.schema import PolicyConfig
 from pipeline.policy.dataset import DemoWindows
 from pipeline.policy.model import Policy
 from pipeline.policy.normalizer import MinMaxNormalizer
-from pipeline.progress import progress
-from pipeline.store import EpisodeStore
+from pipeline.core.progress import progress
+from pipeline.stores.episodes import EpisodeStore
 
 
 @dataclass
@@ -39,7 +39,7 @@ def lr_lambda(warmup: int, total: int):
 def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, threads: int, label: str = "",
                  device: torch.device | str = "cpu", task: str | None = None) -> TrainResult:
     """Train on `device`. The demo windows move there once (`DemoWindows.to`), so a GPU gathers
-    its batches in its own memory; the random draws stay on a CPU generator (pipeline/device.py).
+    its batches in its own memory; the random draws stay on a CPU generator (pipeline/core/device.py).
     `task` picks the cameras when policy.cameras is per task (default: the store's task)."""
     tc = cfg.train_for(kind)
     device = torch.device(device)

@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from pipeline.bootstrap import CI_METRICS, SeedData, bootstrap_setting, paired_difference, significant
-from pipeline.calibration_size import calibration_size_sweep, summarize_sweep
-from pipeline.recalibration import recalibration_stream, summarize_stream
-from pipeline.conformal import CurveTransform, band_from_dict, band_key, first_exceedance
-from pipeline.metrics import METRICS
-from pipeline.param_schema import ConformalConfig
+from pipeline.evaluation.bootstrap import CI_METRICS, SeedData, bootstrap_setting, paired_difference, significant
+from pipeline.evaluation.calibration_size import calibration_size_sweep, summarize_sweep
+from pipeline.evaluation.recalibration import recalibration_stream, summarize_stream
+from pipeline.calibration.conformal import CurveTransform, band_from_dict, band_key, first_exceedance
+from pipeline.evaluation.metrics import METRICS
+from pipeline.core.schema import ConformalConfig
 from pipeline.report import figures
-from pipeline.report.ranking import is_control, rank_methods
+from pipeline.report.ranking import control_of, headline, is_control, rank_methods
 from pipeline.scores import get_method
 from pipeline.sim.tasks import spec as task_spec
 
@@ -26,7 +26,7 @@ from pipeline.sim.tasks import spec as task_spec
 @dataclass(frozen=True)
 class ScoreStudies:
     """The settings of the report's per-method studies: the calibration-size sweep
-    (pipeline/calibration_size.py) and the online-recalibration replay (pipeline/recalibration.py)."""
+    (pipeline/evaluation/calibration_size.py) and the online-recalibration replay (pipeline/evaluation/recalibration.py)."""
 
     conformal: ConformalConfig
     mean_fraction: float
@@ -77,12 +77,11 @@ def _clean(x):
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
 
 
-CONTROL = "duration"  # the length-only control every method is read against
 
 
 def setting_uncertainty(inp: ReportInputs, task: str, policy: str, cond: str) -> tuple[dict, dict]:
     """Bootstrap replicates and 95 % CIs of every method of one setting (ID-only band, main
-    modulation, main alpha), paired across methods: see pipeline/bootstrap.py."""
+    modulation, main alpha), paired across methods: see pipeline/evaluation/bootstrap.py."""
     data = {}
     for m in inp.methods:
         dec = inp.decisions.get((task, policy, m))
@@ -112,7 +111,7 @@ def _curves(sc: pl.DataFrame, seed: int) -> dict[int, np.ndarray]:
 
 def metrics_json(inp: ReportInputs, uncertainty: dict | None = None) -> dict:
     """Headline metrics per task/policy/condition/method (means over split seeds), with
-    `<metric>_ci` (95 % stratified bootstrap) and `balanced_accuracy_minus_duration_ci` when
+    `<metric>_ci` (95 % stratified bootstrap) and `balanced_accuracy_minus_control_ci` (the margin over the length-only control) when
     the CIs were computed."""
     out: dict = {}
     uncertainty = uncertainty or {}
@@ -126,19 +125,21 @@ def metrics_json(inp: ReportInputs, uncertainty: dict | None = None) -> dict:
                     reps, ci = uncertainty.get((task, policy, r["condition"]), ({}, {}))
                     if method in ci:
                         entry.update({f"{k}_ci": [_clean(v[0]), _clean(v[1])] for k, v in ci[method].items()})
-                        if CONTROL in reps and method != CONTROL:
-                            d = paired_difference(reps, method, CONTROL, "balanced_accuracy")
-                            entry["balanced_accuracy_minus_duration_ci"] = [_clean(d[0]), _clean(d[1])]
+                        control = control_of(list(reps))
+                        if control is not None and method != control:
+                            d = paired_difference(reps, method, control, "balanced_accuracy")
+                            entry["balanced_accuracy_minus_control_ci"] = [_clean(d[0]), _clean(d[1])]
                     node[method] = entry
     return out
 
 
 def significance_table(summary: pl.DataFrame, reps: dict, ci: dict, metric: str = "balanced_accuracy") -> pl.DataFrame:
     """Methods by `metric` (best first) with their 95 % CI, the paired CI of the gap to the next
-    method and to the duration control, and whether each excludes zero."""
+    method and to the length-only control, and whether each excludes zero."""
     vals = {r["method"]: r[metric] for r in summary.iter_rows(named=True) if r[metric] is not None and math.isfinite(r[metric])}
     ranked = sorted((m for m in vals if not is_control(m)), key=lambda m: -vals[m])
     order = ranked + [m for m in vals if is_control(m)]  # the control takes no rank: listed last
+    control = control_of(list(reps))
     rows = []
     for i, m in enumerate(order):
         lo, hi = ci.get(m, {}).get(metric, (float("nan"), float("nan")))
@@ -148,11 +149,11 @@ def significance_table(summary: pl.DataFrame, reps: dict, ci: dict, metric: str 
             row.update(gap_to_next_low=d[0], gap_to_next_high=d[1], beats_next=significant(d))
         else:
             row.update(gap_to_next_low=float("nan"), gap_to_next_high=float("nan"), beats_next=False)
-        if CONTROL in reps and m in reps and m != CONTROL:
-            d = paired_difference(reps, m, CONTROL, metric)
-            row.update(minus_duration_low=d[0], minus_duration_high=d[1], beats_duration=significant(d))
+        if control is not None and m in reps and m != control:
+            d = paired_difference(reps, m, control, metric)
+            row.update(minus_control_low=d[0], minus_control_high=d[1], beats_control=significant(d))
         else:
-            row.update(minus_duration_low=float("nan"), minus_duration_high=float("nan"), beats_duration=False)
+            row.update(minus_control_low=float("nan"), minus_control_high=float("nan"), beats_control=False)
         rows.append(row)
     return pl.DataFrame(rows)
 
@@ -184,7 +185,7 @@ def build(inp: ReportInputs, out: Path) -> dict:
                 uncertainty[(task, policy, cond)] = (reps, ci)
                 summary = _with_ci(summary, ci)
                 tables.append(_table(f"Balanced accuracy with 95 % bootstrap CIs and paired gaps, {setting} "
-                                     f"(beats_next: the gap to the next rank excludes 0; beats_duration: the margin "
+                                     f"(beats_next: the gap to the next rank excludes 0; beats_control: the margin "
                                      f"over the length-only control excludes 0)", significance_table(summary, reps, ci)))
                 tables.append(_table(f"Length-robust metrics with 95 % bootstrap CIs, {setting}", _ci_table(summary, ci)))
                 ep = inp.episodes[(task, policy, cond)]
@@ -235,15 +236,16 @@ def build(inp: ReportInputs, out: Path) -> dict:
                 if m == inp.methods[0]:
                     calib_rows += [{"task": task, "policy": policy, **r} for r in c.iter_rows(named=True)]
             at = pl.DataFrame(alpha_rows).filter((pl.col("task") == task) & (pl.col("policy") == policy))
-            figures.alpha_ablation(at, fig_dir / f"alpha-{task}-{policy}.png", pdf_dir=pdf_dir)
-            sections.append(_fig(f"Alpha ablation, {task}-{policy} (logpZO highlighted)", f"figures/alpha-{task}-{policy}.png"))
+            lead = headline(inp.score_methods)
+            figures.alpha_ablation(at, fig_dir / f"alpha-{task}-{policy}.png", highlight=lead, pdf_dir=pdf_dir)
+            sections.append(_fig(f"Alpha ablation, {task}-{policy} ({lead} highlighted)", f"figures/alpha-{task}-{policy}.png"))
             if inp.sweep is not None:
                 tables.append(_calibration_size_section(inp, task, policy, fig_dir, pdf_dir, sections))
                 tables += [_recalibration_section(inp, task, policy, cond, fig_dir, pdf_dir, sections)
                            for cond in inp.conditions if cond != "id"]
             examples = _physical_examples(inp, task, policy)
             figures.physical(examples, fig_dir / f"physical-{task}-{policy}.png", pdf_dir)
-            sections.append(_fig(f"Physical interpretation, {task}-{policy}: logpZO at the detection time", f"figures/physical-{task}-{policy}.png"))
+            sections.append(_fig(f"Physical interpretation, {task}-{policy}: {headline(inp.score_methods)} at the detection time", f"figures/physical-{task}-{policy}.png"))
     pl.DataFrame(bar_rows).write_csv(plot_dir / "metrics.csv")
     pl.DataFrame(alpha_rows).sort("task", "policy", "method", "condition", "alpha").write_csv(plot_dir / "alpha_ablation.csv")
     tables.append(_table("Calibration counts (mean-set and width-set sizes, mean over split seeds)", pl.DataFrame(calib_rows)))
@@ -318,7 +320,7 @@ def _ci_table(summary: pl.DataFrame, ci: dict) -> pl.DataFrame:
 
 
 def _fused_curves(inp: ReportInputs, task: str, policy: str, name: str, cond: str) -> tuple[list, None, str, str]:
-    """A fusion's panel: its fused score (the conformal level, pipeline/fusion.py) of the test
+    """A fusion's panel: its fused score (the conformal level, pipeline/calibration/fusion.py) of the test
     rollouts of the first split seed, with no threshold line (it flags on its methods' bands)."""
     f = inp.fusions[name]
     sc = inp.scores[(task, policy, name)].filter(pl.col("condition") == cond)
@@ -343,7 +345,7 @@ def _band_upper(band: dict | None, alpha: float) -> np.ndarray | None:
 
 
 def _physical_examples(inp: ReportInputs, task: str, policy: str) -> list[dict]:
-    method = "logpZO" if "logpZO" in inp.methods else inp.score_methods[0]
+    method = headline(inp.score_methods)
     band = inp.bands[(task, policy, method)].get(band_key("id_only", "id", inp.modulation))
     up = _band_upper(band, inp.alpha)
     tf = band_from_dict(band).transform if band is not None else CurveTransform()

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import polars as pl  # noqa: E402
 
-from pipeline.report.ranking import GROUPS, ordered_methods, top_colors  # noqa: E402
+from pipeline.report.ranking import family_sizes, headline, ordered_methods, top_colors  # noqa: E402
 
 os.environ.setdefault("SOURCE_DATE_EPOCH", "0")
 plt.rcParams.update({"svg.hashsalt": "fail-detect", "font.size": 8, "figure.dpi": 100})
@@ -92,7 +92,7 @@ def barplots(summary: pl.DataFrame, metrics: list[str], title: str, png: Path, s
                 ax.axhspan(mean - se, mean + se, color="grey", alpha=0.2)
         elif metric != "detection_time":
             ax.set_ylim(0, 1.05)
-        bounds = np.cumsum([len([m for m in g if m in methods]) for g in GROUPS.values()])[:-1]
+        bounds = np.cumsum(family_sizes(methods))[:-1]
         for b in bounds:
             ax.axvline(b - 0.5, color="grey", lw=0.5)
     bars = "95 % bootstrap CI over test rollouts" if f"{metrics[0]}_lo" in summary.columns else "SE over split seeds"
@@ -101,7 +101,7 @@ def barplots(summary: pl.DataFrame, metrics: list[str], title: str, png: Path, s
     save(fig, png, pdf_dir)
 
 
-def alpha_ablation(table: pl.DataFrame, png: Path, highlight: str = "logpZO", pdf_dir: Path | None = None) -> None:
+def alpha_ablation(table: pl.DataFrame, png: Path, highlight: str | None = None, pdf_dir: Path | None = None) -> None:
     """table rows: method, condition, alpha, tpr, tnr (means over split seeds)."""
     conds = table["condition"].unique(maintain_order=True).to_list()
     fig, axes = plt.subplots(1, len(conds), figsize=(4 * len(conds), 3), squeeze=False)
@@ -121,7 +121,7 @@ def alpha_ablation(table: pl.DataFrame, png: Path, highlight: str = "logpZO", pd
 
 
 def calibration_size(summary: pl.DataFrame, title: str, png: Path, pdf_dir: Path | None = None) -> None:
-    """summary rows (pipeline/calibration_size.py): method, condition, size, n_cal, tpr/tnr with
+    """summary rows (pipeline/evaluation/calibration_size.py): method, condition, size, n_cal, tpr/tnr with
     _lo/_hi ranges, infinite_share. One column per condition: TPR, TNR and the share of +inf
     bands against the number of calibration successes."""
     conds = summary["condition"].unique(maintain_order=True).to_list()
@@ -149,7 +149,7 @@ def calibration_size(summary: pl.DataFrame, title: str, png: Path, pdf_dir: Path
 
 
 def recalibration(summary: pl.DataFrame, title: str, alpha: float, png: Path, pdf_dir: Path | None = None) -> None:
-    """summary rows (pipeline/recalibration.py): method, added_from, fpr/tpr with _lo/_hi. The
+    """summary rows (pipeline/evaluation/recalibration.py): method, added_from, fpr/tpr with _lo/_hi. The
     false-alarm rate on shifted successes and the detection rate on failures against the
     number of shifted successes already added to the width set."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), squeeze=False)

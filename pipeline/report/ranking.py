@@ -1,17 +1,37 @@
-"""Top-k marking of methods, as in the paper's bar plots (top 1/2/3 red/cyan/green)."""
+"""Top-k marking and ordering of methods, as in the paper's bar plots (top 1/2/3
+red/cyan/green), from each method's declared `family` and `control` attributes: no method is
+named here. A name outside the registry (a fusion) has no family and comes last."""
 
 from __future__ import annotations
 
 import math
 
+from pipeline.scores import REGISTRY, get_method
+
 TOP_COLORS = ("red", "cyan", "green")
-GROUPS = {
-    "post-hoc": ("STAC", "PCA_kmeans", "SPARC", "ACE"),
-    "density": ("logpO", "logpZO"),
-    "second-order": ("DER", "NatPN", "VFD"),
-    "one-class": ("CFM", "RND"),
-    "control": ("duration",),
-}
+CONTROL_COLOR = "dimgrey"
+FAMILIES = ("post-hoc", "density", "second-order", "one-class", "control")  # the paper's group order
+
+
+def family(method: str) -> str | None:
+    """A registered method's family; None for a fusion."""
+    return get_method(method).family if method in REGISTRY else None
+
+
+def is_control(method: str) -> bool:
+    return method in REGISTRY and get_method(method).control
+
+
+def control_of(methods: list[str]) -> str | None:
+    """The reference control among `methods` (the one every method is read against), if any."""
+    return next((m for m in methods if is_control(m)), None)
+
+
+def headline(methods: list[str]) -> str | None:
+    """The method the report's single-method figures show: the one that declares itself the
+    headline (the paper's recommended score), else the first method given."""
+    marked = [m for m in methods if m in REGISTRY and get_method(m).headline]
+    return marked[0] if marked else (methods[0] if methods else None)
 
 
 def rank_methods(values: dict[str, float], higher_is_better: bool = True) -> dict[str, int]:
@@ -19,13 +39,6 @@ def rank_methods(values: dict[str, float], higher_is_better: bool = True) -> dic
     finite = {m: v for m, v in values.items() if v is not None and math.isfinite(v)}
     distinct = sorted(set(finite.values()), reverse=higher_is_better)
     return {m: distinct.index(v) + 1 for m, v in finite.items()}
-
-
-CONTROL_COLOR = "dimgrey"
-
-
-def is_control(method: str) -> bool:
-    return method in GROUPS["control"]
 
 
 def top_colors(values: dict[str, float], higher_is_better: bool = True) -> dict[str, str]:
@@ -36,8 +49,17 @@ def top_colors(values: dict[str, float], higher_is_better: bool = True) -> dict[
             for m in values}
 
 
+def _key(method: str) -> tuple[int, str]:
+    fam = family(method)
+    return (FAMILIES.index(fam) if fam in FAMILIES else len(FAMILIES), method)
+
+
 def ordered_methods(methods: list[str]) -> list[str]:
-    """Methods in the paper's group order; other names (fusions) last, by name, so the order
-    never depends on the order they were given in."""
-    order = [m for g in GROUPS.values() for m in g]
-    return sorted(methods, key=lambda m: (order.index(m), "") if m in order else (len(order), m))
+    """Methods by family in the paper's group order, by name within a family; other names
+    (fusions) last, by name, so the order never depends on the order they were given in."""
+    return sorted(methods, key=_key)
+
+
+def family_sizes(methods: list[str]) -> list[int]:
+    """How many of `methods` fall in each family, in FAMILIES order (for group separators)."""
+    return [sum(family(m) == f for m in methods) for f in FAMILIES]

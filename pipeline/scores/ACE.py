@@ -1,5 +1,5 @@
 """ACE (FIPER's action-chunk entropy): the spread of the B chunks the policy samples at each
-call (pipeline/chunk_entropy.py). Post-hoc and per call: the rollouts record each call's ACE
+call (pipeline/chunks/entropy.py). Post-hoc and per call: the rollouts record each call's ACE
 (it needs all B chunks, which are not stored), with the bandwidth `scores.ACE.bandwidth`
 (so the rollouts stage declares it). Online, the detector is given the B chunks in env units
 and converts them with the policy's action normalizer, which the model keeps from its fit;
@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from pipeline.chunk_entropy import chunk_entropy
-from pipeline.errors import PipelineError
+from pipeline.chunks.entropy import chunk_entropy
+from pipeline.core.errors import PipelineError
 from pipeline.scores.base import MethodConfig, ScoreMethod
 
 
@@ -23,6 +23,7 @@ class ACEConfig(MethodConfig):
 
 class ACE(ScoreMethod):
     name = "ACE"
+    family = "post-hoc"
     Config = ACEConfig
     uses = "samples"
     streams = True  # a call's score needs that call's B sampled chunks

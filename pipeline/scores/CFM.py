@@ -20,6 +20,7 @@ class CFMConfig(FlowConfig):
 
 class CFM(FlowOnObs):
     name = "CFM"
+    family = "one-class"
     Config = CFMConfig
 
     def _consistency(self) -> float:

@@ -57,6 +57,7 @@ class NatPNNet(nn.Module):
 
 class NatPN(ScoreMethod):
     name = "NatPN"
+    family = "second-order"
     Config = NatPNConfig
 
     def _build(self) -> None:

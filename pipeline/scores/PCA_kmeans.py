@@ -21,6 +21,7 @@ class PCAKmeansConfig(MethodConfig):
 
 class PCAKmeans(ScoreMethod):
     name = "PCA_kmeans"
+    family = "post-hoc"
     Config = PCAKmeansConfig
 
     def _fit(self, obs, actions) -> None:

@@ -17,6 +17,7 @@ class RNDConfig(TrainedConfig):
 
 class RND(ScoreMethod):
     name = "RND"
+    family = "one-class"
     Config = RNDConfig
     uses = "both"
 

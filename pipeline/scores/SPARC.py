@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field, field_validator
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.scores.base import MethodConfig, ScoreMethod
 
 
@@ -46,6 +46,7 @@ def sparc(speed: np.ndarray, fs: float = 20.0, pad_level: int = 4, fc: float = 1
 
 class SPARC(ScoreMethod):
     name = "SPARC"
+    family = "post-hoc"
     Config = SPARCConfig
     uses = "action"
     needs_action_norm = True  # the speed profile is taken in env units, where zero means still

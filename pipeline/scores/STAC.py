@@ -11,8 +11,8 @@ from typing import Literal
 
 import numpy as np
 
-from pipeline.errors import PipelineError
-from pipeline.mmd import stac_divergence
+from pipeline.core.errors import PipelineError
+from pipeline.chunks.mmd import stac_divergence
 from pipeline.scores.base import MethodConfig, ScoreMethod
 
 
@@ -34,6 +34,7 @@ def cumulative_by_episode(values: np.ndarray, episode_index: np.ndarray) -> np.n
 
 class STAC(ScoreMethod):
     name = "STAC"
+    family = "post-hoc"
     Config = STACConfig
     uses = "divergence"
     threshold = "constant"  # calibrated on the final cumulative score of calibration successes

@@ -28,8 +28,8 @@ import torch
 import torch.nn.functional as F
 from pydantic import Field
 
-from pipeline import device as dev
-from pipeline.errors import PipelineError
+from pipeline.core import device as dev
+from pipeline.core.errors import PipelineError
 from pipeline.policy.heads import TIME_SCALE, cosine_alpha_bar
 from pipeline.policy.unet import ConditionalUnet1D
 from pipeline.scores.base import ScoreMethod, TrainedConfig, train_loop
@@ -45,6 +45,7 @@ class VFDConfig(TrainedConfig):
 
 class VFD(ScoreMethod):
     name = "VFD"
+    family = "second-order"
     Config = VFDConfig
     uses = "both"
     needs_policy = True

@@ -1,27 +1,44 @@
-"""Failure-score methods behind one registry and one protocol (see base.ScoreMethod)."""
+"""Failure-score methods behind one registry and one protocol (see base.ScoreMethod).
+
+The registry discovers the methods: a module `pipeline/scores/<name>.py` that defines a
+`ScoreMethod` subclass whose `name` is `<name>` is the method `<name>` (so dvc.yaml can declare
+`pipeline/scores/${item.method}.py`). Discovery reads the files' syntax only; a method's module
+is imported when the method is first used, because torch, sklearn and zuko are heavy. Adding a
+method is one file here plus its `scores.<name>` params block (docs/ADD_A_DETECTOR.md)."""
 
 from __future__ import annotations
 
+import ast
 import importlib
+from functools import cache
+from pathlib import Path
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 
-# name -> class; the module is pipeline/scores/<name>.py (so dvc.yaml can declare
-# `pipeline/scores/${item.method}.py`), imported lazily because torch/sklearn/zuko are heavy
-REGISTRY = {
-    "logpZO": "LogpZO",
-    "logpO": "LogpO",
-    "RND": "RND",
-    "CFM": "CFM",
-    "DER": "DER",
-    "NatPN": "NatPN",
-    "SPARC": "SPARC",
-    "STAC": "STAC",
-    "ACE": "ACE",
-    "VFD": "VFD",  # needs a flow policy; in params-paper.yaml, not the default profile (cost)
-    "PCA_kmeans": "PCAKmeans",
-    "duration": "Duration",  # the length-only control
-}
+_HERE = Path(__file__).parent
+
+
+def _method_class(path: Path) -> str | None:
+    """The name of the class in `path` that sets `name = "<file stem>"`, if any."""
+    for node in ast.parse(path.read_text()).body:
+        if not isinstance(node, ast.ClassDef):
+            continue
+        for stmt in node.body:
+            target = stmt.targets[0] if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1 else None
+            if (isinstance(target, ast.Name) and target.id == "name" and isinstance(stmt.value, ast.Constant)
+                    and stmt.value.value == path.stem):
+                return node.name
+    return None
+
+
+@cache
+def registry() -> dict[str, str]:
+    """method name -> class name, for every method file under pipeline/scores/, by name."""
+    found = {p.stem: _method_class(p) for p in sorted(_HERE.glob("*.py")) if not p.stem.startswith("_")}
+    return {name: cls for name, cls in found.items() if cls is not None}
+
+
+REGISTRY = registry()
 METHOD_NAMES = tuple(REGISTRY)
 
 

@@ -16,9 +16,9 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 from torch import nn
 
-from pipeline.errors import PipelineError
-from pipeline.io import damaged, load_torch, read_json
-from pipeline.param_loader import validate
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import damaged, load_torch, read_json
+from pipeline.core.params import validate
 
 
 def mlp(din: int, hidden: int, dout: int, layers: int = 2, act: type[nn.Module] = nn.SiLU) -> nn.Sequential:
@@ -83,7 +83,10 @@ class ScoreMethod:
     - `threshold`: "band" (a time-varying functional conformal band over the score curve) or
       "constant" (one conformal threshold on the final score of calibration successes);
     - `streams`: the score at call k depends on the B chunks the policy sampled at that call,
-      and perhaps on the calls before it (the runtime detector then needs `samples=`)."""
+      and perhaps on the calls before it (the runtime detector then needs `samples=`);
+    - `family`: the report's group ("post-hoc", "density", "second-order", "one-class",
+      "control"); `control`: a reference baseline, not a detector; `headline`: the method the
+      report's single-method figures show (the paper's recommended score)."""
 
     name: ClassVar[str] = ""
     Config: ClassVar[type[MethodConfig]] = MethodConfig
@@ -94,6 +97,8 @@ class ScoreMethod:
     needs_action_norm: ClassVar[bool] = False  # fit() must be given the policy's action normalizer
     needs_policy: ClassVar[bool] = False  # fit() must be given the policy's saved meta and weights (VFD)
     control: ClassVar[bool] = False  # a reference baseline (duration), not a detector: read others against it
+    family: ClassVar[str] = ""  # the report's group of methods (pipeline/report/ranking.py FAMILIES)
+    headline: ClassVar[bool] = False  # shown in the report's single-method figures
 
     def __init__(self, seed: int = 0, **hparams: Any):
         self.seed = seed

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.scores.base import MethodConfig, ScoreMethod
 
 
@@ -22,6 +22,7 @@ class DurationConfig(MethodConfig):
 
 class Duration(ScoreMethod):
     name = "duration"
+    family = "control"
     Config = DurationConfig
     uses = "time"
     control = True  # a baseline to read others against, not a failure detector

@@ -10,8 +10,7 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from pipeline import device as dev
-
+from pipeline.core import device as dev
 from pipeline.scores.base import ScoreMethod, Standardizer, TrainedConfig, mlp, train_loop
 
 

@@ -37,6 +37,7 @@ def hutchinson_div(net, x: torch.Tensor, s: torch.Tensor, eps: torch.Tensor) -> 
 
 class LogpO(FlowOnObs):
     name = "logpO"
+    family = "density"
     Config = LogpOConfig
 
     def _score(self, obs, actions, **_):

@@ -10,6 +10,8 @@ from pipeline.scores.flows import FlowOnObs
 
 class LogpZO(FlowOnObs):
     name = "logpZO"
+    family = "density"
+    headline = True  # the paper's recommended score
 
     def _score(self, obs, actions, **_):
         x = self._x(obs)

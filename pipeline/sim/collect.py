@@ -7,7 +7,7 @@ from typing import Iterator
 import numpy as np
 
 from pipeline.sim.env import CAMERAS, EnvConfig, TaskEnv, open_env
-from pipeline.workers import PROCESSES, Backend, ordered_map
+from pipeline.parallel.workers import PROCESSES, Backend, ordered_map
 from pipeline.sim.experts import make_expert
 
 _ENV: TaskEnv | None = None

@@ -20,7 +20,7 @@ os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe: read when the GL drive
 
 import numpy as np
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.sim import TASKS
 from pipeline.sim.tasks import ARM_ACTION_DIM, ARM_PROPRIO_DIM, TASK_SPECS, spec
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 
 POS_SCALE = 0.05  # metres per unit action
 ROT_SCALE = 0.5  # radians per unit action

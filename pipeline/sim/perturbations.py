@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.sim.tasks import PAPER_BUMP_METRES, spec
 
 BUMP_VARIANTS = ("authors", "paper")

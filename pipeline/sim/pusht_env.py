@@ -15,7 +15,7 @@ import os
 
 import numpy as np
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.sim.tasks import spec
 
 TABLE_PX = 512.0

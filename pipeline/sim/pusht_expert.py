@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.sim.pusht_env import TABLE_PX, to_unit
 
 # gym-pusht's T (add_tee, scale 30) in the block's frame: the bar x in [-60, 60], y in [0, 30];

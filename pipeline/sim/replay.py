@@ -1,4 +1,4 @@
-"""Recorded MuJoCo states replayed in our env (robomimic datasets, pipeline/robomimic_io.py).
+"""Recorded MuJoCo states replayed in our env (robomimic datasets, pipeline/sources/robomimic.py).
 
 As robomimic's dataset_states_to_obs does: load the demo's model XML, then at each step set
 the flattened state, run mj_forward and read our observations (our cameras at our image
@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.errors import PipelineError
-from pipeline.robomimic_io import RobomimicDemo
+from pipeline.core.errors import PipelineError
+from pipeline.sources.robomimic import RobomimicDemo
 from pipeline.sim.env import TaskEnv
 
 

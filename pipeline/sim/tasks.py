@@ -71,7 +71,7 @@ PAPER_BUMP_METRES = 0.10
 
 
 def spec(task: str) -> TaskSpec:
-    from pipeline.errors import PipelineError
+    from pipeline.core.errors import PipelineError
 
     if task not in TASK_SPECS:
         raise PipelineError(f"unknown task {task!r}; choose one of {', '.join(TASK_SPECS)}")

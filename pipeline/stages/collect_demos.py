@@ -1,7 +1,7 @@
 """collect-demos: scripted-expert demonstrations into data/demos/<task>.zarr.
 
 Attempts run in seed order until `demos.n` have succeeded; failed attempts are dropped. Every
-`CHUNK` attempts are checkpointed (pipeline/checkpoints.py), so Ctrl-C or a kill loses at
+`CHUNK` attempts are checkpointed (pipeline/stores/checkpoints.py), so Ctrl-C or a kill loses at
 most one chunk, and the next run resumes; the merged store equals an uninterrupted run's."""
 
 from __future__ import annotations
@@ -14,22 +14,22 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from pipeline import paths
-from pipeline.checkpoints import Checkpoints, fingerprint
+from pipeline.core import paths
+from pipeline.stores.checkpoints import Checkpoints, fingerprint
 from pipeline.dag import spec
-from pipeline.errors import PipelineError
-from pipeline.io import atomic_path
-from pipeline.param_loader import check_choice, load_params, validate
-from pipeline.param_schema import DemosConfig, SimConfig
-from pipeline.progress import console, progress
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import atomic_path
+from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.schema import DemosConfig, SimConfig
+from pipeline.core.progress import console, progress
 from pipeline.sim import TASKS
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
 from pipeline.sim.experts import make_expert
 from pipeline.sim.tasks import spec as task_spec
-from pipeline.seeds import DEMO_SEED_BASE
-from pipeline.store import EpisodeStore, EpisodeStoreWriter
-from pipeline.workers import load_backend
+from pipeline.core.seeds import DEMO_SEED_BASE
+from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
+from pipeline.parallel.workers import load_backend
 
 SPEC = spec("collect-demos")
 CHUNK = 10  # attempts per checkpoint
@@ -62,7 +62,7 @@ def _merge(chunks: list[Path], out: Path, attrs: dict) -> tuple[int, int]:
 def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Path) -> None:
     """demos.n demos of a robomimic file, their states replayed in our env (pipeline/sim/replay.py),
     into the same store the scripted experts fill. Everything is checked before anything is written."""
-    from pipeline import robomimic_io
+    from pipeline.sources import robomimic
     from pipeline.sim.env import ROBOSUITE_ENV, TaskEnv
     from pipeline.sim.replay import replay
 
@@ -71,9 +71,9 @@ def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Pat
     if task not in demos.robomimic:
         raise PipelineError(f"demos.source is robomimic but demos.robomimic has no entry for task {task!r}")
     src = demos.robomimic[task]
-    args, file_demos = robomimic_io.read(paths.root() / src.path, src.filter_key)
+    args, file_demos = robomimic.read(paths.root() / src.path, src.filter_key)
     robots = task_spec(task).robots
-    robomimic_io.check_env(args, ROBOSUITE_ENV[task], robots[0] if len(robots) == 1 else list(robots), "OSC_POSE", src.path)
+    robomimic.check_env(args, ROBOSUITE_ENV[task], robots[0] if len(robots) == 1 else list(robots), "OSC_POSE", src.path)
     if len(file_demos) < demos.n:
         raise PipelineError(f"{src.path} has {len(file_demos)} demos" + (f" under {src.filter_key!r}" if src.filter_key else "")
                             + f", demos.n asks for {demos.n}")

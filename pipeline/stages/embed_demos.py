@@ -8,17 +8,17 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.dag import spec
-from pipeline.io import atomic_path
-from pipeline.param_loader import check_choice, load_params, validate
-from pipeline.param_schema import ComputeConfig
+from pipeline.core.io import atomic_path
+from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.schema import ComputeConfig
 from pipeline.policy.dataset import window_indices
 from pipeline.policy import KINDS
 from pipeline.policy.model import Policy
-from pipeline.progress import console, progress
+from pipeline.core.progress import console, progress
 from pipeline.sim import TASKS
-from pipeline.store import EpisodeStore, EpisodeStoreWriter
+from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
 
 SPEC = spec("embed-demos")  # everything else it needs comes from the demos and the policy artifact
 
@@ -46,8 +46,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     check_choice("task", task, TASKS)
     check_choice("policy", policy, KINDS)
     if policy == "external":  # the logged policy's own embeddings of its training windows
-        from pipeline import external
-
+        from pipeline.sources import external
         obs, act, ends = external.demo_features(task)
         return _write(task, policy, obs, act, np.r_[0, ends[:-1]], ends)
     device = validate(ComputeConfig, p["compute"], "compute").apply()

@@ -13,19 +13,19 @@ from pathlib import Path
 
 import polars as pl
 
-from pipeline import paths
-from pipeline.conformal import band_key, min_width_set
+from pipeline.core import paths
+from pipeline.calibration.conformal import band_key, min_width_set
 from pipeline.dag import spec
-from pipeline.detector_export import DETECTOR_BAND, build_detector, policy_record
-from pipeline.eval_table import evaluate_method, evaluation_params
-from pipeline.io import atomic_path, write_text_atomic
-from pipeline.param_loader import check_choice, load_params
+from pipeline.detector.export import DETECTOR_BAND, build_detector, policy_record
+from pipeline.evaluation.table import evaluate_method, evaluation_params
+from pipeline.core.io import atomic_path, write_text_atomic
+from pipeline.core.params import check_choice, load_params
 from pipeline.policy import KINDS
-from pipeline.progress import console
+from pipeline.core.progress import console
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
-from pipeline.tables import check_scored, check_split_seeds, load_scores, load_splits
+from pipeline.stores.tables import check_scored, check_split_seeds, load_scores, load_splits
 
 SPEC = spec("evaluate")
 

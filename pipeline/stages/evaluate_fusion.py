@@ -1,8 +1,8 @@
 """evaluate-fusion: conformal decisions and metrics of one fusion of two methods (params
-`fusions`, pipeline/fusion.py) -> the same tables a method's evaluate writes, under the
+`fusions`, pipeline/calibration/fusion.py) -> the same tables a method's evaluate writes, under the
 fusion's name (reports/eval, reports/bands, reports/decisions), its fused per-call scores
 (reports/fused/<task>-<policy>-<fusion>.parquet) and its runtime detector
-(models/detectors/<task>-<policy>-<fusion>/, pipeline/fused_detector.py)."""
+(models/detectors/<task>-<policy>-<fusion>/, pipeline/detector/fused.py)."""
 
 from __future__ import annotations
 
@@ -11,22 +11,22 @@ from pathlib import Path
 
 import polars as pl
 
-from pipeline import paths
-from pipeline.conformal import band_from_dict, band_key
+from pipeline.core import paths
+from pipeline.calibration.conformal import band_from_dict, band_key
 from pipeline.dag import spec
-from pipeline.detector_export import DETECTOR_BAND, detector_meta, policy_record
-from pipeline.eval_table import evaluation_params
-from pipeline.fused_detector import FUSION_FILE, FusedDetector
-from pipeline.fusion import component_alpha, fusion_named, load_fusions
-from pipeline.fusion_eval import evaluate_fusion
-from pipeline.io import atomic_path, write_text_atomic
-from pipeline.param_loader import check_choice, load_params
+from pipeline.detector.export import DETECTOR_BAND, detector_meta, policy_record
+from pipeline.evaluation.table import evaluation_params
+from pipeline.detector.fused import FUSION_FILE, FusedDetector
+from pipeline.calibration.fusion import component_alpha, fusion_named, load_fusions
+from pipeline.evaluation.fusion import evaluate_fusion
+from pipeline.core.io import atomic_path, write_text_atomic
+from pipeline.core.params import check_choice, load_params
 from pipeline.policy import KINDS
-from pipeline.progress import console
+from pipeline.core.progress import console
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
-from pipeline.tables import check_scored, check_split_seeds, load_scores, load_splits
+from pipeline.stores.tables import check_scored, check_split_seeds, load_scores, load_splits
 
 SPEC = spec("evaluate-fusion")
 

@@ -1,5 +1,5 @@
 """export-demos: our demos (data/demos/<task>.zarr) in robomimic's HDF5 layout, so robomimic,
-diffusion_policy or lerobot tooling can train on them (pipeline/robomimic_io.py). A command,
+diffusion_policy or lerobot tooling can train on them (pipeline/sources/robomimic.py). A command,
 not a DVC stage: `python -m pipeline export-demos --task can --format robomimic OUT.hdf5`.
 
 Each demo gets our env's model XML for its reset seed, its states and actions, and obs/
@@ -12,15 +12,15 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline import paths
-from pipeline.errors import PipelineError
-from pipeline.io import atomic_path
-from pipeline.param_loader import check_choice, load_params, validate
-from pipeline.param_schema import SimConfig
-from pipeline.progress import console
-from pipeline.robomimic_io import RobomimicDemo, env_args, write
+from pipeline.core import paths
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import atomic_path
+from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.schema import SimConfig
+from pipeline.core.progress import console
+from pipeline.sources.robomimic import RobomimicDemo, env_args, write
 from pipeline.sim import TASKS
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 
 FORMATS = ("robomimic",)
 ARM_PROPRIO_KEYS = (("eef_pos", 3), ("eef_quat", 4), ("gripper_qpos", 2))  # per arm, robot0 first: env.proprio's order

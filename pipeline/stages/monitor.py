@@ -11,16 +11,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.dag import spec
-from pipeline.errors import PipelineError
-from pipeline.fused_detector import load_detector
-from pipeline.fusion import load_fusions
-from pipeline.monitoring import init_monitored_worker
-from pipeline.param_loader import check_choice, load_params
+from pipeline.core.errors import PipelineError
+from pipeline.detector.fused import load_detector
+from pipeline.calibration.fusion import load_fusions
+from pipeline.rollout.monitor import init_monitored_worker
+from pipeline.core.params import check_choice, load_params
 from pipeline.policy.model import Policy
-from pipeline.progress import console
-from pipeline.rollout_collection import collect, load_inputs, make_spec
+from pipeline.core.progress import console
+from pipeline.rollout.collection import collect, load_inputs, make_spec
 from pipeline.scores import METHOD_NAMES
 
 SPEC = spec("monitor")

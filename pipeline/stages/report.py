@@ -10,18 +10,18 @@ import tempfile
 from pathlib import Path
 
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.dag import spec
-from pipeline.io import atomic_path, read_json, read_parquet, write_text_atomic
-from pipeline.param_loader import load_params, validate
-from pipeline.param_schema import CalibrationConfig, ConformalConfig, ReportConfig
-from pipeline.progress import console
-from pipeline.fusion import load_fusions
+from pipeline.core.io import atomic_path, read_json, read_parquet, write_text_atomic
+from pipeline.core.params import load_params, validate
+from pipeline.core.schema import CalibrationConfig, ConformalConfig, ReportConfig
+from pipeline.core.progress import console
+from pipeline.calibration.fusion import load_fusions
 from pipeline.report.build import ReportInputs, ScoreStudies, build
 from pipeline.scores import METHOD_NAMES
 from pipeline.sim.tasks import spec as task_spec
-from pipeline.store import EpisodeStore
-from pipeline.tables import load_scores, load_splits
+from pipeline.stores.episodes import EpisodeStore
+from pipeline.stores.tables import load_scores, load_splits
 
 SPEC = spec("report")
 OUTPUTS = ("index.html", "figures", "pdf", "plots")  # each replaced atomically

@@ -1,25 +1,25 @@
 """rollouts: closed-loop episodes of a trained policy, in-distribution or under a shift ->
-data/rollouts/<task>-<policy>-<condition>.zarr. Resumable (pipeline/rollout_collection.py)."""
+data/rollouts/<task>-<policy>-<condition>.zarr. Resumable (pipeline/rollout/collection.py)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.dag import spec
-from pipeline.errors import PipelineError
-from pipeline.progress import console
-from pipeline.rollout_collection import collect, load_inputs, make_spec
+from pipeline.core.errors import PipelineError
+from pipeline.core.progress import console
+from pipeline.rollout.collection import collect, load_inputs, make_spec
 
 SPEC = spec("rollouts")
 
 
 def logged(task: str, condition: str, recorded) -> None:
     """policy external: the logged calls of data/external/<task>/rollouts-<condition>.npz as our store."""
-    from pipeline import external
-    from pipeline.io import atomic_path
-    from pipeline.rollout_collection import EPISODE_SCHEMA
-    from pipeline.store import EpisodeStoreWriter
+    from pipeline.sources import external
+    from pipeline.core.io import atomic_path
+    from pipeline.rollout.collection import EPISODE_SCHEMA
+    from pipeline.stores.episodes import EpisodeStoreWriter
 
     episodes, rows = external.rollouts(task, condition, paths.policy(task, external.KIND), recorded.stac_units,
                                        recorded.ace_bandwidth)

@@ -8,19 +8,19 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.dag import spec
-from pipeline.errors import PipelineError
-from pipeline.io import atomic_path
-from pipeline.param_loader import check_choice, load_params, validate
-from pipeline.param_schema import ComputeConfig
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import atomic_path
+from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.schema import ComputeConfig
 from pipeline.policy import KINDS
-from pipeline.progress import console
+from pipeline.core.progress import console
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
-from pipeline.store import EpisodeStore
-from pipeline.tables import SCORES_SCHEMA
+from pipeline.stores.episodes import EpisodeStore
+from pipeline.stores.tables import SCORES_SCHEMA
 
 SPEC = spec("score")
 

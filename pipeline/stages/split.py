@@ -6,16 +6,16 @@ from pathlib import Path
 
 import polars as pl
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.dag import spec
-from pipeline.io import atomic_path
-from pipeline.param_loader import check_choice, load_params, validate
-from pipeline.param_schema import CalibrationConfig
+from pipeline.core.io import atomic_path
+from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.schema import CalibrationConfig
 from pipeline.policy import KINDS
-from pipeline.progress import console
+from pipeline.core.progress import console
 from pipeline.sim import TASKS
-from pipeline.splits import make_splits
-from pipeline.store import EpisodeStore
+from pipeline.calibration.splits import make_splits
+from pipeline.stores.episodes import EpisodeStore
 
 SPEC = spec("split")
 

@@ -9,18 +9,18 @@ import csv
 import json
 from pathlib import Path
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.dag import spec
-from pipeline.errors import PipelineError
-from pipeline.device import describe
-from pipeline.io import atomic_path, write_text_atomic
-from pipeline.param_loader import check_choice, load_params, validate
-from pipeline.param_schema import ComputeConfig, PolicyConfig
+from pipeline.core.errors import PipelineError
+from pipeline.core.device import describe
+from pipeline.core.io import atomic_path, write_text_atomic
+from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.schema import ComputeConfig, PolicyConfig
 from pipeline.policy import KINDS
 from pipeline.policy.train import train_policy
-from pipeline.progress import console
+from pipeline.core.progress import console
 from pipeline.sim import TASKS
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 
 SPEC = spec("train-policy")
 
@@ -34,8 +34,7 @@ def _write_curve(path: Path, curve: list[dict]) -> None:
 
 def stand_in(task: str) -> None:
     """policy external: nothing to train; the stand-in records the logged policy's dims."""
-    from pipeline import external
-
+    from pipeline.sources import external
     obs, act, _ = external.demo_features(task)
     with atomic_path(paths.policy(task, external.KIND)) as tmp:
         external.write_policy(task, tmp, obs.shape[1], act.shape[1], act.shape[2])

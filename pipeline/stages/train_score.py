@@ -6,16 +6,16 @@ import time
 from pathlib import Path
 
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.dag import spec
-from pipeline.io import atomic_path, load_torch, read_json
-from pipeline.param_loader import check_choice, load_params, validate
-from pipeline.param_schema import ComputeConfig
+from pipeline.core.io import atomic_path, load_torch, read_json
+from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.schema import ComputeConfig
 from pipeline.policy import KINDS
-from pipeline.progress import console
+from pipeline.core.progress import console
 from pipeline.scores import METHOD_NAMES, make_method
 from pipeline.sim import TASKS
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 
 SPEC = spec("train-score")
 

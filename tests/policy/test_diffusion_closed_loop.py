@@ -8,12 +8,12 @@ which fails this test."""
 import pytest
 import yaml
 
-from pipeline import paths
-from pipeline.closed_loop import run_rollouts
-from pipeline.param_loader import validate
-from pipeline.param_schema import RolloutsConfig, SimConfig
-from pipeline.rollout_collection import Recorded, make_spec
-from pipeline.seeds import ROLLOUT_SEED_BASE
+from pipeline.core import paths
+from pipeline.rollout.episode import run_rollouts
+from pipeline.core.params import validate
+from pipeline.core.schema import RolloutsConfig, SimConfig
+from pipeline.rollout.collection import Recorded, make_spec
+from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.stages import collect_demos, train_policy
 from tests.conftest import ROOT
 

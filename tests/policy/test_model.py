@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.param_schema import PolicyConfig
-from pipeline.errors import PipelineError
+from pipeline.core.schema import PolicyConfig
+from pipeline.core.errors import PipelineError
 from pipeline.policy.dataset import window_indices
 from pipeline.policy.model import Policy
 from pipeline.policy.normalizer import MinMaxNormalizer
@@ -91,7 +91,7 @@ def test_config_errors():
 @pytest.mark.parametrize("kind", ["flow", "diffusion"])
 def test_traced_unet_samples_bit_identical(kind):
     """The rollout workers trace the UNet for speed; chunks must not change at any batch size."""
-    from pipeline.closed_loop import trace_for_inference
+    from pipeline.rollout.episode import trace_for_inference
 
     p = tiny_policy(kind).eval()
     before = [p.sample(obs(), n, generator=torch.Generator().manual_seed(3))[1] for n in (1, 8)]

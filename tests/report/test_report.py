@@ -4,11 +4,11 @@ import numpy as np
 import polars as pl
 from PIL import Image
 
-from pipeline.param_schema import ConformalConfig
-from pipeline.eval_table import evaluate_method
+from pipeline.core.schema import ConformalConfig
+from pipeline.evaluation.table import evaluate_method
 from pipeline.report.build import ReportInputs, build
 from pipeline.report.ranking import rank_methods, top_colors
-from pipeline.splits import make_splits
+from pipeline.calibration.splits import make_splits
 
 METHODS = ["logpZO", "STAC", "RND"]
 
@@ -94,7 +94,7 @@ def test_significance_table_ranks_methods_and_lists_the_control_last():
     """Paired gaps: a method far above the next is marked, a tie is not; the duration control
     takes no rank and every method's margin over it has its own CI."""
     import numpy as np
-    from pipeline.bootstrap import bootstrap_setting
+    from pipeline.evaluation.bootstrap import bootstrap_setting
     from pipeline.report.build import significance_table
     from tests.test_bootstrap import seed_data
 
@@ -108,14 +108,14 @@ def test_significance_table_ranks_methods_and_lists_the_control_last():
     t = significance_table(summary, reps, ci)
     assert t["method"].to_list() == ["strong", "weak", "duration"] and t["rank"].to_list() == ["1", "2", "control"]
     assert t["beats_next"].to_list() == [True, False, False]
-    assert t.filter(pl.col("method") == "strong")["beats_duration"].item()
+    assert t.filter(pl.col("method") == "strong")["beats_control"].item()
 
 
 def test_a_fusion_is_reported_like_a_method(tmp_path):
     """A fusion's rows sit in the tables, bars, alpha ablation and metrics.json with CIs, and
     its fused score has a panel of the score-curve figure; score-level sections skip it."""
-    from pipeline.fusion_eval import evaluate_fusion
-    from pipeline.param_schema import FusionConfig
+    from pipeline.evaluation.fusion import evaluate_fusion
+    from pipeline.core.schema import FusionConfig
 
     inp = synthetic_inputs()
     cfg = ConformalConfig(alpha=0.1, alphas=[0.05, 0.1, 0.2], modulations=["tfunc", "const"], min_active=2,
@@ -131,7 +131,7 @@ def test_a_fusion_is_reported_like_a_method(tmp_path):
     metrics = build(inp, tmp_path)
     entry = metrics["lift"]["flow"]["ood"]["pair"]
     assert entry["tpr"] is not None and entry["balanced_accuracy_ci"][0] <= entry["balanced_accuracy"] <= entry["balanced_accuracy_ci"][1]
-    assert "balanced_accuracy_minus_duration_ci" not in entry  # no duration control in these inputs
+    assert "balanced_accuracy_minus_control_ci" not in entry  # no length-only control in these inputs
     assert "pair" in (tmp_path / "plots" / "alpha_ablation.csv").read_text()
     assert "pair" in (tmp_path / "index.html").read_text()
 

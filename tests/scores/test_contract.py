@@ -12,7 +12,7 @@ import pytest
 import torch
 from sklearn.metrics import roc_auc_score
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.scores import METHOD_NAMES, get_method, make_method
 from tests.conftest import method_hparams
 
@@ -20,11 +20,11 @@ D, H, DA = 64, 16, 7
 FAST = {"epochs": 10, "hidden": 128, "batch_size": 128}
 HPARAMS = {
     "logpZO": FAST, "logpO": FAST, "CFM": {**FAST, "epochs": 25}, "RND": FAST, "DER": FAST,
-    "NatPN": {**FAST, "clusters": 16, "transforms": 2}, "SPARC": {}, "PCA_kmeans": {"clusters": 16},
+    "NatPN": {**FAST, "clusters": 16, "transforms": 2}, "SPARC": {}, "PCA_kmeans": {"clusters": 16}, "kNN": {},
 }
 # density (logpZO, logpO) and one-class (RND, CFM) methods need 0.9; second-order (DER, NatPN)
-# and post-hoc (SPARC, PCA_kmeans) methods 0.7
-THRESHOLD = {"logpZO": 0.9, "logpO": 0.9, "CFM": 0.9, "RND": 0.9, "NatPN": 0.7, "PCA_kmeans": 0.7, "DER": 0.7, "SPARC": 0.7}
+# and post-hoc (SPARC, PCA_kmeans, kNN) methods 0.7
+THRESHOLD = {"logpZO": 0.9, "logpO": 0.9, "CFM": 0.9, "RND": 0.9, "NatPN": 0.7, "PCA_kmeans": 0.7, "DER": 0.7, "SPARC": 0.7, "kNN": 0.7}
 
 
 IDENTITY = {"low": [-1.0] * DA, "high": [1.0] * DA}  # a policy normalizer that changes nothing

@@ -5,10 +5,10 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.errors import PipelineError
-from pipeline.eval_table import evaluate_method
+from pipeline.core.errors import PipelineError
+from pipeline.evaluation.table import evaluate_method
 from pipeline.scores import make_method
-from pipeline.splits import SPLIT_SCHEMA
+from pipeline.calibration.splits import SPLIT_SCHEMA
 from tests.test_detector import CFG
 
 

@@ -6,8 +6,8 @@ import pytest
 import torch
 from sklearn.metrics import roc_auc_score
 
-from pipeline.errors import PipelineError
-from pipeline.io import read_json
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import read_json
 from pipeline.scores import get_method, make_method
 from tests.conftest import method_hparams
 from tests.policy.test_model import tiny_policy

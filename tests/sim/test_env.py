@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.sim.env import EnvConfig, PROPRIO_DIM
 
 

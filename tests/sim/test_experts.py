@@ -3,8 +3,8 @@ import pytest
 
 import yaml
 
-from pipeline.param_schema import DemosConfig
-from pipeline.errors import PipelineError
+from pipeline.core.schema import DemosConfig
+from pipeline.core.errors import PipelineError
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import make_env
 from pipeline.sim.experts import make_expert

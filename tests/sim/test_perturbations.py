@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.sim.perturbations import CameraBump, make_perturbation
 
 

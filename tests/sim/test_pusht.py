@@ -4,7 +4,7 @@ bump and the block shift (both undone exactly at reset), and the scripted expert
 import numpy as np
 import pytest
 
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import EnvConfig, open_env
 from pipeline.sim.perturbations import make_perturbation

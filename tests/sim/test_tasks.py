@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from pipeline.errors import PipelineError
-from pipeline.param_schema import PolicyConfig
+from pipeline.core.errors import PipelineError
+from pipeline.core.schema import PolicyConfig
 from pipeline.sim.env import EnvConfig, TaskEnv
 from pipeline.sim.experts import make_expert
 from pipeline.sim.perturbations import make_perturbation

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.stages import collect_demos
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 
 WORKERS = {"rollouts": {"backend": "processes"}, "ray": {"address": "", "num_gpus_per_worker": 0}}
 
@@ -43,7 +43,7 @@ def test_collect_demos_deterministic_store(tmp_path):
 def test_interrupted_collection_resumes_to_the_same_store(tmp_path, monkeypatch):
     """Ctrl-C after the first chunk: Interrupted names the checkpoints; the rerun runs only the
     attempts after them, and the merged store equals an uninterrupted run's."""
-    from pipeline.errors import Interrupted
+    from pipeline.core.errors import Interrupted
     from pipeline.sim import collect
 
     params = tmp_path / "params.yaml"

@@ -6,9 +6,9 @@ import polars as pl
 import pytest
 import yaml
 
-from pipeline import paths
-from pipeline.errors import PipelineError
-from pipeline.fused_detector import FusedDetector, load_detector
+from pipeline.core import paths
+from pipeline.core.errors import PipelineError
+from pipeline.detector.fused import FusedDetector, load_detector
 from pipeline.scores import make_method
 from pipeline.stages import evaluate_fusion
 from tests.stages.test_evaluate_stage import GOOD, tree_hashes

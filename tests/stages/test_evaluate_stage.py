@@ -9,9 +9,9 @@ import polars as pl
 import pytest
 import yaml
 
-from pipeline import paths
-from pipeline.detector import FailureDetector
-from pipeline.errors import PipelineError
+from pipeline.core import paths
+from pipeline.detector.single import FailureDetector
+from pipeline.core.errors import PipelineError
 from pipeline.scores import make_method
 from pipeline.stages import evaluate
 from tests.conftest import method_hparams

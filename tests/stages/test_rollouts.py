@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.errors import PipelineError
-from pipeline import paths, rollout_collection
+from pipeline.core.errors import PipelineError
+from pipeline.core import paths
+from pipeline.rollout import collection
 from pipeline.stages import rollouts
-from pipeline.store import EpisodeStore
+from pipeline.stores.episodes import EpisodeStore
 from tests.policy.test_model import tiny_policy
 
 PARAMS = {
@@ -58,18 +59,18 @@ def test_rollout_store_bump_and_resume(workdir, monkeypatch):
     def killed(*a, **k):
         raise KeyboardInterrupt
 
-    merge = rollout_collection._merge
-    monkeypatch.setattr(rollout_collection, "_merge", killed)
+    merge = collection._merge
+    monkeypatch.setattr(collection, "_merge", killed)
     with pytest.raises(KeyboardInterrupt):
         rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
     partial = workdir / "data/rollouts/.lift-flow-ood.zarr.partial"
     chunks = sorted(partial.glob("chunk-*.zarr"))
     assert len(chunks) == 2
     shutil.rmtree(chunks[1])
-    monkeypatch.setattr(rollout_collection, "_merge", merge)
+    monkeypatch.setattr(collection, "_merge", merge)
     calls = []
-    orig = rollout_collection.run_rollouts
-    monkeypatch.setattr(rollout_collection, "run_rollouts",
+    orig = collection.run_rollouts
+    monkeypatch.setattr(collection, "run_rollouts",
                         lambda spec, jobs, w, init, backend: calls.append(jobs) or orig(spec, jobs, w, init, backend))
     rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
     assert [s for s, _ in calls[0]] == [200001]  # only the missing episode ran again

@@ -7,12 +7,12 @@ import polars as pl
 import pytest
 import yaml
 
-from pipeline import paths
-from pipeline.errors import PipelineError
-from pipeline.rollout_collection import EPISODE_SCHEMA
+from pipeline.core import paths
+from pipeline.core.errors import PipelineError
+from pipeline.rollout.collection import EPISODE_SCHEMA
 from pipeline.scores import make_method
 from pipeline.stages import score
-from pipeline.store import EpisodeStoreWriter
+from pipeline.stores.episodes import EpisodeStoreWriter
 
 D, H, DA = 6, 16, 7
 NORM = {"low": [-1.0] * DA, "high": [1.0] * DA}
@@ -45,7 +45,7 @@ def root(tmp_path):
 
 
 def test_recorded_scores_come_through(root):
-    from pipeline.store import EpisodeStore
+    from pipeline.stores.episodes import EpisodeStore
 
     score.run("lift", "flow", "ACE", root / "params.yaml")
     score.run("lift", "flow", "STAC", root / "params.yaml")

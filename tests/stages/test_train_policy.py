@@ -4,9 +4,9 @@ import json
 import numpy as np
 import yaml
 
-from pipeline import paths
+from pipeline.core import paths
 from pipeline.stages import train_policy
-from pipeline.store import EpisodeStoreWriter
+from pipeline.stores.episodes import EpisodeStoreWriter
 from tests.policy.test_model import TINY
 
 

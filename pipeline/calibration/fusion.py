@@ -1,0 +1,145 @@
+"""Fusion: two calibrated score methods combined into one detector (FIPER's RND AND ACE is one).
+
+Each method keeps its own band, calibrated on the same successes. Method c *fires* at call k
+when its score exceeded its band at one of calls k-w+1..k (w = `window`; w = 1: at call k).
+`and` flags at k when both fire, `or` when either does.
+
+The false-positive bound is the band's episode-level guarantee: a success's curve exceeds a
+band calibrated at level a with probability at most a, anywhere in the episode.
+- `or` flags a success only if one of the two bands is exceeded somewhere, so by the union
+  bound its FPR is at most a_1 + a_2: each method is calibrated at alpha / 2.
+- `and` flags a success only if both are exceeded somewhere (the window only narrows that),
+  so its FPR is at most min(a_1, a_2): each method is calibrated at alpha, which is valid and
+  less conservative than alpha / 2.
+
+The fused score, which AUROC and the score figures read, puts both methods on one scale: at
+each call, the share of the method's width-set nonconformity scores that its current
+deviation exceeds (a conformal level in [0, 1]; the band flags when it passes about 1 - a).
+Windowed by a running max, then min (`and`) or max (`or`) over the two.
+
+Pure functions: arrays in, arrays out."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from pipeline.calibration.conformal import Band, ConstantBand
+from pipeline.core.errors import PipelineError
+from pipeline.core.params import validate
+from pipeline.core.schema import FusionConfig
+
+RULES = ("and", "or")
+
+
+def component_alpha(alpha: float, rule: str) -> float:
+    """The level each of the two methods is calibrated at for a fused level `alpha`."""
+    if rule not in RULES:
+        raise PipelineError(f"fusion rule must be one of {', '.join(RULES)}, got {rule!r}")
+    return alpha if rule == "and" else alpha / 2
+
+
+def windowed(over: np.ndarray, window: int) -> np.ndarray:
+    """`over` [..., K] (exceeded at call k) -> fired [..., K]: exceeded at one of calls k-w+1..k."""
+    over = np.asarray(over, dtype=bool)
+    if window < 1:
+        raise PipelineError(f"fusion window must be >= 1, got {window}")
+    out = over.copy()
+    for lag in range(1, min(window, over.shape[-1])):
+        out[..., lag:] |= over[..., :-lag]
+    return out
+
+
+def fuse(fired_a: np.ndarray, fired_b: np.ndarray, rule: str) -> np.ndarray:
+    if rule == "and":
+        return fired_a & fired_b
+    if rule == "or":
+        return fired_a | fired_b
+    raise PipelineError(f"fusion rule must be one of {', '.join(RULES)}, got {rule!r}")
+
+
+def first_true(flags: np.ndarray) -> np.ndarray:
+    """First index along the last axis that is True, -1 where none is."""
+    if flags.shape[-1] == 0:
+        return np.full(flags.shape[:-1], -1)
+    return np.where(flags.any(-1), flags.argmax(-1), -1)
+
+
+def running_max(x: np.ndarray, window: int) -> np.ndarray:
+    """Max over calls k-w+1..k along the last axis (NaN where every value in reach is NaN)."""
+    x = np.asarray(x, dtype=np.float64)
+    out = x.copy()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for lag in range(1, min(window, x.shape[-1])):
+            out[..., lag:] = np.fmax(out[..., lag:], x[..., :-lag])
+    return out
+
+
+def exceedances(curves: np.ndarray, band: Band | ConstantBand) -> np.ndarray:
+    """[n_alpha, N, K]: curve k > the band's upper curve at call k (NaN padding never exceeds)."""
+    curves = np.asarray(curves, dtype=np.float64)
+    up = band.upper_curves(max(curves.shape[1], 1))[:, : curves.shape[1]]
+    with np.errstate(invalid="ignore"):
+        return curves[None] > up[:, None, :]
+
+
+def conformal_level(curves: np.ndarray, band: Band | ConstantBand, alpha: float) -> np.ndarray:
+    """[N, K]: the share of the band's calibration nonconformity scores (at `alpha`'s row) that
+    each call's deviation exceeds; NaN where a curve is padding."""
+    curves = np.asarray(curves, dtype=np.float64)
+    if isinstance(band, Band):
+        if band.width_scores is None:
+            raise PipelineError("the band was stored without its width-set scores; re-run evaluate")
+        i = int(np.argmin(np.abs(band.alphas - alpha)))
+        k = curves.shape[1]
+        mu = np.concatenate([band.mu, np.full(max(k - len(band.mu), 0), band.mu[-1])])[:k]
+        s = np.concatenate([band.s[i], np.full(max(k - band.s.shape[1], 0), band.s[i, -1])])[:k]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = band.sign * (curves - mu) / s
+        ref = np.asarray(band.width_scores[i], dtype=np.float64)
+    else:
+        if band.finals is None:
+            raise PipelineError("the threshold was stored without its calibration scores; re-run evaluate")
+        z, ref = curves, np.asarray(band.finals, dtype=np.float64)
+    if len(ref) == 0:
+        return np.where(np.isnan(z), np.nan, 0.0)
+    level = (np.asarray(ref)[None, None, :] < z[..., None]).mean(-1)
+    return np.where(np.isnan(z), np.nan, level)
+
+
+def fused_score(level_a: np.ndarray, level_b: np.ndarray, rule: str, window: int) -> np.ndarray:
+    """The fused per-call score from the two methods' conformal levels [N, K]."""
+    a, b = running_max(level_a, window), running_max(level_b, window)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.fmin(a, b) if rule == "and" else np.fmax(a, b)
+
+
+def load_fusions(raw, methods: list[str] | tuple[str, ...], method_names: tuple[str, ...]) -> list[FusionConfig]:
+    """The validated `fusions` list: distinct names that are not method names, each combining
+    two registered methods listed in `methods` (their scores must exist)."""
+    if raw is None:
+        return []
+    if not isinstance(raw, list):
+        raise PipelineError(f"fusions must be a list of {{name, of, rule, window}} entries, got {raw!r}")
+    out = [validate(FusionConfig, f, f"fusions[{i}]") for i, f in enumerate(raw)]
+    names = [f.name for f in out]
+    for i, f in enumerate(out):
+        if f.name in method_names:
+            raise PipelineError(f"fusions[{i}].name {f.name!r} is a score method's name; give the fusion its own")
+        if names.count(f.name) > 1:
+            raise PipelineError(f"fusions[{i}].name {f.name!r} is used twice; fusion names must be distinct")
+        for m in f.of:
+            if m not in methods:
+                raise PipelineError(f"fusions[{i}] ({f.name}) combines {m!r}, which is not in methods "
+                                    f"({', '.join(methods)}): its scores would not exist")
+    return out
+
+
+def fusion_named(fusions: list[FusionConfig], name: str) -> FusionConfig:
+    for f in fusions:
+        if f.name == name:
+            return f
+    raise PipelineError(f"no fusion named {name!r} in params fusions (known: {', '.join(f.name for f in fusions) or 'none'})")

@@ -1,0 +1,141 @@
+"""The runtime detector of a fusion (pipeline/calibration/fusion.py): two FailureDetectors, each at its
+component level, stepped together, their flags combined by `and` / `or` over a window.
+
+    det = load_detector("models/detectors/can-flow-FIPER", policy=policy)   # a method's or a fusion's
+    det.reset()
+    d = det.step(obs_features, action_chunk, samples=env_batch)
+    if d.flagged: ...
+
+Decisions are exactly the evaluate-fusion stage's (tests/test_fused_detector.py). A
+non-finite input or score in either component is an alarm (fail closed), as for one method.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from pipeline.calibration.conformal import Band, ConstantBand
+from pipeline.detector.single import FORMAT_VERSION, META_FILE, Decision, FailureDetector
+from pipeline.core.errors import PipelineError
+from pipeline.calibration.fusion import RULES, conformal_level
+from pipeline.core.io import read_json
+from pipeline.scores.base import ScoreMethod
+
+FUSION_FILE = "fusion.json"
+
+
+@dataclass(frozen=True)
+class FusedDecision:
+    score: float  # the fused conformal level (pipeline/calibration/fusion.py), windowed
+    threshold: float  # NaN: a fusion flags on its components' flags, not on a threshold of its score
+    flagged: bool
+    call_index: int
+    invalid: bool = False
+    fired: dict[str, bool] = field(default_factory=dict)  # each component exceeded its band within the window
+    parts: dict[str, Decision] = field(default_factory=dict)
+
+
+class FusedDetector:
+    def __init__(self, name: str, detectors: dict[str, FailureDetector], rule: str, window: int, meta: dict[str, Any]):
+        if rule not in RULES:
+            raise PipelineError(f"fusion rule must be one of {', '.join(RULES)}, got {rule!r}")
+        if len(detectors) != 2 or window < 1:
+            raise PipelineError(f"a fusion needs two detectors and a window >= 1, got {len(detectors)} and {window}")
+        self.name, self.detectors, self.rule, self.window = name, dict(detectors), rule, int(window)
+        self.meta = dict(meta)
+        self.method = name
+        self.reset()
+
+    @classmethod
+    def from_bands(cls, name: str, models: dict[str, ScoreMethod], bands: dict[str, Band | ConstantBand],
+                   component_alpha: float, rule: str, window: int, metas: dict[str, dict[str, Any]],
+                   meta: dict[str, Any]) -> "FusedDetector":
+        """Each method's detector at `component_alpha` (with its own `metas[m]`); `meta` is the fusion's."""
+        dets = {m: FailureDetector.from_band(models[m], bands[m], component_alpha, metas[m]) for m in models}
+        return cls(name, dets, rule, window, {**meta, "component_alpha": float(component_alpha)})
+
+    @property
+    def finite(self) -> bool:
+        """Whether it can flag at every call (an `and` needs both thresholds finite, an `or` one)."""
+        f = [bool(np.isfinite(d.threshold).all()) for d in self.detectors.values()]
+        return all(f) if self.rule == "and" else any(f)
+
+    # -- streaming -----------------------------------------------------------------------
+    def reset(self) -> None:
+        for d in self.detectors.values():
+            d.reset()
+        self.call_index = 0
+        self.first_flag: int | None = None
+        self._over: dict[str, list[bool]] = {m: [] for m in self.detectors}
+        self._levels: dict[str, list[float]] = {m: [] for m in self.detectors}
+
+    def _level(self, m: str) -> float:
+        det = self.detectors[m]
+        curve = np.asarray(det.episode_scores, dtype=np.float64)[None]
+        return float(conformal_level(curve, det.band, det.meta["alpha"])[0, -1]) if det.band is not None else float("nan")
+
+    def step(self, obs_features, action_chunk, samples=None) -> FusedDecision:
+        k = self.call_index
+        parts = {m: d.step(obs_features, action_chunk, samples) for m, d in self.detectors.items()}
+        fired, levels = {}, {}
+        for m, d in parts.items():
+            self._over[m].append(d.flagged)
+            self._levels[m].append(self._level(m))
+            fired[m] = any(self._over[m][-self.window:])
+            tail = [x for x in self._levels[m][-self.window:] if np.isfinite(x)]
+            levels[m] = max(tail) if tail else float("nan")
+        invalid = any(d.invalid for d in parts.values())
+        both = list(fired.values())
+        flagged = invalid or (all(both) if self.rule == "and" else any(both))
+        vals = [v for v in levels.values() if np.isfinite(v)]
+        score = float("nan") if not vals else (min(vals) if self.rule == "and" else max(vals))
+        if flagged and self.first_flag is None:
+            self.first_flag = k
+        self.call_index = k + 1
+        return FusedDecision(score, float("nan"), bool(flagged), k, invalid, fired, parts)
+
+    def add_success(self, max_width: int | None = None) -> dict[str, float]:
+        """The episode just stepped through joins each component's width set (see
+        FailureDetector.add_success); returns each component's new h."""
+        return {m: d.add_success(max_width=max_width) for m, d in self.detectors.items()}
+
+    # -- persistence -----------------------------------------------------------------------
+    def save(self, directory: Path | str) -> None:
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        for m, det in self.detectors.items():
+            det.save(d / m)
+        body = {"format_version": FORMAT_VERSION, **self.meta, "name": self.name, "rule": self.rule,
+                "window": self.window, "of": list(self.detectors), "finite": self.finite}
+        (d / FUSION_FILE).write_text(json.dumps(body, indent=1))
+
+    @classmethod
+    def load(cls, directory: Path | str, policy: Any = None, on_invalid: Literal["alarm", "raise"] = "alarm",
+             allow_other_weights: bool = False) -> "FusedDetector":
+        d = Path(directory)
+        meta = read_json(d / FUSION_FILE, "evaluate-fusion")
+        if "unavailable" in meta:
+            raise PipelineError(f"{d}: this fusion could not be calibrated: {meta['unavailable']}")
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise PipelineError(f"{d}: fusion format {meta.get('format_version')} is not {FORMAT_VERSION}; re-export it")
+        dets = {m: FailureDetector.load(d / m, policy, on_invalid, allow_other_weights) for m in meta["of"]}
+        name, rule, window = meta.pop("name"), meta.pop("rule"), meta.pop("window")
+        for k in ("of", "finite"):
+            meta.pop(k)
+        return cls(name, dets, rule, window, meta)
+
+
+def load_detector(directory: Path | str, policy: Any = None, on_invalid: Literal["alarm", "raise"] = "alarm",
+                  allow_other_weights: bool = False) -> FailureDetector | FusedDetector:
+    """The exported detector in `directory`, a method's (detector.json) or a fusion's (fusion.json)."""
+    d = Path(directory)
+    if (d / FUSION_FILE).exists():
+        return FusedDetector.load(d, policy, on_invalid, allow_other_weights)
+    if (d / META_FILE).exists():
+        return FailureDetector.load(d, policy, on_invalid, allow_other_weights)
+    raise PipelineError(f"no detector in {d} (the evaluate and evaluate-fusion stages export them)")

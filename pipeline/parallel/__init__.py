@@ -1,0 +1,3 @@
+"""Ordered, interruptible parallel maps: spawned process workers and the optional Ray backend.
+
+May import: `pipeline.core`."""

@@ -1,0 +1,5 @@
+"""Closed-loop rollouts: one episode (`episode`), the checkpointed collection into a store
+(`collection`, shared by the rollouts stage and the monitor) and the monitor's worker set-up.
+
+May import: `pipeline.core`, `pipeline.stores`, `pipeline.parallel`, `pipeline.chunks`,
+`pipeline.sim`, `pipeline.policy`, `pipeline.detector`."""

@@ -1,0 +1,239 @@
+"""Collecting closed-loop rollouts into an episode store, shared by the rollouts stage and the
+monitor command: the validated inputs, the run spec, and a checkpointed, resumable collection.
+
+Finished episodes are checkpointed in chunk stores (pipeline/stores/checkpoints.py), keyed by the
+params, the policy weights and the code. A restarted run reuses finished chunks; because every
+episode depends only on its seed, the merged store equals an uninterrupted run's. The final
+store is written atomically.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import polars as pl
+
+from pipeline.core import paths
+from pipeline.stores.checkpoints import Checkpoints, fingerprint
+from pipeline.rollout.episode import RolloutSpec, init_worker, run_rollouts
+from pipeline.core.device import resolve
+from pipeline.chunks.mmd import STAC_UNITS
+from pipeline.core.errors import PipelineError
+from pipeline.core.io import atomic_path
+from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.schema import RolloutsConfig, SimConfig
+from pipeline.policy import KINDS
+from pipeline.policy.model import Policy
+from pipeline.core.progress import console, progress
+from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.sim import TASKS
+from pipeline.sim.env import EnvConfig
+from pipeline.sim.perturbations import make_perturbation
+from pipeline.sim.tasks import spec as task_spec
+from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
+from pipeline.parallel.workers import PROCESSES, Backend, load_backend
+
+EPISODE_SCHEMA = {
+    "episode_id": pl.Int64,
+    "seed": pl.Int64,
+    "condition": pl.Utf8,
+    "length": pl.Int64,
+    "success": pl.Boolean,
+    "success_step": pl.Int64,
+    "bump_step": pl.Int64,
+    "detected_call": pl.Int64,  # first flagged call of the online monitor (null: none / not monitored)
+    "detected_step": pl.Int64,
+}
+FRAME_SCHEMA = {"episode_id": pl.Int64}
+
+
+def _fingerprint(spec: RolloutSpec, cfg: RolloutsConfig, n: int) -> str:
+    parts = [json.dumps({"spec": repr(spec), "cfg": cfg.model_dump(), "n": n}, sort_keys=True, default=str),
+             (Path(spec.policy_dir) / "model.pt").read_bytes()]
+    if spec.monitor_dir:  # a method's detector.json, or a fusion's fusion.json and its methods' files
+        parts += [f.read_bytes() for f in sorted(Path(spec.monitor_dir).rglob("*.json"))]
+    return fingerprint(*parts)
+
+
+def _row(ep: dict, episode_id: int, condition: str) -> dict:
+    return {
+        "episode_id": episode_id,
+        "seed": ep["seed"],
+        "condition": condition,
+        "length": ep["length"],
+        "success": ep["success"],
+        "success_step": ep["success_step"] if ep["success_step"] >= 0 else None,
+        "bump_step": ep["bump_step"] if ep["bump_step"] >= 0 else None,
+        "detected_call": ep["detected_call"] if ep["detected_call"] >= 0 else None,
+        "detected_step": ep["detected_step"] if ep["detected_step"] >= 0 else None,
+    }
+
+
+def _write_chunk(path: Path, episodes: list[tuple[int, dict]], condition: str, attrs: dict, camera: str) -> None:
+    """One checkpoint chunk; the kept frames (of `camera`, the figure camera) go to frames/."""
+    with atomic_path(path) as tmp:
+        w = EpisodeStoreWriter(tmp, attrs=attrs)
+        frames = None
+        for eid, ep in episodes:
+            w.add(ep["arrays"], _row(ep, eid, condition))
+        w.close(schema=EPISODE_SCHEMA)
+        for eid, ep in episodes:
+            if ep["frames"] is not None:
+                frames = frames or EpisodeStoreWriter(tmp / "frames")
+                frames.add({camera: ep["frames"]}, {"episode_id": eid})
+        if frames is not None:
+            frames.close(schema=FRAME_SCHEMA)
+
+
+def _merge(chunks: list[Path], out: Path, attrs: dict) -> EpisodeStore:
+    with atomic_path(out) as tmp:
+        w = EpisodeStoreWriter(tmp, attrs=attrs)
+        fw = None
+        for chunk in chunks:
+            w.extend(EpisodeStore(chunk, "rollouts"))
+            if (chunk / "frames" / "zarr.json").exists():
+                fw = fw or EpisodeStoreWriter(tmp / "frames")
+                fw.extend(EpisodeStore(chunk / "frames", "rollouts"))
+        w.close(schema=EPISODE_SCHEMA)
+        if fw is not None:
+            fw.close(schema=FRAME_SCHEMA)
+    return EpisodeStore(out)
+
+
+def check_condition(cfg: RolloutsConfig, condition: str) -> None:
+    if condition != "id" and condition not in cfg.perturbations:
+        raise PipelineError(
+            f"condition {condition!r} has no entry in rollouts.perturbations "
+            f"(known: id, {', '.join(cfg.perturbations)})"
+        )
+    if condition not in ROLLOUT_SEED_BASE:
+        raise PipelineError(f"condition {condition!r} has no seed range; known: {', '.join(ROLLOUT_SEED_BASE)}")
+
+
+@dataclass(frozen=True)
+class Recorded:
+    """The params of the scores the rollouts record per call, since they need all B sampled
+    chunks, which are not stored: STAC's units and ACE's kernel bandwidth."""
+
+    stac_units: str = "env"
+    ace_bandwidth: float = 0.1
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Where a closed-loop stage computes: the policy's torch device and the workers' backend."""
+
+    device: str = "cpu"
+    backend: Backend = PROCESSES
+
+
+def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: RolloutsConfig, recorded: Recorded,
+              monitor_dir: Path | None = None, device: str = "cpu", recalibrate: bool = False) -> RolloutSpec:
+    pert = cfg.perturbations[condition].model_dump() if condition != "id" else None
+    if pert is not None:  # build it once here, so bad options fail before any worker starts
+        make_perturbation(pert["name"], task, **{k: v for k, v in pert.items() if k != "name"})
+    pdir = paths.policy(task, policy)
+    if not (pdir / "model.pt").exists():
+        raise PipelineError(f"no trained policy in {pdir} (run train-policy --task {task} --policy {policy})")
+    # load it once here: a damaged policy failing in a worker's initializer would make the
+    # pool respawn workers forever
+    Policy.load(pdir)
+    # render only what the policy observes, plus the task's figure camera for the figures' frames
+    cameras = tuple(dict.fromkeys([task_spec(task).figure_camera, *Policy.read_meta(pdir)["cameras"]]))
+    return RolloutSpec(
+        task=task,
+        policy_dir=str(pdir),
+        env=EnvConfig(
+            task=task,
+            image_size=sim.image_size,
+            max_steps=cfg.max_steps.get(task, sim.steps_for(task)),
+            cameras=cameras,
+            success_coverage=cfg.success_coverage,
+        ),
+        stop_on_success=cfg.stop_on_success,
+        stac_samples=cfg.stac_samples,
+        stac_units=recorded.stac_units,
+        ace_bandwidth=recorded.ace_bandwidth,
+        perturbation=pert,
+        monitor_dir=None if monitor_dir is None else str(monitor_dir),
+        stop_on_detection=cfg.stop_on_detection if monitor_dir is not None else False,
+        device=device,
+        recalibrate=recalibrate,
+    )
+
+
+def load_inputs(task: str, policy: str, condition: str, params: Path,
+                keys: list[str]) -> tuple[SimConfig, RolloutsConfig, Recorded, Execution]:
+    """The validated sim and rollouts params of a closed-loop stage (rollouts, monitor), the
+    params of the scores recorded per call (scores.STAC.units, scores.ACE), and where it computes."""
+    p = load_params(params, keys)
+    check_choice("task", task, TASKS)
+    check_choice("policy", policy, KINDS)
+    sim = validate(SimConfig, p["sim"], "sim")
+    cfg = validate(RolloutsConfig, p["rollouts"], "rollouts")
+    check_condition(cfg, condition)
+    units = p["scores"]["STAC"]["units"]
+    check_choice("scores.STAC.units", units, STAC_UNITS)
+    bandwidth = (p["scores"].get("ACE") or {}).get("bandwidth")
+    if isinstance(bandwidth, bool) or not isinstance(bandwidth, (int, float)) or not bandwidth > 0:
+        raise PipelineError(f"scores.ACE.bandwidth must be a number > 0 (the kernel the rollouts record ACE with), "
+                            f"got {bandwidth!r}")
+    backend = load_backend(p)
+    device = resolve(p["compute"]["device"]).type
+    if device == "cuda" and backend.name == "ray" and backend.num_gpus == 0:
+        raise PipelineError("compute.device is cuda with rollouts.backend ray, but ray.num_gpus_per_worker is 0: "
+                            "Ray gives such workers no GPU; set it to a fraction such as 0.125")
+    return sim, cfg, Recorded(units, float(bandwidth)), Execution(device, backend)
+
+
+def collect(spec: RolloutSpec, cfg: RolloutsConfig, condition: str, n: int, out: Path, label: str, attrs: dict,
+            initializer: Callable[[RolloutSpec], None] = init_worker, backend: Backend = PROCESSES) -> EpisodeStore:
+    """Run n seeded rollouts in worker processes, checkpointed per chunk, merged atomically.
+    `initializer` sets up each worker (the monitor's also loads its detector). Ctrl-C keeps
+    the finished chunks and raises `Interrupted` saying where they are."""
+    ck = Checkpoints(out, _fingerprint(spec, cfg, n))
+    attrs = {**attrs, "stac_samples": cfg.stac_samples, "stop_on_success": cfg.stop_on_success,
+             "perturbation": spec.perturbation, "monitor": spec.monitor_dir, "stop_on_detection": spec.stop_on_detection}
+    seeds = [ROLLOUT_SEED_BASE[condition] + i for i in range(n)]
+    size = cfg.checkpoint_every
+    n_chunks = -(-n // size)
+    todo = [i for i in range(n) if not ck.done(i // size)]
+    successes = sum(int(EpisodeStore(ck.chunk(c), "rollouts").episodes["success"].sum())
+                    for c in range(n_chunks) if ck.done(c))
+    finished = n - len(todo)
+    t0 = time.perf_counter()
+    steps = 0
+    try:
+        with progress() as bar:
+            job = bar.add_task(f"rollouts {label}", total=n, completed=finished, info="")
+            jobs = [(seeds[i], i < cfg.frames_for) for i in todo]
+            buffer: list[tuple[int, dict]] = []
+            with contextlib.closing(run_rollouts(spec, jobs, cfg.workers, initializer, backend)) as episodes:
+                for k, ep in enumerate(episodes):
+                    i = todo[k]
+                    buffer.append((i, ep))
+                    finished += 1
+                    successes += int(ep["success"])
+                    steps += ep["length"]
+                    rate = steps / (time.perf_counter() - t0)
+                    bar.update(job, completed=finished, info=f"success {successes / finished:.2f} | {rate:.0f} steps/s")
+                    nxt = todo[k + 1] if k + 1 < len(todo) else None
+                    if nxt is None or nxt // size != i // size:  # this chunk is complete
+                        _write_chunk(ck.chunk(i // size), buffer, condition, attrs, spec.env.cameras[0])
+                        buffer = []
+    except KeyboardInterrupt:
+        kept = sum(min(size, n - c * size) for c in range(n_chunks) if ck.done(c))
+        raise ck.interrupted(f"{kept} of {n} rollouts") from None
+    store = _merge([ck.chunk(c) for c in range(n_chunks)], out, attrs)
+    ck.clear()
+    rate = float(store.episodes["success"].mean())
+    console.print(
+        f"[green]{label}: {store.n_episodes} rollouts, success {rate:.2f}, "
+        f"{time.perf_counter() - t0:.0f} s -> {out}"
+    )
+    return store

@@ -1,0 +1,78 @@
+"""The layout keeps its promises: every subpackage says what it owns, the code that consumes
+scores dispatches on a method's declared attributes (never on its name), and the registry
+finds exactly the method files under pipeline/scores/."""
+
+import ast
+
+import pytest
+
+from pipeline.report.ranking import FAMILIES
+from pipeline.scores import METHOD_NAMES, get_method
+from tests.conftest import ROOT
+
+PKG = ROOT / "pipeline"
+# code that must not know any method by name: it reads `uses`, `threshold`, `streams`, ...
+CONSUMERS = sorted(
+    [p for d in ("evaluation", "detector", "report", "calibration") for p in (PKG / d).rglob("*.py")]
+    + [PKG / "stages" / f for f in ("evaluate.py", "evaluate_fusion.py", "report.py", "score.py", "split.py")]
+)
+
+
+def test_every_subpackage_has_a_docstring():
+    for init in sorted(PKG.rglob("__init__.py")):
+        doc = ast.get_docstring(ast.parse(init.read_text()))
+        assert doc and len(doc.split()) >= 5, f"{init.relative_to(ROOT)} says nothing of what it owns"
+
+
+def _names_in_code(path) -> set[str]:
+    """String constants (docstrings left out) and identifiers of a module."""
+    tree = ast.parse(path.read_text())
+    docstrings = {id(n.body[0].value) for n in ast.walk(tree)
+                  if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                  and n.body and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+    out = set()
+    for n in ast.walk(tree):
+        if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docstrings:
+            out |= {n.value} | set(n.value.replace("_", " ").split()) | set(n.value.split())
+        elif isinstance(n, ast.Name):
+            out.add(n.id)
+        elif isinstance(n, ast.Attribute):
+            out.add(n.attr)
+    return out
+
+
+@pytest.mark.parametrize("path", CONSUMERS, ids=lambda p: str(p.relative_to(PKG)))
+def test_no_method_is_named_outside_its_own_file(path):
+    named = sorted(set(METHOD_NAMES) & _names_in_code(path))
+    assert not named, f"{path.relative_to(ROOT)} names {named}: dispatch on the method's attributes instead"
+
+
+def test_the_check_catches_a_name(tmp_path):
+    bad = tmp_path / "bad.py"
+    bad.write_text('"""Docstrings may mention STAC."""\nX = "logpZO" if True else None\n')
+    assert "logpZO" in _names_in_code(bad) and "STAC" not in _names_in_code(bad)
+
+
+def test_the_registry_finds_every_method_file_and_only_those():
+    files = {p.stem for p in (PKG / "scores").glob("*.py") if not p.stem.startswith("_")}
+    helpers = files - set(METHOD_NAMES)
+    assert helpers == {"base", "flows"}, helpers
+    for name in METHOD_NAMES:
+        cls = get_method(name)
+        assert cls.name == name and cls.family in FAMILIES, (name, cls.family)
+    assert sum(get_method(m).headline for m in METHOD_NAMES) == 1
+    assert sum(get_method(m).control for m in METHOD_NAMES) == 1  # one reference control
+
+
+def test_a_new_file_is_a_new_method(tmp_path, monkeypatch):
+    """Discovery needs no edit of the package: a file with a class naming itself is found."""
+    import pipeline.scores as scores
+
+    (tmp_path / "Toy.py").write_text('class Toy:\n    name = "Toy"\n')
+    (tmp_path / "helper.py").write_text('class Helper:\n    name = "something_else"\n')
+    monkeypatch.setattr(scores, "_HERE", tmp_path)
+    scores.registry.cache_clear()
+    try:
+        assert scores.registry() == {"Toy": "Toy"}
+    finally:
+        scores.registry.cache_clear()

@@ -1,0 +1,1 @@
+"""Developer tools: not imported by any stage, so editing them re-runs nothing."""

@@ -1,5 +1,6 @@
 # make repro : set up (once), then run the whole DVC pipeline on params.yaml
 # make test  : set up (once), then run the test suite
+# make lint  : ruff (lint, format check) and dvc.yaml's code deps against the imports
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -9,7 +10,7 @@ export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
-.PHONY: setup apt venv install install-ray repro test bench bench-diffusion clean-venv
+.PHONY: setup apt venv install install-ray repro test lint bench bench-diffusion clean-venv
 
 setup: apt install
 
@@ -46,6 +47,11 @@ install-ray: $(VENV)/.ray-installed
 
 repro: setup
 	$(VENV)/bin/dvc repro
+
+lint: install
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(PY) -m tools.dvc_deps --check
 
 test: setup install-ray
 	$(PY) -m pytest -q --durations=15

@@ -14,14 +14,22 @@ import argparse
 import polars as pl
 
 from pipeline.core import paths
-from pipeline.evaluation.table import evaluate_method
 from pipeline.core.params import load_params, validate
 from pipeline.core.schema import ConformalConfig
+from pipeline.evaluation.table import evaluate_method
 from pipeline.report.build import CONTROL, ReportInputs, setting_uncertainty, summarize
 from pipeline.stores.tables import load_scores, load_splits
 
-GRID = [("tfunc", "none", 1), ("tfunc", "symlog", 1), ("tfunc", "none", 3), ("tfunc", "symlog", 3),
-        ("robust", "none", 1), ("robust", "symlog", 1), ("robust", "symlog", 3), ("const", "none", 1)]
+GRID = [
+    ("tfunc", "none", 1),
+    ("tfunc", "symlog", 1),
+    ("tfunc", "none", 3),
+    ("tfunc", "symlog", 3),
+    ("robust", "none", 1),
+    ("robust", "symlog", 1),
+    ("robust", "symlog", 3),
+    ("const", "none", 1),
+]
 SHOWN = ("balanced_accuracy", "tpr", "tnr", "earliness", "twa", "time_matched_auroc")
 
 
@@ -39,22 +47,39 @@ def main() -> None:
     rows = []
     for mod, tf, w in GRID:
         cfg = ConformalConfig(**{**base, "alphas": [base["alpha"]], "modulations": [mod], "transform": tf, "smooth": w})
-        inp = ReportInputs([t], [pol], ["id", "ood"], methods, cfg.alpha, mod, {}, {}, {}, {(t, pol): splits}, {}, n_boot=500)
+        inp = ReportInputs(
+            [t], [pol], ["id", "ood"], methods, cfg.alpha, mod, {}, {}, {}, {(t, pol): splits}, {}, n_boot=500
+        )
         for m in methods:
             df, _, dec = evaluate_method(m, scores[m], splits, cfg)
             inp.eval[(t, pol, m)], inp.decisions[(t, pol, m)], inp.scores[(t, pol, m)] = df, dec, scores[m]
         for cond in ("id", "ood"):
             _, ci = setting_uncertainty(inp, t, pol, cond)
             for m in methods:
-                s = summarize(inp.eval[(t, pol, m)], cfg.alpha, mod).filter(pl.col("condition") == cond).row(0, named=True)
+                s = (
+                    summarize(inp.eval[(t, pol, m)], cfg.alpha, mod)
+                    .filter(pl.col("condition") == cond)
+                    .row(0, named=True)
+                )
                 lo, hi = ci[m]["balanced_accuracy"]
-                rows.append({"variant": f"{mod}/{tf}/w{w}", "condition": cond, "method": m,
-                             **{k: s[k] for k in SHOWN}, "ba_ci_low": lo, "ba_ci_high": hi})
+                rows.append(
+                    {
+                        "variant": f"{mod}/{tf}/w{w}",
+                        "condition": cond,
+                        "method": m,
+                        **{k: s[k] for k in SHOWN},
+                        "ba_ci_low": lo,
+                        "ba_ci_high": hi,
+                    }
+                )
     df = pl.DataFrame(rows)
     if args.out:
         df.write_csv(args.out)
-    mean = (df.filter(pl.col("method") != CONTROL).group_by("variant", "condition", maintain_order=True)
-            .agg(*[pl.col(k).mean().round(3) for k in ("balanced_accuracy", "earliness", "tnr")]))
+    mean = (
+        df.filter(pl.col("method") != CONTROL)
+        .group_by("variant", "condition", maintain_order=True)
+        .agg(*[pl.col(k).mean().round(3) for k in ("balanced_accuracy", "earliness", "tnr")])
+    )
     with pl.Config(tbl_rows=-1, tbl_cols=-1, tbl_width_chars=200):
         print(mean.pivot(on="condition", index="variant", values=["balanced_accuracy", "earliness", "tnr"]))
 

@@ -22,15 +22,16 @@ import tempfile
 import time
 from pathlib import Path
 
+from stats import wilson  # benchmarks/stats.py
+
 from pipeline.core import paths
-from pipeline.rollout.episode import RolloutSpec, run_rollouts
 from pipeline.core.params import load_params, validate
 from pipeline.core.schema import PolicyConfig, RolloutsConfig, SimConfig
-from pipeline.policy.train import train_policy
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.policy.train import train_policy
+from pipeline.rollout.episode import RolloutSpec, run_rollouts
 from pipeline.sim.env import EnvConfig
 from pipeline.stores.episodes import EpisodeStore
-from stats import wilson  # benchmarks/stats.py
 
 # name -> overrides of the params' `policy` section (nested dicts merge key by key). Each
 # variant states its prediction type and sampler, so it means the same whatever the profile
@@ -78,8 +79,12 @@ def main() -> None:
     p = load_params("params.yaml", ["seed", "compute", "sim", "policy", "rollouts"])
     sim, rcfg = validate(SimConfig, p["sim"], "sim"), validate(RolloutsConfig, p["rollouts"], "rollouts")
     store = EpisodeStore(paths.demos(args.task), f"collect-demos --task {args.task}")
-    env = EnvConfig(task=args.task, image_size=sim.image_size, max_steps=rcfg.max_steps.get(args.task, sim.steps_for(args.task)),
-                    cameras=tuple(dict.fromkeys(["agentview", *p["policy"]["cameras"]])))
+    env = EnvConfig(
+        task=args.task,
+        image_size=sim.image_size,
+        max_steps=rcfg.max_steps.get(args.task, sim.steps_for(args.task)),
+        cameras=tuple(dict.fromkeys(["agentview", *p["policy"]["cameras"]])),
+    )
     seeds = [ROLLOUT_SEED_BASE["id"] + i for i in range(args.episodes)]
     trained: dict[str, tuple[Path, float, float]] = {}
     rows = []
@@ -89,7 +94,9 @@ def main() -> None:
             cfg = validate(PolicyConfig, pol, "policy")
             key = training_key(pol)
             if key not in trained:
-                result = train_policy(store, "diffusion", cfg, seed=int(p["seed"]), threads=int(p["compute"]["threads"]), label=name)
+                result = train_policy(
+                    store, "diffusion", cfg, seed=int(p["seed"]), threads=int(p["compute"]["threads"]), label=name
+                )
                 d = Path(tmp) / f"w{len(trained)}"
                 result.policy.save(d)
                 trained[key] = (d, result.seconds, result.curve[-1]["loss"])
@@ -108,8 +115,11 @@ def main() -> None:
             k = sum(e["success"] for e in eps)
             lo, hi = wilson(k, len(eps))
             rows.append((name, train_s, loss, k, len(eps), lo, hi, roll_s))
-            print(f"[{name}] success {k}/{len(eps)} = {k / len(eps):.2f} [{lo:.2f}, {hi:.2f}], train {train_s:.0f} s, "
-                  f"final loss {loss:.4f}, rollouts {roll_s:.0f} s", flush=True)
+            print(
+                f"[{name}] success {k}/{len(eps)} = {k / len(eps):.2f} [{lo:.2f}, {hi:.2f}], train {train_s:.0f} s, "
+                f"final loss {loss:.4f}, rollouts {roll_s:.0f} s",
+                flush=True,
+            )
     print(f"\ntask={args.task}, {args.episodes} ID rollouts (seeds {seeds[0]}..{seeds[-1]}), B={args.samples}")
     print(f"{'variant':>16s} {'success':>8s} {'95% CI':>14s} {'train s':>8s} {'loss':>8s} {'rollout s':>9s}")
     for name, train_s, loss, k, n, lo, hi, roll_s in rows:

@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 import time
 
+from pipeline.core.params import load_params, validate
 from pipeline.core.schema import DemosConfig, SimConfig
 from pipeline.core.seeds import DEMO_SEED_BASE
-from pipeline.core.params import load_params, validate
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
 
@@ -37,8 +37,12 @@ def main() -> None:
         failed = [r["seed"] for r in results if not r["success"]]
         ok = len(results) - len(failed)
         mean_len = sum(r["length"] for r in results) / len(results)
-        print(f"{task:9s} noise {noise:g}: {ok}/{len(results)} = {ok / len(results):.0%}, mean length {mean_len:.0f} steps "
-              f"({time.perf_counter() - t0:.0f} s){'  failed seeds ' + str(failed) if failed else ''}", flush=True)
+        print(
+            f"{task:9s} noise {noise:g}: {ok}/{len(results)} = {ok / len(results):.0%}, "
+            f"mean length {mean_len:.0f} steps "
+            f"({time.perf_counter() - t0:.0f} s){'  failed seeds ' + str(failed) if failed else ''}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -27,8 +27,7 @@ import torch
 import yaml
 
 from pipeline.core import paths
-from pipeline.stages import (collect_demos, embed_demos, evaluate, rollouts, score, split, train_policy,
-                             train_score)
+from pipeline.stages import collect_demos, embed_demos, evaluate, rollouts, score, split, train_policy, train_score
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("logpZO", "RND", "CFM")
@@ -82,8 +81,10 @@ def probe_agreement(policy_dir: Path, devices: list[str]) -> dict[str, float]:
     g = torch.Generator().manual_seed(0)
     ref = Policy.load(policy_dir, devices[0])
     size = ref.cfg.crop
-    imgs = {c: torch.randint(0, 256, (4, ref.cfg.obs_horizon, size, size, 3), generator=g, dtype=torch.uint8)
-            for c in ref.cameras}
+    imgs = {
+        c: torch.randint(0, 256, (4, ref.cfg.obs_horizon, size, size, 3), generator=g, dtype=torch.uint8)
+        for c in ref.cameras
+    }
     proprio = torch.randn(4, ref.cfg.obs_horizon, ref.proprio_dim, generator=g)
     out = {}
     results = {}

@@ -20,12 +20,12 @@ import numpy as np
 import polars as pl
 import torch
 
-from pipeline.detector.fused import load_detector
-from pipeline.core.params import load_params
+from pipeline.core import paths
 from pipeline.core.errors import PipelineError
+from pipeline.core.params import load_params
+from pipeline.detector.fused import load_detector
 from pipeline.policy.model import Policy
 from pipeline.scores import METHOD_NAMES
-from pipeline.core import paths
 from pipeline.stores.episodes import EpisodeStore
 
 
@@ -73,25 +73,46 @@ def main() -> None:
             print(f"skip {m}: {exc}")
             continue
         det.reset()
-        ts = per_call(lambda i: det.step(obs[i % n], act[i % n], samples=batches[i % 2]), args.calls)
-        rows.append({"name": m, "what": f"detector.step (B={args.stac_samples})" if m in ("STAC", "ACE") or m in fusions
-                     else "detector.step",
-                     "median_ms": 1000 * float(np.median(ts)), "p95_ms": 1000 * float(np.percentile(ts, 95))})
+        ts = per_call(lambda i: det.step(obs[i % n], act[i % n], samples=batches[i % 2]), args.calls)  # noqa: B023
+        rows.append(
+            {
+                "name": m,
+                "what": f"detector.step (B={args.stac_samples})"
+                if m in ("STAC", "ACE") or m in fusions
+                else "detector.step",
+                "median_ms": 1000 * float(np.median(ts)),
+                "p95_ms": 1000 * float(np.percentile(ts, 95)),
+            }
+        )
     sample = {}
     for k in (1, args.stac_samples):
-        ts = per_call(lambda i: policy.sample(o, k, generator=gen), args.policy_calls, warmup=2)
+        ts = per_call(lambda i: policy.sample(o, k, generator=gen), args.policy_calls, warmup=2)  # noqa: B023
         sample[k] = ts
-        rows.append({"name": f"policy sample n={k}", "what": "Policy.sample", "median_ms": 1000 * float(np.median(ts)),
-                     "p95_ms": 1000 * float(np.percentile(ts, 95))})
+        rows.append(
+            {
+                "name": f"policy sample n={k}",
+                "what": "Policy.sample",
+                "median_ms": 1000 * float(np.median(ts)),
+                "p95_ms": 1000 * float(np.percentile(ts, 95)),
+            }
+        )
     stac = next((r for r in rows if r["name"] == "STAC"), None)
     if stac is not None:
         extra = 1000 * (np.median(sample[args.stac_samples]) - np.median(sample[1]))
-        rows.append({"name": "STAC+sampling", "what": f"step + sample(n={args.stac_samples}) - sample(n=1)",
-                     "median_ms": stac["median_ms"] + extra, "p95_ms": stac["p95_ms"] + extra})
+        rows.append(
+            {
+                "name": "STAC+sampling",
+                "what": f"step + sample(n={args.stac_samples}) - sample(n=1)",
+                "median_ms": stac["median_ms"] + extra,
+                "p95_ms": stac["p95_ms"] + extra,
+            }
+        )
     base = next((r["median_ms"] for r in rows if r["name"] == "logpZO"), float("nan"))
     df = pl.DataFrame(rows).with_columns(
         (pl.col("median_ms") / base).round(1).alias("ratio_to_logpZO"),
-        pl.col("median_ms").round(3), pl.col("p95_ms").round(3))
+        pl.col("median_ms").round(3),
+        pl.col("p95_ms").round(3),
+    )
     print(f"{args.task}-{args.policy}, {args.threads} thread(s), {args.calls} calls per method")
     with pl.Config(tbl_rows=-1, tbl_width_chars=120, tbl_hide_dataframe_shape=True):
         print(df)

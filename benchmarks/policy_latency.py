@@ -17,6 +17,7 @@ from pipeline.core.schema import PolicyConfig
 from pipeline.policy.model import Policy
 from pipeline.policy.normalizer import MinMaxNormalizer
 
+
 def _policy_config(profile: str) -> PolicyConfig:
     return validate(PolicyConfig, load_params(profile, ["policy"])["policy"], "policy")
 

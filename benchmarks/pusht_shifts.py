@@ -16,13 +16,13 @@ import dataclasses
 import time
 
 import numpy as np
-
 from stats import wilson
-from pipeline.rollout.episode import run_rollouts
+
 from pipeline.core.params import load_params, validate
 from pipeline.core.schema import RolloutsConfig, SimConfig
-from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.rollout.collection import Recorded, make_spec
+from pipeline.rollout.episode import run_rollouts
 
 SETTINGS = {
     "id": None,
@@ -54,7 +54,9 @@ def main() -> None:
     p = load_params(args.params, ["sim", "rollouts", "scores"])
     sim = validate(SimConfig, p["sim"], "sim")
     cfg = validate(RolloutsConfig, p["rollouts"], "rollouts")
-    base = make_spec("pusht", "flow", "id", sim, cfg, Recorded(p["scores"]["STAC"]["units"], p["scores"]["ACE"]["bandwidth"]))
+    base = make_spec(
+        "pusht", "flow", "id", sim, cfg, Recorded(p["scores"]["STAC"]["units"], p["scores"]["ACE"]["bandwidth"])
+    )
     seeds = [ROLLOUT_SEED_BASE["id"] + i for i in range(args.episodes)]
     results: dict[str, np.ndarray] = {}
     for name, pert in SETTINGS.items():

@@ -25,13 +25,13 @@ import time
 import numpy as np
 import torch
 
-from pipeline.rollout.episode import RolloutSpec, run_episode, run_rollouts, trace_for_inference
 from pipeline.core.params import load_params, validate
 from pipeline.core.schema import RolloutsConfig, SimConfig
+from pipeline.parallel.workers import Backend
 from pipeline.policy.model import Policy
 from pipeline.rollout.collection import Recorded, make_spec
+from pipeline.rollout.episode import RolloutSpec, run_episode, run_rollouts, trace_for_inference
 from pipeline.sim.env import open_env
-from pipeline.parallel.workers import Backend
 
 PAPER = {"episodes": 2 * 2 * (2000 + 2000), "stac_samples": 256}  # tasks x policies x (ID + OOD)
 
@@ -46,8 +46,11 @@ def throughput(spec: RolloutSpec, seeds: list[int], workers: int, backend: Backe
         stamps.append(time.perf_counter())
         lengths.append(ep["length"])
     k = min(workers, len(seeds) - 1)
-    return {"wall": stamps[-1] - t0, "end_to_end": sum(lengths) / (stamps[-1] - t0),
-            "steady": sum(lengths[k:]) / (stamps[-1] - stamps[k - 1])}
+    return {
+        "wall": stamps[-1] - t0,
+        "end_to_end": sum(lengths) / (stamps[-1] - t0),
+        "steady": sum(lengths[k:]) / (stamps[-1] - stamps[k - 1]),
+    }
 
 
 def episode_split(spec: RolloutSpec, seed: int, paper_b: int) -> tuple[float, float, int, float]:
@@ -72,8 +75,10 @@ def episode_split(spec: RolloutSpec, seed: int, paper_b: int) -> tuple[float, fl
     t0 = time.perf_counter()
     run_episode(env, policy, spec, seed + 1, False)
     total = time.perf_counter() - t0
-    obs = {c: np.zeros((policy.cfg.obs_horizon, spec.env.image_size, spec.env.image_size, 3), np.uint8)
-           for c in policy.cameras}
+    obs = {
+        c: np.zeros((policy.cfg.obs_horizon, spec.env.image_size, spec.env.image_size, 3), np.uint8)
+        for c in policy.cameras
+    }
     obs["proprio"] = np.zeros((policy.cfg.obs_horizon, policy.proprio_dim), np.float32)
     sample(obs, paper_b, generator=torch.Generator().manual_seed(0))
     t = time.perf_counter()
@@ -102,37 +107,52 @@ def main() -> None:
     args = ap.parse_args()
     p = load_params(args.params, ["sim", "rollouts", "scores.STAC.units", "scores.ACE.bandwidth"])
     sim, cfg = validate(SimConfig, p["sim"], "sim"), validate(RolloutsConfig, p["rollouts"], "rollouts")
-    spec = make_spec(args.task, args.policy, "id", sim, cfg, Recorded(p["scores"]["STAC"]["units"], p["scores"]["ACE"]["bandwidth"]))
+    spec = make_spec(
+        args.task, args.policy, "id", sim, cfg, Recorded(p["scores"]["STAC"]["units"], p["scores"]["ACE"]["bandwidth"])
+    )
     seeds = [900_000 + i for i in range(args.episodes)]
     rows = {}
     for name in ("processes", "ray"):
         for workers in (1, 2):
             r = rows[(name, workers)] = throughput(spec, seeds, workers, Backend(name))
-            print(f"{name:<9} workers={workers}: {args.episodes} episodes in {r['wall']:6.1f} s: "
-                  f"{r['end_to_end']:6.1f} env steps/s end to end, {r['steady']:6.1f} in steady state", flush=True)
+            print(
+                f"{name:<9} workers={workers}: {args.episodes} episodes in {r['wall']:6.1f} s: "
+                f"{r['end_to_end']:6.1f} env steps/s end to end, {r['steady']:6.1f} in steady state",
+                flush=True,
+            )
     print(f"\nRay local start + shutdown alone: {ray_start_seconds():.1f} s (included above)")
-    print(f"\n| backend | 1 worker, end to end | 2 workers, end to end | 2 / 1 | 1 worker, steady | "
-          f"2 workers, steady | 2 / 1 |")
+    print(
+        "\n| backend | 1 worker, end to end | 2 workers, end to end | 2 / 1 | 1 worker, steady | "
+        "2 workers, steady | 2 / 1 |"
+    )
     print("|---|---|---|---|---|---|---|")
     ratios = {}
     for name in ("processes", "ray"):
         a, b = rows[(name, 1)], rows[(name, 2)]
         ratios[name] = b["steady"] / a["steady"]
-        print(f"| {name} | {a['end_to_end']:.1f} | {b['end_to_end']:.1f} | {b['end_to_end'] / a['end_to_end']:.2f}x | "
-              f"{a['steady']:.1f} | {b['steady']:.1f} | {ratios[name]:.2f}x |")
-    print(f"(env steps/s, {args.episodes} episodes each) ray / processes at 2 workers: end to end "
-          f"{rows[('ray', 2)]['end_to_end'] / rows[('processes', 2)]['end_to_end']:.2f}x, steady "
-          f"{rows[('ray', 2)]['steady'] / rows[('processes', 2)]['steady']:.2f}x")
+        print(
+            f"| {name} | {a['end_to_end']:.1f} | {b['end_to_end']:.1f} | {b['end_to_end'] / a['end_to_end']:.2f}x | "
+            f"{a['steady']:.1f} | {b['steady']:.1f} | {ratios[name]:.2f}x |"
+        )
+    print(
+        f"(env steps/s, {args.episodes} episodes each) ray / processes at 2 workers: end to end "
+        f"{rows[('ray', 2)]['end_to_end'] / rows[('processes', 2)]['end_to_end']:.2f}x, steady "
+        f"{rows[('ray', 2)]['steady'] / rows[('processes', 2)]['steady']:.2f}x"
+    )
 
     total, policy_s, calls, call_paper = episode_split(spec, seeds[0], PAPER["stac_samples"])
     sim_s = total - policy_s
     eff = min(1.0, min(ratios.values()) / 2)  # steady-state efficiency per worker
-    print(f"\none episode in one process: {total:.2f} s = sim + render {sim_s:.2f} s + {calls} policy calls "
-          f"{policy_s:.2f} s (B = {cfg.stac_samples}); one call at B = {PAPER['stac_samples']}: {call_paper:.3f} s")
+    print(
+        f"\none episode in one process: {total:.2f} s = sim + render {sim_s:.2f} s + {calls} policy calls "
+        f"{policy_s:.2f} s (B = {cfg.stac_samples}); one call at B = {PAPER['stac_samples']}: {call_paper:.3f} s"
+    )
     per_ep = {0: sim_s + calls * call_paper}
-    print(f"\nprojected rollout wall time of the paper profile ({PAPER['episodes']} episodes, B = "
-          f"{PAPER['stac_samples']}, 2-worker efficiency {eff:.2f}, GPU call speed-up x{args.gpu_speedup:g} "
-          f"assumed; sim at {sim.image_size} px):")
+    print(
+        f"\nprojected rollout wall time of the paper profile ({PAPER['episodes']} episodes, B = "
+        f"{PAPER['stac_samples']}, 2-worker efficiency {eff:.2f}, GPU call speed-up x{args.gpu_speedup:g} "
+        f"assumed; sim at {sim.image_size} px):"
+    )
     print("| workers | CPU only | with GPUs (num_gpus_per_worker 0.125: 1 GPU per 8 workers) |")
     print("|---|---|---|")
     for n in (2, 16, 64, 256):

@@ -12,12 +12,14 @@ import time
 import numpy as np
 import torch
 
-from pipeline.core.schema import RolloutsConfig, SimConfig
+from pipeline.core import paths
 from pipeline.core.params import load_params, validate
+from pipeline.core.schema import RolloutsConfig, SimConfig
 from pipeline.policy.model import Policy
 from pipeline.rollout.episode import RolloutSpec, run_episode, trace_for_inference
 from pipeline.sim.env import EnvConfig, open_env
-from pipeline.core import paths
+
+
 def raw_rate(env, steps: int, t_o: int, h_exec: int) -> float:
     done, seed = 0, 0
     t0 = time.perf_counter()
@@ -48,8 +50,15 @@ def main() -> None:
     env = open_env(env_cfg)
     policy = Policy.load(paths.policy(args.task, args.policy))
     trace_for_inference(policy)  # as the rollout workers do
-    spec = RolloutSpec(args.task, str(paths.policy(args.task, args.policy)), env_cfg, cfg.stop_on_success, cfg.stac_samples,
-                       "env", None)
+    spec = RolloutSpec(
+        args.task,
+        str(paths.policy(args.task, args.policy)),
+        env_cfg,
+        cfg.stop_on_success,
+        cfg.stac_samples,
+        "env",
+        None,
+    )
     run_episode(env, policy, spec, 100_000, False)  # warm-up
     t0 = time.perf_counter()
     steps = sum(run_episode(env, policy, spec, 100_000 + i, False)["length"] for i in range(args.episodes))

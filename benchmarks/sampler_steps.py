@@ -14,15 +14,15 @@ import time
 
 import numpy as np
 import torch
+from stats import wilson  # benchmarks/stats.py
 
 from pipeline.core import paths
-from pipeline.rollout.episode import RolloutSpec, run_episode, trace_for_inference
 from pipeline.core.params import load_params, validate
 from pipeline.core.schema import RolloutsConfig, SimConfig
-from pipeline.policy.model import Policy
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.policy.model import Policy
+from pipeline.rollout.episode import RolloutSpec, run_episode, trace_for_inference
 from pipeline.sim.env import EnvConfig, open_env
-from stats import wilson  # benchmarks/stats.py
 
 
 def main() -> None:
@@ -37,12 +37,21 @@ def main() -> None:
     pdir = paths.policy(args.task, "flow")
     policy = Policy.load(pdir)
     trace_for_inference(policy)
-    env = open_env(EnvConfig(task=args.task, image_size=sim.image_size, max_steps=cfg.max_steps.get(args.task, sim.steps_for(args.task)),
-                            cameras=tuple(dict.fromkeys(["agentview", *policy.cameras]))))
+    env = open_env(
+        EnvConfig(
+            task=args.task,
+            image_size=sim.image_size,
+            max_steps=cfg.max_steps.get(args.task, sim.steps_for(args.task)),
+            cameras=tuple(dict.fromkeys(["agentview", *policy.cameras])),
+        )
+    )
     spec = RolloutSpec(args.task, str(pdir), env.cfg, cfg.stop_on_success, cfg.stac_samples, "env", None)
     obs = {c: np.zeros((policy.cfg.obs_horizon, sim.image_size, sim.image_size, 3), np.uint8) for c in policy.cameras}
     obs["proprio"] = np.zeros((policy.cfg.obs_horizon, 9), np.float32)
-    print(f"task={args.task} episodes={args.episodes} (seeds {ROLLOUT_SEED_BASE['id']}.., the ID rollouts' first), B={cfg.stac_samples}")
+    print(
+        f"task={args.task} episodes={args.episodes} "
+        f"(seeds {ROLLOUT_SEED_BASE['id']}.., the ID rollouts' first), B={cfg.stac_samples}"
+    )
     print(f"{'steps':>5s} {'success':>8s} {'95% CI':>15s} {'ms/call':>8s}")
     for k in args.steps:
         policy.head.sample_steps = k
@@ -51,7 +60,9 @@ def main() -> None:
             t0 = time.perf_counter()
             policy.sample(obs, cfg.stac_samples, generator=torch.Generator().manual_seed(0))
             times.append(time.perf_counter() - t0)
-        wins = sum(run_episode(env, policy, spec, ROLLOUT_SEED_BASE["id"] + i, False)["success"] for i in range(args.episodes))
+        wins = sum(
+            run_episode(env, policy, spec, ROLLOUT_SEED_BASE["id"] + i, False)["success"] for i in range(args.episodes)
+        )
         lo, hi = wilson(wins, args.episodes)
         print(f"{k:5d} {wins / args.episodes:8.2f} {f'[{lo:.2f}, {hi:.2f}]':>15s} {1000 * np.median(times):8.1f}")
     env.close()

@@ -3,7 +3,8 @@
 profile's image size, and the wall time of a demo as collect-demos records it (a render per
 step). The README's "What each task costs" table comes from here.
 
-    python benchmarks/task_cost.py [--tasks lift can square transport tool_hang pusht] [--demos 3] [--params params.yaml]
+    python benchmarks/task_cost.py [--tasks lift can square transport tool_hang pusht] [--demos 3]
+        [--params params.yaml]
 """
 
 from __future__ import annotations
@@ -50,7 +51,10 @@ def main() -> None:
     p = load_params(args.params, ["sim", "demos"])
     sim, demos = validate(SimConfig, p["sim"], "sim"), validate(DemosConfig, p["demos"], "demos")
     print(f"image_size {sim.image_size}; one process, one llvmpipe thread")
-    print(f"{'task':9s} {'cameras':>7s} {'physics steps/s':>15s} {'render ms (all cams)':>20s} {'demo s':>7s} {'demo steps':>10s}")
+    print(
+        f"{'task':9s} {'cameras':>7s} {'physics steps/s':>15s} {'render ms (all cams)':>20s} "
+        f"{'demo s':>7s} {'demo steps':>10s}"
+    )
     for task in args.tasks:
         noise = demos.noise_for(task)
         env = open_env(EnvConfig(task=task, image_size=sim.image_size, max_steps=sim.steps_for(task)))

@@ -41,22 +41,29 @@ def write(root: Path, task: str, n: dict[str, int], seed: int = 0) -> Path:
     rng = np.random.default_rng(seed)
     out = root / "data/external" / task
     out.mkdir(parents=True, exist_ok=True)
-    (out / "policy.json").write_text(json.dumps({"action_horizon": H_EXEC, "action_low": [-1.0] * DA,
-                                                 "action_high": [1.0] * DA}, indent=1))
+    (out / "policy.json").write_text(
+        json.dumps({"action_horizon": H_EXEC, "action_low": [-1.0] * DA, "action_high": [1.0] * DA}, indent=1)
+    )
     demo = [episode(rng, False, 30) for _ in range(20)]
-    np.savez(out / "demos.npz", obs=np.concatenate([d["obs"] for d in demo]).astype(np.float32),
-             action=np.concatenate([d["action"] for d in demo]).astype(np.float32),
-             episode_ends=np.cumsum([len(d["obs"]) for d in demo]))
+    np.savez(
+        out / "demos.npz",
+        obs=np.concatenate([d["obs"] for d in demo]).astype(np.float32),
+        action=np.concatenate([d["action"] for d in demo]).astype(np.float32),
+        episode_ends=np.cumsum([len(d["obs"]) for d in demo]),
+    )
     for cond, count in n.items():
         p_fail = 0.3 if cond == "id" else 0.6
         eps = [(episode(rng, f, 31), f) for f in rng.random(count) < p_fail]
         ends = np.cumsum([len(e["obs"]) for e, _ in eps])
-        np.savez(out / f"rollouts-{cond}.npz",
-                 obs=np.concatenate([e["obs"] for e, _ in eps]).astype(np.float32),
-                 action=np.concatenate([e["action"] for e, _ in eps]).astype(np.float32),
-                 samples=np.concatenate([e["samples"] for e, _ in eps]).astype(np.float32),
-                 episode_ends=ends, success=np.array([not f for _, f in eps]),
-                 length=np.array([len(e["obs"]) * H_EXEC for e, _ in eps]))
+        np.savez(
+            out / f"rollouts-{cond}.npz",
+            obs=np.concatenate([e["obs"] for e, _ in eps]).astype(np.float32),
+            action=np.concatenate([e["action"] for e, _ in eps]).astype(np.float32),
+            samples=np.concatenate([e["samples"] for e, _ in eps]).astype(np.float32),
+            episode_ends=ends,
+            success=np.array([not f for _, f in eps]),
+            length=np.array([len(e["obs"]) * H_EXEC for e, _ in eps]),
+        )
     return out
 
 

@@ -8,7 +8,6 @@ import importlib
 import inspect
 import sys
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -60,12 +59,22 @@ def _command(spec: StageSpec):
         _run(spec.module, **kwargs)
 
     params = [
-        inspect.Parameter(axis, inspect.Parameter.KEYWORD_ONLY, annotation=str,
-                          default=typer.Option(..., f"--{axis}", help=AXIS_HELP[axis]))
+        inspect.Parameter(
+            axis,
+            inspect.Parameter.KEYWORD_ONLY,
+            annotation=str,
+            default=typer.Option(..., f"--{axis}", help=AXIS_HELP[axis]),
+        )
         for axis in spec.axes
     ]
-    params.append(inspect.Parameter("params", inspect.Parameter.KEYWORD_ONLY, annotation=Path,
-                                    default=typer.Option(Path("params.yaml"), "--params", help="params file to read")))
+    params.append(
+        inspect.Parameter(
+            "params",
+            inspect.Parameter.KEYWORD_ONLY,
+            annotation=Path,
+            default=typer.Option(Path("params.yaml"), "--params", help="params file to read"),
+        )
+    )
     command.__signature__ = inspect.Signature(params)
     command.__doc__ = spec.help
     command.__name__ = spec.module
@@ -87,7 +96,7 @@ def export_demos(
     _run("export_demos", task=task, fmt=fmt, out=out, params=params)
 
 
-def main(argv: Optional[list[str]] = None) -> None:
+def main(argv: list[str] | None = None) -> None:
     app(args=argv if argv is not None else sys.argv[1:], prog_name="pipeline")
 
 

@@ -10,10 +10,11 @@ construction. Nothing here imports a heavy library: the CLI's `--help` stays ins
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from pipeline.core import paths
+
 AXES = ("task", "policy", "condition", "method", "fusion")
 PathFn = Callable[..., object]
 
@@ -54,59 +55,106 @@ def _components(artifact: paths.Artifact) -> PathFn:
     is `${item.fusion.name}` there and its methods `${item.fusion.of[0]}`, `${item.fusion.of[1]}`
     (only tests/test_dvc_yaml.py resolves these; the stage reads the methods from params)."""
     return lambda task, policy, fusion, **_: tuple(
-        artifact(task, policy, method=fusion.replace(".name}", f".of[{i}]}}")) for i in (0, 1))
+        artifact(task, policy, method=fusion.replace(".name}", f".of[{i}]}}")) for i in (0, 1)
+    )
 
 
 STAGES: tuple[StageSpec, ...] = (
     StageSpec(
-        "collect-demos", "collect_demos", ("task",), ("sim", "demos", "rollouts.backend", "ray"),
+        "collect-demos",
+        "collect_demos",
+        ("task",),
+        ("sim", "demos", "rollouts.backend", "ray"),
         "Scripted-expert demos, or robomimic HDF5 demos replayed (demos.source) -> data/demos/<task>.zarr.",
-        inputs=(paths.robomimic_files,), outputs=(paths.demos,),
+        inputs=(paths.robomimic_files,),
+        outputs=(paths.demos,),
     ),
     StageSpec(
-        "train-policy", "train_policy", ("task", "policy"), ("seed", "compute", "policy"),
+        "train-policy",
+        "train_policy",
+        ("task", "policy"),
+        ("seed", "compute", "policy"),
         "Train a flow or diffusion policy on the demos -> models/policy/<task>-<policy>/.",
-        inputs=(paths.demos, paths.external_files), outputs=(paths.policy,), metrics=(paths.train_timing,),
+        inputs=(paths.demos, paths.external_files),
+        outputs=(paths.policy,),
+        metrics=(paths.train_timing,),
         plots=(paths.train_curve,),
     ),
     StageSpec(
-        "rollouts", "rollouts", ("task", "policy", "condition"),
+        "rollouts",
+        "rollouts",
+        ("task", "policy", "condition"),
         # key level: the monitor's keys (rollouts.monitor, stop_on_detection, monitor_n) never re-run rollouts
-        ("sim", "compute.device", "rollouts.n", "rollouts.workers", "rollouts.backend", "ray", "rollouts.stop_on_success", "rollouts.stac_samples",
-         "rollouts.frames_for", "rollouts.checkpoint_every", "rollouts.perturbations", "rollouts.max_steps", "rollouts.success_coverage",
-         "scores.STAC.units", "scores.ACE.bandwidth"),
+        (
+            "sim",
+            "compute.device",
+            "rollouts.n",
+            "rollouts.workers",
+            "rollouts.backend",
+            "ray",
+            "rollouts.stop_on_success",
+            "rollouts.stac_samples",
+            "rollouts.frames_for",
+            "rollouts.checkpoint_every",
+            "rollouts.perturbations",
+            "rollouts.max_steps",
+            "rollouts.success_coverage",
+            "scores.STAC.units",
+            "scores.ACE.bandwidth",
+        ),
         "Closed-loop rollouts (id, or a shift such as ood) -> data/rollouts/<task>-<policy>-<condition>.zarr.",
-        inputs=(paths.policy, paths.external_files), outputs=(paths.rollouts,),
+        inputs=(paths.policy, paths.external_files),
+        outputs=(paths.rollouts,),
     ),
     StageSpec(
-        "monitor", "monitor", ("task", "policy", "condition"), ("sim", "compute.device", "rollouts", "ray", "scores.STAC.units",
-                                                                  "scores.ACE.bandwidth", "methods", "fusions"),
+        "monitor",
+        "monitor",
+        ("task", "policy", "condition"),
+        ("sim", "compute.device", "rollouts", "ray", "scores.STAC.units", "scores.ACE.bandwidth", "methods", "fusions"),
         "Rollouts with the rollouts.monitor detector running online (a command, not a DVC stage) "
         "-> data/monitor/<task>-<policy>-<condition>.zarr.",
         dvc=False,
     ),
     StageSpec(
-        "embed-demos", "embed_demos", ("task", "policy"), ("compute",),
+        "embed-demos",
+        "embed_demos",
+        ("task", "policy"),
+        ("compute",),
         "Demo windows through the policy encoder -> data/features/<task>-<policy>.zarr.",
-        inputs=(paths.demos, paths.policy, paths.external_files), outputs=(paths.features,),
+        inputs=(paths.demos, paths.policy, paths.external_files),
+        outputs=(paths.features,),
     ),
     StageSpec(
-        "train-score", "train_score", ("task", "policy", "method"), ("seed", "compute", "scores.{method}"),
+        "train-score",
+        "train_score",
+        ("task", "policy", "method"),
+        ("seed", "compute", "scores.{method}"),
         "Fit one score method on successful demo features -> models/scores/<task>-<policy>-<method>/.",
-        inputs=(paths.features, paths.policy), outputs=(paths.score_model,),
+        inputs=(paths.features, paths.policy),
+        outputs=(paths.score_model,),
     ),
     StageSpec(
-        "score", "score", ("task", "policy", "method"), ("compute", "conditions"),
+        "score",
+        "score",
+        ("task", "policy", "method"),
+        ("compute", "conditions"),
         "Score every rollout call -> data/scores/<task>-<policy>-<method>.parquet.",
-        inputs=(paths.score_model, _rollouts_all), outputs=(paths.scores,),
+        inputs=(paths.score_model, _rollouts_all),
+        outputs=(paths.scores,),
     ),
     StageSpec(
-        "split", "split", ("task", "policy"), ("conditions", "calibration"),
+        "split",
+        "split",
+        ("task", "policy"),
+        ("conditions", "calibration"),
         "Calibration roles per split seed -> data/splits/<task>-<policy>.parquet.",
-        inputs=(_rollouts_all,), outputs=(paths.splits,),
+        inputs=(_rollouts_all,),
+        outputs=(paths.splits,),
     ),
     StageSpec(
-        "evaluate", "evaluate", ("task", "policy", "method"),
+        "evaluate",
+        "evaluate",
+        ("task", "policy", "method"),
         ("conformal", "calibration.split_seeds", "report.main_modulation"),
         "Conformal decisions and metrics -> reports/eval/<task>-<policy>-<method>.parquet, the bands, "
         "and the runtime detector models/detectors/<task>-<policy>-<method>/.",
@@ -114,24 +162,46 @@ STAGES: tuple[StageSpec, ...] = (
         outputs=(paths.evaluation, paths.bands, paths.decisions, paths.detector),
     ),
     StageSpec(
-        "evaluate-fusion", "evaluate_fusion", ("task", "policy", "fusion"),
+        "evaluate-fusion",
+        "evaluate_fusion",
+        ("task", "policy", "fusion"),
         ("conformal", "calibration.split_seeds", "report.main_modulation", "methods", "fusions"),
         "Two methods' bands combined (params fusions) -> the fusion's eval table, bands, decisions, "
-        "fused scores reports/fused/<task>-<policy>-<fusion>.parquet and detector models/detectors/<task>-<policy>-<fusion>/.",
+        "fused scores reports/fused/<task>-<policy>-<fusion>.parquet and detector "
+        "models/detectors/<task>-<policy>-<fusion>/.",
         inputs=(_components(paths.scores), paths.splits, _components(paths.score_model), paths.policy),
-        outputs=(_under_fusion_name(paths.evaluation), _under_fusion_name(paths.bands), _under_fusion_name(paths.decisions),
-                 paths.fused_scores, _under_fusion_name(paths.detector)),
+        outputs=(
+            _under_fusion_name(paths.evaluation),
+            _under_fusion_name(paths.bands),
+            _under_fusion_name(paths.decisions),
+            paths.fused_scores,
+            _under_fusion_name(paths.detector),
+        ),
     ),
     StageSpec(
-        "report", "report", (), ("tasks", "policies", "conditions", "methods", "fusions", "calibration", "conformal", "report"),
+        "report",
+        "report",
+        (),
+        ("tasks", "policies", "conditions", "methods", "fusions", "calibration", "conformal", "report"),
         "Figures, tables and HTML -> reports/index.html, reports/figures/, reports/metrics.json.",
         # the report reads the files params name inside these folders (never a glob)
-        inputs=tuple(paths.Artifact(folder, name) for folder, name in (
-            ("reports", "eval"), ("reports", "bands"), ("reports", "decisions"), ("reports", "fused"), ("data", "scores"),
-            ("data", "splits"), ("data", "rollouts"))),
+        inputs=tuple(
+            paths.Artifact(folder, name)
+            for folder, name in (
+                ("reports", "eval"),
+                ("reports", "bands"),
+                ("reports", "decisions"),
+                ("reports", "fused"),
+                ("data", "scores"),
+                ("data", "splits"),
+                ("data", "rollouts"),
+            )
+        ),
         outputs=tuple(paths.Artifact("reports", name) for name in ("index.html", "figures", "pdf")),
         metrics=(paths.metrics,),
-        plots=tuple(paths.Artifact("reports/plots", f"{name}.csv") for name in ("metrics", "alpha_ablation", "success_rate")),
+        plots=tuple(
+            paths.Artifact("reports/plots", f"{name}.csv") for name in ("metrics", "alpha_ablation", "success_rate")
+        ),
     ),
 )
 BY_NAME = {s.name: s for s in STAGES}

@@ -42,8 +42,9 @@ def test_bad_inputs_are_errors():
 
 
 def fitted(low=-2.0, high=2.0):
-    return get_method("ACE")(seed=0, bandwidth=0.1).fit(np.zeros((4, 3)), np.zeros((4, 16, 7)),
-                                                        action_norm={"low": [low] * 7, "high": [high] * 7})
+    return get_method("ACE")(seed=0, bandwidth=0.1).fit(
+        np.zeros((4, 3)), np.zeros((4, 16, 7)), action_norm={"low": [low] * 7, "high": [high] * 7}
+    )
 
 
 def test_the_method_reads_the_recorded_values_and_streams_the_same_from_env_chunks():

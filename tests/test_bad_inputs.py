@@ -56,7 +56,12 @@ CASES = [
     ("rollouts", "scores.ACE.bandwidth", 0, "scores.ACE.bandwidth must be a number > 0"),
     ("train-score-ACE", "scores.ACE.bandwidth", "wide", "scores.ACE.bandwidth"),
     ("train-score-VFD", "scores.VFD.path_points", 0, "scores.VFD.path_points"),
-    ("evaluate-fusion", "fusions", [{"name": "F", "of": ["RND", "RND"], "rule": "and", "window": 1}], "of must be distinct"),
+    (
+        "evaluate-fusion",
+        "fusions",
+        [{"name": "F", "of": ["RND", "RND"], "rule": "and", "window": 1}],
+        "of must be distinct",
+    ),
     ("split", "calibration.split_seeds", [0, 0], "split_seeds must be distinct"),
     ("split", "calibration.split_seeds", [], "calibration.split_seeds"),
     ("evaluate", "conformal.alpha", MISSING, "conformal.alpha: required key is missing"),
@@ -77,16 +82,49 @@ CASES = [
     ("collect-demos", "demos.source", {"square": "scripted"}, "demos.source has no entry for task 'can'"),
     ("collect-demos", "demos.source", {"cann": "scripted"}, "unknown task 'cann'"),
     ("train-policy", "policy.cameras", {"can": ["shouldercamera0"]}, "cameras.can must be distinct names from"),
-    ("train-policy", "policy.cameras", {"square": ["agentview", "robot0_eye_in_hand"]}, "policy.cameras has no entry for task 'can'"),
-    ("rollouts-ood", "rollouts.perturbations.ood.variant", "video", "camera_bump variant must be one of authors, paper"),
+    (
+        "train-policy",
+        "policy.cameras",
+        {"square": ["agentview", "robot0_eye_in_hand"]},
+        "policy.cameras has no entry for task 'can'",
+    ),
+    (
+        "rollouts-ood",
+        "rollouts.perturbations.ood.variant",
+        "video",
+        "camera_bump variant must be one of authors, paper",
+    ),
     ("rollouts-ood", "rollouts.perturbations.ood.camera", "sideview", "task 'can' has no camera 'sideview'"),
-    ("rollouts-ood", "rollouts.perturbations.ood", {"name": "block_shift", "mass_scale": 0.5}, "perturbation 'block_shift' needs a pusht task; 'can' is robosuite"),
-    ("collect-demos", "demos.robomimic", {"can": {"path": "/data/can.hdf5", "filter_key": None}}, "path must be a file under data/robomimic/"),
-    ("collect-demos", "demos.robomimic", {"can": {"path": "data/robomimic/none.hdf5", "filter_key": None}, "cann": {"path": "data/robomimic/x.hdf5", "filter_key": None}}, "unknown task 'cann'"),
+    (
+        "rollouts-ood",
+        "rollouts.perturbations.ood",
+        {"name": "block_shift", "mass_scale": 0.5},
+        "perturbation 'block_shift' needs a pusht task; 'can' is robosuite",
+    ),
+    (
+        "collect-demos",
+        "demos.robomimic",
+        {"can": {"path": "/data/can.hdf5", "filter_key": None}},
+        "path must be a file under data/robomimic/",
+    ),
+    (
+        "collect-demos",
+        "demos.robomimic",
+        {
+            "can": {"path": "data/robomimic/none.hdf5", "filter_key": None},
+            "cann": {"path": "data/robomimic/x.hdf5", "filter_key": None},
+        },
+        "unknown task 'cann'",
+    ),
     ("train-policy", "policy.diffusion.prediction", "v", "policy.diffusion.prediction"),
     ("train-policy", "policy.diffusion.clip_sample", "maybe", "policy.diffusion.clip_sample"),
     ("train-policy", "policy.diffusion.train", {"epoch": 40}, "unknown key in policy.diffusion.train 'epoch'"),
-    ("train-policy", "policy.diffusion.train", {"lr": -1.0}, "policy.diffusion.train.lr: Input should be greater than 0"),
+    (
+        "train-policy",
+        "policy.diffusion.train",
+        {"lr": -1.0},
+        "policy.diffusion.train.lr: Input should be greater than 0",
+    ),
     ("train-policy", "policy.flow.train", {"epochs": 0}, "policy.flow.train.epochs"),
     ("train-policy", "compute.device", "tpu", "compute.device"),
     ("rollouts", "compute.device", "gpu", "compute.device must be one of auto, cpu, cuda"),
@@ -119,8 +157,14 @@ def test_bad_param_exits_2_naming_it_and_touches_nothing(tmp_path, stage, key, v
     existing.parent.mkdir(parents=True)
     existing.write_bytes(b"an earlier output")
     before = {f: hashlib.sha256(f.read_bytes()).hexdigest() for f in tmp_path.rglob("*") if f.is_file()}
-    r = subprocess.run([sys.executable, "-m", "pipeline", *STAGE[stage]], cwd=tmp_path, env=run_env(),
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "pipeline", *STAGE[stage]],
+        cwd=tmp_path,
+        env=run_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2, r.stderr[-2000:]
     assert message in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -5,10 +5,15 @@ and paired differences that detect a real gap and not a tie."""
 import numpy as np
 import pytest
 
-from pipeline.evaluation.bootstrap import (
-    SeedData, bootstrap_setting, paired_difference, replicate_metrics, significant, stratified_counts,
-)
 from pipeline.core.errors import PipelineError
+from pipeline.evaluation.bootstrap import (
+    SeedData,
+    bootstrap_setting,
+    paired_difference,
+    replicate_metrics,
+    significant,
+    stratified_counts,
+)
 from pipeline.evaluation.metrics import detection_metrics, earliness, time_matched_auroc, twa
 
 

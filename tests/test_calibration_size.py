@@ -5,13 +5,22 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.evaluation.calibration_size import ALL, calibration_size_sweep, draw_sets, summarize_sweep
-from pipeline.core.schema import ConformalConfig
 from pipeline.calibration.splits import SPLIT_SCHEMA
+from pipeline.core.schema import ConformalConfig
+from pipeline.evaluation.calibration_size import ALL, calibration_size_sweep, draw_sets, summarize_sweep
 from pipeline.stores.tables import SCORES_SCHEMA
 
-CFG = ConformalConfig(alpha=0.2, alphas=[0.2], modulations=["const"], min_active=1, quantile="rank",
-                      legacy_sign=False, transform="none", smooth=1, robust_quantile=0.5)
+CFG = ConformalConfig(
+    alpha=0.2,
+    alphas=[0.2],
+    modulations=["const"],
+    min_active=1,
+    quantile="rank",
+    legacy_sign=False,
+    transform="none",
+    smooth=1,
+    robust_quantile=0.5,
+)
 CALLS = 5
 
 
@@ -25,12 +34,29 @@ def tables(n_cal=30, n_fail=6, n_ok=6, seeds=(0, 1)):
         for eid, kind in enumerate(kinds):
             level = 10.0 if kind == "fail" else 0.0
             for k in range(CALLS):
-                scores.append({"episode_id": eid, "condition": cond, "call": k, "t_env": 8 * k,
-                               "score": level + 0.01 * rng.normal()})
+                scores.append(
+                    {
+                        "episode_id": eid,
+                        "condition": cond,
+                        "call": k,
+                        "t_env": 8 * k,
+                        "score": level + 0.01 * rng.normal(),
+                    }
+                )
             for seed in seeds:
                 role = "test" if kind != "cal" else ("cal_mean" if eid % 3 == 0 else "cal_width")
-                splits.append({"episode_id": eid, "condition": cond, "role": role, "split_seed": seed, "band": "id_only",
-                               "success": kind != "fail", "length": 40, "success_step": 30 if kind != "fail" else None})
+                splits.append(
+                    {
+                        "episode_id": eid,
+                        "condition": cond,
+                        "role": role,
+                        "split_seed": seed,
+                        "band": "id_only",
+                        "success": kind != "fail",
+                        "length": 40,
+                        "success_step": 30 if kind != "fail" else None,
+                    }
+                )
     return pl.DataFrame(scores, schema=SCORES_SCHEMA), pl.DataFrame(splits, schema=SPLIT_SCHEMA)
 
 

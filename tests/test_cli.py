@@ -39,8 +39,10 @@ def test_bad_yaml_and_bad_values(tmp_path):
     r = cli("collect-demos", "--task", "lift", "--params", str(bad))
     assert r.returncode == 2 and "not valid YAML" in r.stderr
     worse = tmp_path / "worse.yaml"
-    sim = ("sim: {image_size: 84, max_steps: {lift: 100}}\n"
-           "rollouts: {backend: processes}\nray: {address: '', num_gpus_per_worker: 0}\n")
+    sim = (
+        "sim: {image_size: 84, max_steps: {lift: 100}}\n"
+        "rollouts: {backend: processes}\nray: {address: '', num_gpus_per_worker: 0}\n"
+    )
     rest = "noise: {lift: 0.07}, max_attempts_factor: 2.0, source: scripted, robomimic: {}, replay_tolerance: 0.05"
     demos = "n: 3, workers: 1, " + rest
     worse.write_text(sim + "demos: {n: 0, workers: 1, " + rest + "}\n")
@@ -49,7 +51,12 @@ def test_bad_yaml_and_bad_values(tmp_path):
     typo = tmp_path / "typo.yaml"
     typo.write_text(sim + "demos: {" + demos + ", nn: 3}\n")
     r = cli("collect-demos", "--task", "lift", "--params", str(typo))
-    assert r.returncode == 2 and "params demos: unknown key 'nn' (allowed: n, workers, noise, max_attempts_factor, source, robomimic, replay_tolerance)" in r.stderr
+    assert (
+        r.returncode == 2
+        and "params demos: unknown key 'nn' (allowed: n, workers, noise, max_attempts_factor, source, robomimic, "
+        "replay_tolerance)"
+        in r.stderr
+    )
     missing = tmp_path / "missing.yaml"
     missing.write_text(sim + "demos: {n: 3, workers: 1, noise: {lift: 0.07}}\n")
     r = cli("collect-demos", "--task", "lift", "--params", str(missing))
@@ -63,8 +70,18 @@ def test_score_hparam_typo_exits_2_naming_the_key(tmp_path):
     p = yaml.safe_load((ROOT / "params.yaml").read_text())
     p["scores"]["RND"]["hiden"] = 64
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(p))
-    r = cli("train-score", "--task", "lift", "--policy", "flow", "--method", "RND", "--params", str(tmp_path / "params.yaml"),
-            cwd=tmp_path)
+    r = cli(
+        "train-score",
+        "--task",
+        "lift",
+        "--policy",
+        "flow",
+        "--method",
+        "RND",
+        "--params",
+        str(tmp_path / "params.yaml"),
+        cwd=tmp_path,
+    )
     assert r.returncode == 2, r.stderr
     assert "params scores.RND: unknown key 'hiden' (allowed: epochs, batch_size, lr, hidden, embed_dim)" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "models").exists()

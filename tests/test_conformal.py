@@ -5,8 +5,17 @@ import numpy as np
 import pytest
 
 from pipeline.calibration.conformal import (
-    Band, ConstantBand, CurveTransform, band_from_dict, band_key, constant_band, conformal_quantile, first_exceedance,
-    functional_band, min_width_set, pad_curves,
+    Band,
+    ConstantBand,
+    CurveTransform,
+    band_from_dict,
+    band_key,
+    conformal_quantile,
+    constant_band,
+    first_exceedance,
+    functional_band,
+    min_width_set,
+    pad_curves,
 )
 from pipeline.core.errors import PipelineError
 
@@ -98,7 +107,9 @@ def test_bad_inputs():
 
 
 def test_band_round_trip():
-    b = functional_band(np.random.default_rng(1).normal(size=(4, 6)), np.random.default_rng(2).normal(size=(3, 6)), [0.3, 0.01])
+    b = functional_band(
+        np.random.default_rng(1).normal(size=(4, 6)), np.random.default_rng(2).normal(size=(3, 6)), [0.3, 0.01]
+    )
     c = band_from_dict(b.to_dict())
     assert isinstance(c, Band)
     np.testing.assert_array_equal(c.upper_curves(), b.upper_curves())
@@ -123,10 +134,17 @@ def test_constant_band_round_trip_and_dispatch():
     assert band_key("id_only", "ood", "tfunc") == "id_only/ood/tfunc"
 
 
-@pytest.mark.parametrize("modulation, transform, window", [
-    ("tfunc", "none", 1), ("const", "none", 1), ("robust", "none", 1),  # the band as calibrated
-    ("tfunc", "symlog", 1), ("tfunc", "none", 3), ("robust", "symlog", 3),  # the variants of conformal.transform/smooth
-])
+@pytest.mark.parametrize(
+    "modulation, transform, window",
+    [
+        ("tfunc", "none", 1),
+        ("const", "none", 1),
+        ("robust", "none", 1),  # the band as calibrated
+        ("tfunc", "symlog", 1),
+        ("tfunc", "none", 3),
+        ("robust", "symlog", 3),  # the variants of conformal.transform/smooth
+    ],
+)
 def test_coverage_property(modulation, transform, window):
     """Over 1000 seeded trials of exchangeable curves (GP-like, random lengths), the FPR on
     fresh successes lies within alpha +- 1/(N2+1) on average (continuous scores: no ties).

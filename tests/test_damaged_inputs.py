@@ -73,7 +73,9 @@ def flip_byte(path):
 
 def nan_score(path):
     df = pl.read_parquet(path)
-    df.with_columns(pl.when(pl.int_range(pl.len()) == 3).then(np.nan).otherwise(pl.col("score")).alias("score")).write_parquet(path)
+    df.with_columns(
+        pl.when(pl.int_range(pl.len()) == 3).then(np.nan).otherwise(pl.col("score")).alias("score")
+    ).write_parquet(path)
 
 
 def drop_episode(path):
@@ -83,7 +85,9 @@ def drop_episode(path):
 
 def null_role(path):
     df = pl.read_parquet(path)
-    df.with_columns(pl.when(pl.int_range(pl.len()) == 0).then(None).otherwise(pl.col("role")).alias("role")).write_parquet(path)
+    df.with_columns(
+        pl.when(pl.int_range(pl.len()) == 0).then(None).otherwise(pl.col("role")).alias("role")
+    ).write_parquet(path)
 
 
 def edit_params(**dotted):
@@ -97,6 +101,7 @@ def edit_params(**dotted):
                 node = node[k]
             node[last] = value
         path.write_text(yaml.safe_dump(p))
+
     return apply
 
 
@@ -108,35 +113,90 @@ CASES = {
     "deleted rollout chunk": (lambda r: (r / chunk(ROLL)).unlink(), SCORE, "data/obs/c/0/0 is missing"),
     "truncated rollout chunk": (lambda r: truncate(r / chunk(ROLL)), SCORE, "the manifest records"),
     "flipped byte in a rollout chunk": (lambda r: flip_byte(r / chunk(ROLL)), SCORE, "cannot read"),
-    "no episode_ends": (lambda r: shutil.rmtree(r / ROLL / "meta/episode_ends"), ["split", "--task", "lift", "--policy", "flow"], "meta/episode_ends/"),
+    "no episode_ends": (
+        lambda r: shutil.rmtree(r / ROLL / "meta/episode_ends"),
+        ["split", "--task", "lift", "--policy", "flow"],
+        "meta/episode_ends/",
+    ),
     "no manifest": (lambda r: (r / ROLL / "manifest.json").unlink(), SCORE, "no manifest.json"),
-    "truncated rollout episodes.parquet": (lambda r: truncate(r / ROLL / "episodes.parquet"), ["split", "--task", "lift", "--policy", "flow"], "episodes.parquet has"),
-    "truncated demos chunk": (lambda r: truncate(r / "data/demos/lift.zarr/data/action/c/0/0"), ["train-policy", "--task", "lift", "--policy", "flow"], "the manifest records"),
-    "truncated features chunk": (lambda r: truncate(r / chunk("data/features/lift-flow.zarr")), [*TRAIN, "RND"], "the manifest records"),
+    "truncated rollout episodes.parquet": (
+        lambda r: truncate(r / ROLL / "episodes.parquet"),
+        ["split", "--task", "lift", "--policy", "flow"],
+        "episodes.parquet has",
+    ),
+    "truncated demos chunk": (
+        lambda r: truncate(r / "data/demos/lift.zarr/data/action/c/0/0"),
+        ["train-policy", "--task", "lift", "--policy", "flow"],
+        "the manifest records",
+    ),
+    "truncated features chunk": (
+        lambda r: truncate(r / chunk("data/features/lift-flow.zarr")),
+        [*TRAIN, "RND"],
+        "the manifest records",
+    ),
     "truncated scores parquet": (lambda r: truncate(r / "data/scores/lift-flow-logpZO.parquet"), EVAL, "cannot read"),
-    "NaN in scores": (lambda r: nan_score(r / "data/scores/lift-flow-logpZO.parquet"), EVAL, "1 scores are NaN or infinite"),
-    "a test episode not scored": (lambda r: drop_episode(r / "data/scores/lift-flow-logpZO.parquet"), EVAL, "have no scores"),
+    "NaN in scores": (
+        lambda r: nan_score(r / "data/scores/lift-flow-logpZO.parquet"),
+        EVAL,
+        "1 scores are NaN or infinite",
+    ),
+    "a test episode not scored": (
+        lambda r: drop_episode(r / "data/scores/lift-flow-logpZO.parquet"),
+        EVAL,
+        "have no scores",
+    ),
     "null role in splits": (lambda r: null_role(r / "data/splits/lift-flow.parquet"), EVAL, "missing values in role"),
     "truncated splits parquet": (lambda r: truncate(r / "data/splits/lift-flow.parquet"), EVAL, "cannot read"),
     "corrupt score nets.pt": (lambda r: truncate(r / "models/scores/lift-flow-logpZO/nets.pt"), EVAL, "nets.pt"),
     "corrupt score.json": (lambda r: truncate(r / "models/scores/lift-flow-logpZO/score.json"), SCORE, "score.json"),
-    "missing score model": (lambda r: shutil.rmtree(r / "models/scores/lift-flow-logpZO"), EVAL, "no trained score model"),
-    "corrupt policy model.pt": (lambda r: truncate(r / "models/policy/lift-flow/model.pt"), ["rollouts", "--task", "lift", "--policy", "flow", "--condition", "id"], "model.pt"),
-    "corrupt policy model.pt (evaluate)": (lambda r: truncate(r / "models/policy/lift-flow/model.pt"), EVAL, "model.pt"),
+    "missing score model": (
+        lambda r: shutil.rmtree(r / "models/scores/lift-flow-logpZO"),
+        EVAL,
+        "no trained score model",
+    ),
+    "corrupt policy model.pt": (
+        lambda r: truncate(r / "models/policy/lift-flow/model.pt"),
+        ["rollouts", "--task", "lift", "--policy", "flow", "--condition", "id"],
+        "model.pt",
+    ),
+    "corrupt policy model.pt (evaluate)": (
+        lambda r: truncate(r / "models/policy/lift-flow/model.pt"),
+        EVAL,
+        "model.pt",
+    ),
     "missing policy": (lambda r: shutil.rmtree(r / "models/policy/lift-flow"), EVAL, "no trained policy"),
-    "corrupt policy config.json": (lambda r: truncate(r / "models/policy/lift-flow/config.json"), ["embed-demos", "--task", "lift", "--policy", "flow"], "config.json"),
+    "corrupt policy config.json": (
+        lambda r: truncate(r / "models/policy/lift-flow/config.json"),
+        ["embed-demos", "--task", "lift", "--policy", "flow"],
+        "config.json",
+    ),
     "score epochs 0": (edit_params(**{"scores.RND.epochs": 0}), [*TRAIN, "RND"], "scores.RND.epochs"),
     "score lr -1": (edit_params(**{"scores.RND.lr": -1.0}), [*TRAIN, "RND"], "scores.RND.lr"),
-    "score lr that diverges": (edit_params(**{"scores.RND.lr": 1.0e30}), [*TRAIN, "RND"], "scores.RND: training diverged"),
+    "score lr that diverges": (
+        edit_params(**{"scores.RND.lr": 1.0e30}),
+        [*TRAIN, "RND"],
+        "scores.RND: training diverged",
+    ),
     "score hidden 'abc'": (edit_params(**{"scores.logpZO.hidden": "abc"}), [*TRAIN, "logpZO"], "scores.logpZO.hidden"),
-    "SPARC dims past the action": (edit_params(**{"scores.SPARC.dims": [0, 1, 99]}), [*TRAIN, "SPARC"], "scores.SPARC.dims"),
-    "missing scores file": (lambda r: (r / "data/scores/lift-flow-logpZO.parquet").unlink(), EVAL, "missing input data/scores/lift-flow-logpZO.parquet"),
+    "SPARC dims past the action": (
+        edit_params(**{"scores.SPARC.dims": [0, 1, 99]}),
+        [*TRAIN, "SPARC"],
+        "scores.SPARC.dims",
+    ),
+    "missing scores file": (
+        lambda r: (r / "data/scores/lift-flow-logpZO.parquet").unlink(),
+        EVAL,
+        "missing input data/scores/lift-flow-logpZO.parquet",
+    ),
 }
 
 
 def digest(root):
-    return {f.relative_to(root).as_posix(): hashlib.sha256(f.read_bytes()).hexdigest()
-            for f in sorted(root.rglob("*")) if f.is_file()}
+    return {
+        f.relative_to(root).as_posix(): hashlib.sha256(f.read_bytes()).hexdigest()
+        for f in sorted(root.rglob("*"))
+        if f.is_file()
+    }
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -146,8 +206,9 @@ def test_damaged_input_exits_2_and_touches_nothing(built, tmp_path, case):
     shutil.copytree(built, root)
     damage(root)
     before = digest(root)
-    r = subprocess.run([sys.executable, "-m", "pipeline", *args], cwd=root, env=run_env(),
-                       capture_output=True, text=True, timeout=180)
+    r = subprocess.run(
+        [sys.executable, "-m", "pipeline", *args], cwd=root, env=run_env(), capture_output=True, text=True, timeout=180
+    )
     err = r.stderr.strip().splitlines()
     assert r.returncode == 2, r.stderr[-3000:]
     assert "Traceback" not in r.stderr and err and message in err[-1], r.stderr[-3000:]

@@ -4,32 +4,48 @@ online decisions equal the offline ones on the same rollouts."""
 
 import numpy as np
 import pytest
-import yaml
 import torch
+import yaml
 
 from pipeline.calibration.conformal import Band, ConstantBand, CurveTransform, pad_curves
+from pipeline.chunks.mmd import stac_divergence
+from pipeline.core import paths
+from pipeline.core.errors import PipelineError
 from pipeline.core.schema import ConformalConfig
 from pipeline.detector.single import FailureDetector
-from pipeline.core.errors import PipelineError
 from pipeline.evaluation.table import decide
 from pipeline.scores import get_method
 from pipeline.scores.STAC import cumulative_by_episode
-from pipeline.chunks.mmd import stac_divergence
-from pipeline.core import paths
 from pipeline.stages import monitor, rollouts
 from pipeline.stores.episodes import EpisodeStore
-from tests.policy.test_model import tiny_policy
 from tests.conftest import method_hparams
+from tests.policy.test_model import tiny_policy
 from tests.stages.test_rollouts import PARAMS
 
 ALPHAS = np.array([0.05, 0.2])
-CFG = ConformalConfig(alpha=0.2, alphas=[0.05, 0.2], modulations=["tfunc"], min_active=1, quantile="rank", legacy_sign=False,
-                      transform="none", smooth=1, robust_quantile=0.5)
+CFG = ConformalConfig(
+    alpha=0.2,
+    alphas=[0.05, 0.2],
+    modulations=["tfunc"],
+    min_active=1,
+    quantile="rank",
+    legacy_sign=False,
+    transform="none",
+    smooth=1,
+    robust_quantile=0.5,
+)
 
 
 def meta(policy) -> dict:
-    return {"task": "lift", "policy": {"obs_dim": policy.obs_dim, "action_dim": policy.action_dim,
-                                       "pred_horizon": policy.cfg.pred_horizon, "action_horizon": policy.cfg.action_horizon}}
+    return {
+        "task": "lift",
+        "policy": {
+            "obs_dim": policy.obs_dim,
+            "action_dim": policy.action_dim,
+            "pred_horizon": policy.cfg.pred_horizon,
+            "action_horizon": policy.cfg.action_horizon,
+        },
+    }
 
 
 def fitted(name: str, d_obs: int, seed: int = 0):
@@ -44,8 +60,9 @@ def calibration_curves(rng, k: int, n: int, level: float) -> list[np.ndarray]:
 
 def fitted_stac(policy, rng, units: str = "env"):
     """A STAC model holding the policy's action normalizer (it has nothing else to learn)."""
-    return get_method("STAC")(seed=0, units=units).fit(rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)),
-                                                     action_norm=policy.action_norm.to_dict())
+    return get_method("STAC")(seed=0, units=units).fit(
+        rng.normal(size=(4, policy.obs_dim)), rng.normal(size=(4, 16, 7)), action_norm=policy.action_norm.to_dict()
+    )
 
 
 def offline_sums(batches: list[np.ndarray]) -> np.ndarray:
@@ -64,13 +81,25 @@ def test_round_trip_reproduces_offline_decisions(tmp_path, modulation, transform
     model = fitted("logpZO", policy.obs_dim)
     rng = np.random.default_rng(3)
     # test curves: real scores of random "rollouts" of varying length, some longer than the band
-    episodes = [(rng.normal(size=(n, policy.obs_dim)).astype(np.float32) * rng.uniform(0.5, 2.0),
-                 rng.normal(size=(n, 16, 7)).astype(np.float32)) for n in (3, 9, 14, 20)]
+    episodes = [
+        (
+            rng.normal(size=(n, policy.obs_dim)).astype(np.float32) * rng.uniform(0.5, 2.0),
+            rng.normal(size=(n, 16, 7)).astype(np.float32),
+        )
+        for n in (3, 9, 14, 20)
+    ]
     curves = [model.score(o, a) for o, a in episodes]
     level = float(np.median(np.concatenate(curves)))
     cal_mean, cal_width = calibration_curves(rng, 10, 8, level), calibration_curves(rng, 10, 30, level)
-    first, band = decide("band", [tf.apply(c) for c in cal_mean], [tf.apply(c) for c in cal_width],
-                         [tf.apply(c) for c in curves], ALPHAS, modulation, cfg)
+    first, band = decide(
+        "band",
+        [tf.apply(c) for c in cal_mean],
+        [tf.apply(c) for c in cal_width],
+        [tf.apply(c) for c in curves],
+        ALPHAS,
+        modulation,
+        cfg,
+    )
     assert band.transform == tf
     assert (first[1] >= 0).any() and (first[1] < 0).any(), "the example should flag some curves and not others"
     FailureDetector.from_band(model, band, 0.2, meta(policy)).save(tmp_path / "det")
@@ -146,8 +175,18 @@ def test_mismatched_encoder_is_refused(tmp_path):
 def test_monitor_online_decisions_equal_offline(tmp_path):
     policy = tiny_policy().eval()
     policy.save(tmp_path / "models/policy/lift-flow")
-    params = {**PARAMS, "methods": ["logpZO"], "fusions": [], "rollouts": {**PARAMS["rollouts"], "n": {"id": 3}, "monitor": "logpZO",
-                                      "stop_on_detection": False, "monitor_n": {"id": 3}}}
+    params = {
+        **PARAMS,
+        "methods": ["logpZO"],
+        "fusions": [],
+        "rollouts": {
+            **PARAMS["rollouts"],
+            "n": {"id": 3},
+            "monitor": "logpZO",
+            "stop_on_detection": False,
+            "monitor_n": {"id": 3},
+        },
+    }
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
     with paths.use_root(tmp_path):
         check_monitor(tmp_path, policy, params)
@@ -163,7 +202,8 @@ def check_monitor(tmp_path, policy, params):
     cal_mean, cal_width = calibration_curves(rng, 5, 6, level), calibration_curves(rng, 5, 30, level)
     first, band = decide("band", cal_mean, cal_width, curves, ALPHAS, "tfunc", CFG)
     FailureDetector.from_band(model, band, 0.2, {**meta(policy), "task": "lift"}).save(
-        tmp_path / "models/detectors/lift-flow-logpZO")
+        tmp_path / "models/detectors/lift-flow-logpZO"
+    )
     monitor.run("lift", "flow", "id", tmp_path / "params.yaml")
     online = EpisodeStore(tmp_path / "data/monitor/lift-flow-id.zarr")
     for i in range(3):
@@ -212,7 +252,9 @@ def test_stac_recovers_at_the_next_finite_batch(tmp_path):
     model = fitted_stac(policy, rng)
     batches = [rng.normal(size=(6, 16, 7)).astype(np.float32) + 0.2 * k for k in range(6)]
     want = offline_sums([b for i, b in enumerate(batches) if i != 3])
-    FailureDetector.from_band(model, ConstantBand(np.array([1e9]), np.array([0.05]), 3, 9), 0.05, meta(policy)).save(tmp_path / "s")
+    FailureDetector.from_band(model, ConstantBand(np.array([1e9]), np.array([0.05]), 3, 9), 0.05, meta(policy)).save(
+        tmp_path / "s"
+    )
     det = FailureDetector.load(tmp_path / "s")
     det.reset()
     got = []

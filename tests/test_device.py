@@ -37,9 +37,11 @@ def test_compute_config_sets_threads_and_returns_the_device():
 def test_cpu_draws_equal_plain_torch_draws():
     """The device helpers on the CPU consume the generator exactly as the calls they replaced."""
     cpu = torch.device("cpu")
-    for helper, plain in ((lambda g: dev.randn((3, 4), g, cpu), lambda g: torch.randn((3, 4), generator=g)),
-                          (lambda g: dev.rand(5, g, cpu), lambda g: torch.rand(5, generator=g)),
-                          (lambda g: dev.randint(7, (6,), g, cpu), lambda g: torch.randint(0, 7, (6,), generator=g))):
+    for helper, plain in (
+        (lambda g: dev.randn((3, 4), g, cpu), lambda g: torch.randn((3, 4), generator=g)),
+        (lambda g: dev.rand(5, g, cpu), lambda g: torch.rand(5, generator=g)),
+        (lambda g: dev.randint(7, (6,), g, cpu), lambda g: torch.randint(0, 7, (6,), generator=g)),
+    ):
         a, b = torch.Generator().manual_seed(3), torch.Generator().manual_seed(3)
         assert torch.equal(helper(a), plain(b))
         assert torch.equal(helper(a), plain(b))  # and leave the generators in the same state

@@ -17,8 +17,13 @@ from tests.conftest import ROOT
 from tools.dvc_deps import closure, computed, imports_of, rewrite
 
 PKG = ROOT / "pipeline"
-PLACEHOLDER = {"task": "${item.task}", "policy": "${item.policy}", "condition": "${item.condition}",
-               "method": "${item.method}", "fusion": "${item.fusion.name}"}
+PLACEHOLDER = {
+    "task": "${item.task}",
+    "policy": "${item.policy}",
+    "condition": "${item.condition}",
+    "method": "${item.method}",
+    "fusion": "${item.fusion.name}",
+}
 DVC_STAGES = [s for s in dag.STAGES if s.dvc]
 
 

@@ -32,8 +32,11 @@ def check_exported_detector(project, p):
         assert det.meta["alpha"] == alpha and seed0 in p["calibration"]["split_seeds"]
         store = EpisodeStore(project / f"data/rollouts/{task}-{pol}-id.zarr")
         splits = pl.read_parquet(project / f"data/splits/{task}-{pol}.parquet").filter(
-            (pl.col("split_seed") == seed0) & (pl.col("band") == "id_only") & (pl.col("condition") == "id")
-            & (pl.col("role") == "test"))
+            (pl.col("split_seed") == seed0)
+            & (pl.col("band") == "id_only")
+            & (pl.col("condition") == "id")
+            & (pl.col("role") == "test")
+        )
         ids = store.episodes["episode_id"].to_list()
         flagged, failed = [], []
         for eid, success in zip(splits["episode_id"], splits["success"]):
@@ -44,8 +47,12 @@ def check_exported_detector(project, p):
             failed.append(not success)
         flagged, failed = np.array(flagged), np.array(failed)
         row = pl.read_parquet(project / f"reports/eval/{task}-{pol}-{method}.parquet").filter(
-            (pl.col("split_seed") == seed0) & (pl.col("band") == "id_only") & (pl.col("condition") == "id")
-            & (pl.col("modulation") == p["report"]["main_modulation"]) & (pl.col("alpha") == alpha))
+            (pl.col("split_seed") == seed0)
+            & (pl.col("band") == "id_only")
+            & (pl.col("condition") == "id")
+            & (pl.col("modulation") == p["report"]["main_modulation"])
+            & (pl.col("alpha") == alpha)
+        )
         assert len(row) == 1
         if failed.any():
             assert np.isclose((flagged & failed).sum() / failed.sum(), row["tpr"][0]), method
@@ -61,7 +68,8 @@ def check_calibrated(project, p):
     task, pol, alpha = p["tasks"][0], p["policies"][0], p["conformal"]["alpha"]
     for m in p["methods"]:
         ev = pl.read_parquet(project / f"reports/eval/{task}-{pol}-{m}.parquet").filter(
-            (pl.col("band") == "id_only") & (pl.col("condition") == "id") & (pl.col("alpha") == alpha))
+            (pl.col("band") == "id_only") & (pl.col("condition") == "id") & (pl.col("alpha") == alpha)
+        )
         assert ev["h"].is_finite().any(), (m, ev.select("split_seed", "h", "n_mean", "n_width", "note"))
         det = json.loads((project / f"models/detectors/{task}-{pol}-{m}/detector.json").read_text())
         assert "unavailable" not in det and det["finite"], (m, det.get("unavailable"))
@@ -73,8 +81,10 @@ def check_code_edits_invalidate_their_stages(project):
     task, pol = p["tasks"][0], p["policies"][0]
     for rel, expect in (
         ("pipeline/sim/perturbations.py", {f"rollouts@{task}-{pol}-{c}" for c in p["conditions"]}),
-        ("pipeline/scores/logpZO.py", {f"score@{task}-{pol}-logpZO", f"train-score@{task}-{pol}-logpZO",
-                                       f"evaluate@{task}-{pol}-logpZO"}),
+        (
+            "pipeline/scores/logpZO.py",
+            {f"score@{task}-{pol}-logpZO", f"train-score@{task}-{pol}-logpZO", f"evaluate@{task}-{pol}-logpZO"},
+        ),
     ):
         path = project / rel
         original = path.read_text()
@@ -83,7 +93,9 @@ def check_code_edits_invalidate_their_stages(project):
         path.write_text(original)
         assert expect <= changed, (rel, changed)
         if rel.startswith("pipeline/scores"):  # (every fusion reads the method registry)
-            assert all(s.endswith("-logpZO") or s.startswith("evaluate-fusion@") or s == "report" for s in changed), changed
+            assert all(
+                s.endswith("-logpZO") or s.startswith("evaluate-fusion@") or s == "report" for s in changed
+            ), changed
         else:
             assert not any(s.startswith(("collect-demos", "train-policy", "embed-demos")) for s in changed), changed
     assert stale(project) == set()
@@ -145,9 +157,25 @@ def test_dvc_repro_smoke_and_invalidation(project):
     assert (project / "reports/index.html").exists()
     check_calibrated(project, p)
     check_exported_detector(project, p)
-    monitor = subprocess.run([str(VENV_BIN / "python"), "-m", "pipeline", "monitor", "--task", "lift", "--policy",
-                              "flow", "--condition", "ood"], cwd=project, env=run_env(), capture_output=True,
-                             text=True, timeout=600)
+    monitor = subprocess.run(
+        [
+            str(VENV_BIN / "python"),
+            "-m",
+            "pipeline",
+            "monitor",
+            "--task",
+            "lift",
+            "--policy",
+            "flow",
+            "--condition",
+            "ood",
+        ],
+        cwd=project,
+        env=run_env(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert monitor.returncode == 0, monitor.stderr[-3000:]
     monitored = EpisodeStore(project / "data/monitor/lift-flow-ood.zarr")
     assert monitored.n_episodes == p["rollouts"]["monitor_n"]["ood"] and "det_flag" in monitored.keys
@@ -157,9 +185,25 @@ def test_dvc_repro_smoke_and_invalidation(project):
     q = yaml.safe_load(params_text)
     q["rollouts"]["monitor"] = q["fusions"][0]["name"]
     (project / "params.yaml").write_text(yaml.safe_dump(q))
-    fused = subprocess.run([str(VENV_BIN / "python"), "-m", "pipeline", "monitor", "--task", "lift", "--policy",
-                            "flow", "--condition", "id"], cwd=project, env=run_env(), capture_output=True, text=True,
-                           timeout=600)
+    fused = subprocess.run(
+        [
+            str(VENV_BIN / "python"),
+            "-m",
+            "pipeline",
+            "monitor",
+            "--task",
+            "lift",
+            "--policy",
+            "flow",
+            "--condition",
+            "id",
+        ],
+        cwd=project,
+        env=run_env(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     (project / "params.yaml").write_text(params_text)
     assert fused.returncode == 0, fused.stderr[-3000:]
     assert "det_flag" in EpisodeStore(project / "data/monitor/lift-flow-id.zarr").keys
@@ -184,8 +228,9 @@ def test_dvc_repro_smoke_and_invalidation(project):
     changed = stale(project)
     # RND's own stages (dvc status lists the first stale stage of a chain: the fusion that reads
     # RND's scores re-runs after them, when those scores change) and the report
-    assert changed and all(s.endswith("-RND") or s == "report" or s == "evaluate-fusion@lift-flow-fusion0"
-                           for s in changed), changed
+    assert changed and all(
+        s.endswith("-RND") or s == "report" or s == "evaluate-fusion@lift-flow-fusion0" for s in changed
+    ), changed
     assert any(s.startswith("train-score@") for s in changed)
 
     # the README's sweep workflow: experiments on a committed baseline, compared with exp show

@@ -4,7 +4,6 @@ bump and the block shift) -> evaluate, with 2-d actions and proprio and one top-
 Numbers mean nothing at this size; the test checks that every stage runs and writes what the
 next one reads."""
 
-
 import pytest
 import yaml
 
@@ -19,13 +18,26 @@ def tiny_pusht(pusht: dict) -> dict:
     p.update(conditions=["id", "ood", "object"], methods=METHODS, fusions=[])
     p["sim"] = {**p["sim"], "image_size": 32}
     p["demos"] = {**p["demos"], "n": 2}
-    p["policy"] = {**p["policy"], "crop": 32, "encoder": {"channels": [8, 16], "blocks": 1, "keypoints": 8, "feature_dim": 16},
-                   "unet": {"down_dims": [16, 32], "kernel_size": 3, "time_emb_dim": 16},
-                   "train": {**p["policy"]["train"], "epochs": 1, "max_steps": 4}}
-    p["rollouts"] = {**p["rollouts"], "n": {"id": 3, "ood": 3, "object": 3}, "max_steps": {"pusht": 48}, "frames_for": 1,
-                     "checkpoint_every": 2, "stac_samples": 4, "monitor_n": {"id": 1, "ood": 1},
-                     "perturbations": {"ood": {"name": "camera_bump", "trigger_step": 16},
-                                       "object": {"name": "block_shift", "mass_scale": 0.25, "friction": 0.5}}}
+    p["policy"] = {
+        **p["policy"],
+        "crop": 32,
+        "encoder": {"channels": [8, 16], "blocks": 1, "keypoints": 8, "feature_dim": 16},
+        "unet": {"down_dims": [16, 32], "kernel_size": 3, "time_emb_dim": 16},
+        "train": {**p["policy"]["train"], "epochs": 1, "max_steps": 4},
+    }
+    p["rollouts"] = {
+        **p["rollouts"],
+        "n": {"id": 3, "ood": 3, "object": 3},
+        "max_steps": {"pusht": 48},
+        "frames_for": 1,
+        "checkpoint_every": 2,
+        "stac_samples": 4,
+        "monitor_n": {"id": 1, "ood": 1},
+        "perturbations": {
+            "ood": {"name": "camera_bump", "trigger_step": 16},
+            "object": {"name": "block_shift", "mass_scale": 0.25, "friction": 0.5},
+        },
+    }
     p["calibration"] = {**p["calibration"], "split_seeds": [0], "n_pool": 2, "mean_fraction": 0.5}
     return p
 

@@ -1,8 +1,8 @@
 """Transport end to end on a tiny profile: `dvc repro` of demos -> policy -> rollouts (ID and
 the shouldercamera0 bump) -> evaluate for two arms (14-d actions, 18-d proprio, four cameras),
-2 demos and 3 rollouts per condition (a calibration pool needs 2 and must leave a test rollout). Numbers mean nothing at this size; the test checks that
+2 demos and 3 rollouts per condition (a calibration pool needs 2 and must leave a test rollout).
+Numbers mean nothing at this size; the test checks that
 every stage runs and writes what the next one reads."""
-
 
 import pytest
 import yaml
@@ -18,11 +18,21 @@ def tiny_transport(smoke: dict) -> dict:
     p.update(tasks=["transport"], policies=["flow"], conditions=["id", "ood"], methods=METHODS, fusions=[])
     p["sim"] = {**p["sim"], "image_size": 32}
     p["demos"] = {**p["demos"], "n": 2}
-    p["policy"] = {**p["policy"], "cameras": {"transport": ["shouldercamera0", "robot0_eye_in_hand", "robot1_eye_in_hand"]},
-                   "crop": 32, "train": {**p["policy"]["train"], "epochs": 1, "max_steps": 4}}
-    p["rollouts"] = {**p["rollouts"], "n": {"id": 3, "ood": 3}, "max_steps": {"transport": 64}, "frames_for": 1,
-                     "checkpoint_every": 2, "perturbations": {"ood": {"name": "camera_bump", "trigger_step": 16}},
-                     "monitor_n": {"id": 1, "ood": 1}}
+    p["policy"] = {
+        **p["policy"],
+        "cameras": {"transport": ["shouldercamera0", "robot0_eye_in_hand", "robot1_eye_in_hand"]},
+        "crop": 32,
+        "train": {**p["policy"]["train"], "epochs": 1, "max_steps": 4},
+    }
+    p["rollouts"] = {
+        **p["rollouts"],
+        "n": {"id": 3, "ood": 3},
+        "max_steps": {"transport": 64},
+        "frames_for": 1,
+        "checkpoint_every": 2,
+        "perturbations": {"ood": {"name": "camera_bump", "trigger_step": 16}},
+        "monitor_n": {"id": 1, "ood": 1},
+    }
     p["calibration"] = {**p["calibration"], "split_seeds": [0], "n_pool": 2, "mean_fraction": 0.5}
     return p
 

@@ -19,9 +19,9 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.evaluation.table import evaluate_method
-from pipeline.core.schema import ConformalConfig
 from pipeline.calibration.splits import SPLIT_SCHEMA
+from pipeline.core.schema import ConformalConfig
+from pipeline.evaluation.table import evaluate_method
 
 CAL_MEAN = {10: [1, 1, 1], 11: [3, 3, 3]}
 CAL_WIDTH = {12: [2, 2, 2], 13: [2, 3, 2], 14: [2, 2, 4]}
@@ -32,30 +32,60 @@ STAC_TEST = {0: [0, 3, 6], 1: [0, 1, 2, 3], 2: [0, 5.5], 3: [0, 1], 4: [0, 0, 0]
 
 
 def scores_table(curves: dict[int, list[float]]) -> pl.DataFrame:
-    rows = [{"episode_id": e, "condition": "id", "call": k, "t_env": 8 * k, "score": float(v)}
-            for e, c in curves.items() for k, v in enumerate(c)]
-    return pl.DataFrame(rows, schema={"episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64,
-                                      "t_env": pl.Int64, "score": pl.Float64})
+    rows = [
+        {"episode_id": e, "condition": "id", "call": k, "t_env": 8 * k, "score": float(v)}
+        for e, c in curves.items()
+        for k, v in enumerate(c)
+    ]
+    return pl.DataFrame(
+        rows,
+        schema={"episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64, "t_env": pl.Int64, "score": pl.Float64},
+    )
 
 
 def splits_table() -> pl.DataFrame:
     roles = {**{e: "cal_mean" for e in CAL_MEAN}, **{e: "cal_width" for e in CAL_WIDTH}, **{e: "test" for e in TEST}}
     success = {**{e: True for e in [*CAL_MEAN, *CAL_WIDTH]}, **{e: s for e, (_, s) in TEST.items()}}
     curves = {**CAL_MEAN, **CAL_WIDTH, **{e: c for e, (c, _) in TEST.items()}}
-    return pl.DataFrame([{"episode_id": e, "condition": "id", "role": r, "split_seed": 0, "band": band, "success": success[e],
-                          "length": 8 * len(curves[e]), "success_step": 8 * len(curves[e]) if success[e] else -1}
-                         for band in ("id_only", "setting_dependent") for e, r in roles.items()], schema=SPLIT_SCHEMA)
+    return pl.DataFrame(
+        [
+            {
+                "episode_id": e,
+                "condition": "id",
+                "role": r,
+                "split_seed": 0,
+                "band": band,
+                "success": success[e],
+                "length": 8 * len(curves[e]),
+                "success_step": 8 * len(curves[e]) if success[e] else -1,
+            }
+            for band in ("id_only", "setting_dependent")
+            for e, r in roles.items()
+        ],
+        schema=SPLIT_SCHEMA,
+    )
 
 
-CFG = ConformalConfig(alpha=0.25, alphas=[0.25], modulations=["tfunc", "const"], min_active=1, quantile="rank",
-                      legacy_sign=False,
-                      transform="none", smooth=1, robust_quantile=0.5)
+CFG = ConformalConfig(
+    alpha=0.25,
+    alphas=[0.25],
+    modulations=["tfunc", "const"],
+    min_active=1,
+    quantile="rank",
+    legacy_sign=False,
+    transform="none",
+    smooth=1,
+    robust_quantile=0.5,
+)
 
 
-@pytest.mark.parametrize("method, curves, h, detection_time", [
-    ("logpZO", {**CAL_MEAN, **CAL_WIDTH, **{e: c for e, (c, _) in TEST.items()}}, 2.0, 8.0),
-    ("STAC", {**STAC_CAL_MEAN, **STAC_CAL_WIDTH, **STAC_TEST}, 5.0, 16.0),
-])
+@pytest.mark.parametrize(
+    "method, curves, h, detection_time",
+    [
+        ("logpZO", {**CAL_MEAN, **CAL_WIDTH, **{e: c for e, (c, _) in TEST.items()}}, 2.0, 8.0),
+        ("STAC", {**STAC_CAL_MEAN, **STAC_CAL_WIDTH, **STAC_TEST}, 5.0, 16.0),
+    ],
+)
 def test_rows_match_the_hand_computed_values(method, curves, h, detection_time):
     df, bands, _ = evaluate_method(method, scores_table(curves), splits_table(), CFG)
     assert len(df) == 2 * 2  # band kinds x modulations, one split seed, one condition, one alpha
@@ -73,6 +103,8 @@ def test_rows_match_the_hand_computed_values(method, curves, h, detection_time):
     band = bands["id_only/id/tfunc"]
     assert band["kind"] == kind and band["split_seed"] == 0
     if kind == "functional":
-        np.testing.assert_allclose(band["mu"], [2, 2, 2]) and np.testing.assert_allclose(band["s"], [[1, 1, 1]] * len(band["alphas"]))
+        np.testing.assert_allclose(band["mu"], [2, 2, 2]) and np.testing.assert_allclose(
+            band["s"], [[1, 1, 1]] * len(band["alphas"])
+        )
     else:
         assert band["threshold"] == [5.0]

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from pipeline.core import paths
-from pipeline.detector.single import FailureDetector
 from pipeline.core.errors import PipelineError
+from pipeline.detector.single import FailureDetector
 from pipeline.stages import embed_demos, evaluate, report, rollouts, score, split, train_policy, train_score
 from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import ROOT
@@ -73,8 +73,11 @@ def test_its_detector_needs_no_policy_and_reproduces_the_offline_decisions(proje
     seed0 = det.meta["split_seed"]
     store = EpisodeStore(project / "data/rollouts/lift-external-id.zarr")
     sp = pl.read_parquet(project / "data/splits/lift-external.parquet").filter(
-        (pl.col("split_seed") == seed0) & (pl.col("band") == "id_only") & (pl.col("condition") == "id")
-        & (pl.col("role") == "test"))
+        (pl.col("split_seed") == seed0)
+        & (pl.col("band") == "id_only")
+        & (pl.col("condition") == "id")
+        & (pl.col("role") == "test")
+    )
     ids = store.episodes["episode_id"].to_list()
     flagged = []
     for eid in sp["episode_id"]:
@@ -84,20 +87,27 @@ def test_its_detector_needs_no_policy_and_reproduces_the_offline_decisions(proje
         flagged.append(any(det.step(obs[k], act[k]).flagged for k in range(len(obs))))
     failed = ~sp["success"].to_numpy()
     row = pl.read_parquet(project / "reports/eval/lift-external-logpZO.parquet").filter(
-        (pl.col("split_seed") == seed0) & (pl.col("band") == "id_only") & (pl.col("condition") == "id")
-        & (pl.col("modulation") == "tfunc") & (pl.col("alpha") == 0.2))
+        (pl.col("split_seed") == seed0)
+        & (pl.col("band") == "id_only")
+        & (pl.col("condition") == "id")
+        & (pl.col("modulation") == "tfunc")
+        & (pl.col("alpha") == 0.2)
+    )
     flagged = np.array(flagged)
     assert np.isclose((flagged & failed).sum() / failed.sum(), row["tpr"][0])
     assert np.isclose((~flagged & ~failed).sum() / (~failed).sum(), row["tnr"][0])
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("obs", None, "no field 'obs'"),
-    ("action", np.zeros((5, 16)), "action has shape (5, 16), expected 3 dims"),
-    ("episode_ends", np.array([3, 2]), "episode_ends must be increasing cumulative counts"),
-    ("success", np.array([True]), "success has 1 entries for"),
-    ("samples", np.zeros((3, 1, 16, 7)), "samples has shape"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("obs", None, "no field 'obs'"),
+        ("action", np.zeros((5, 16)), "action has shape (5, 16), expected 3 dims"),
+        ("episode_ends", np.array([3, 2]), "episode_ends must be increasing cumulative counts"),
+        ("success", np.array([True]), "success has 1 entries for"),
+        ("samples", np.zeros((3, 1, 16, 7)), "samples has shape"),
+    ],
+)
 def test_bad_files_name_the_field(project, tmp_path, field, value, message):
     import shutil
 

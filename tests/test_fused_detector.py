@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from pipeline.calibration.conformal import CurveTransform, pad_curves
-from pipeline.evaluation.table import calibrate
-from pipeline.detector.fused import FusedDetector, load_detector
-from pipeline.core.errors import PipelineError
 from pipeline.calibration.fusion import conformal_level, exceedances, first_true, fuse, fused_score, windowed
+from pipeline.core.errors import PipelineError
+from pipeline.detector.fused import FusedDetector, load_detector
+from pipeline.evaluation.table import calibrate
 from tests.policy.test_model import tiny_policy
 from tests.test_detector import CFG, calibration_curves, fitted, meta
 
@@ -20,15 +20,25 @@ def test_round_trip_reproduces_offline_fused_decisions(tmp_path, rule, window):
     policy = tiny_policy()
     models = {"logpZO": fitted("logpZO", policy.obs_dim), "CFM": fitted("CFM", policy.obs_dim, seed=1)}
     rng = np.random.default_rng(5)
-    episodes = [(rng.normal(size=(n, policy.obs_dim)).astype(np.float32) * scale,
-                 rng.normal(size=(n, 16, 7)).astype(np.float32) * scale)
-                for n, scale in ((4, 0.5), (9, 1.0), (12, 4.0), (15, 8.0), (20, 1.5))]
+    episodes = [
+        (
+            rng.normal(size=(n, policy.obs_dim)).astype(np.float32) * scale,
+            rng.normal(size=(n, 16, 7)).astype(np.float32) * scale,
+        )
+        for n, scale in ((4, 0.5), (9, 1.0), (12, 4.0), (15, 8.0), (20, 1.5))
+    ]
     bands, tests, levels, over = {}, {}, {}, {}
     for m, model in models.items():
         curves = [tf.apply(model.score(o, a)) for o, a in episodes]
         level = float(np.median(np.concatenate(curves)))
-        bands[m] = calibrate("band", calibration_curves(rng, 10, 8, level), calibration_curves(rng, 10, 30, level),
-                             np.array([0.05, 0.2]), "tfunc", cfg)
+        bands[m] = calibrate(
+            "band",
+            calibration_curves(rng, 10, 8, level),
+            calibration_curves(rng, 10, 30, level),
+            np.array([0.05, 0.2]),
+            "tfunc",
+            cfg,
+        )
         tests[m] = pad_curves(curves)
         over[m] = windowed(exceedances(tests[m], bands[m]), window)[1]
         levels[m] = conformal_level(tests[m], bands[m], 0.2)
@@ -72,9 +82,18 @@ def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
     policy = tiny_policy().eval()
     policy.save(tmp_path / "models/policy/lift-flow")
     fusion = {"name": "pair", "of": ["logpZO", "CFM"], "rule": "or", "window": 2}
-    params = {**PARAMS, "methods": ["logpZO", "CFM"], "fusions": [fusion],
-              "rollouts": {**PARAMS["rollouts"], "n": {"id": 3}, "monitor": "pair", "stop_on_detection": False,
-                           "monitor_n": {"id": 3}}}
+    params = {
+        **PARAMS,
+        "methods": ["logpZO", "CFM"],
+        "fusions": [fusion],
+        "rollouts": {
+            **PARAMS["rollouts"],
+            "n": {"id": 3},
+            "monitor": "pair",
+            "stop_on_detection": False,
+            "monitor_n": {"id": 3},
+        },
+    }
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
     with paths.use_root(tmp_path):
         rollouts.run("lift", "flow", "id", tmp_path / "params.yaml")
@@ -85,13 +104,20 @@ def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
         for m, model in models.items():
             curves = [model.score(store.episode(i, "obs"), store.episode(i, "action")) for i in range(3)]
             level = float(np.median(np.concatenate(curves)))
-            bands[m] = calibrate("band", calibration_curves(rng, 5, 6, level), calibration_curves(rng, 5, 40, level),
-                                 np.array([0.05, 0.1]), "tfunc", CFG)
+            bands[m] = calibrate(
+                "band",
+                calibration_curves(rng, 5, 6, level),
+                calibration_curves(rng, 5, 40, level),
+                np.array([0.05, 0.1]),
+                "tfunc",
+                CFG,
+            )
             over[m] = windowed(exceedances(pad_curves(curves), bands[m]), 2)[1]
         want = fuse(over["logpZO"], over["CFM"], "or")
         metas = {m: {**meta(policy), "task": "lift"} for m in models}
         FusedDetector.from_bands("pair", models, bands, 0.1, "or", 2, metas, {"alpha": 0.2}).save(
-            tmp_path / "models/detectors/lift-flow-pair")
+            tmp_path / "models/detectors/lift-flow-pair"
+        )
         monitor.run("lift", "flow", "id", tmp_path / "params.yaml")
         online = EpisodeStore(tmp_path / "data/monitor/lift-flow-id.zarr")
         for i in range(3):

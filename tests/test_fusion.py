@@ -7,13 +7,32 @@ import polars as pl
 import pytest
 
 from pipeline.calibration.conformal import Band, functional_band
+from pipeline.calibration.fusion import (
+    component_alpha,
+    conformal_level,
+    exceedances,
+    first_true,
+    fuse,
+    fused_score,
+    load_fusions,
+    running_max,
+    windowed,
+)
 from pipeline.core.errors import PipelineError
-from pipeline.calibration.fusion import (component_alpha, conformal_level, exceedances, first_true, fuse, fused_score, load_fusions,
-                             running_max, windowed)
-from pipeline.evaluation.fusion import evaluate_fusion
 from pipeline.core.schema import FusionConfig
+from pipeline.evaluation.fusion import evaluate_fusion
 from pipeline.scores import METHOD_NAMES
-from tests.test_evaluate import CAL_MEAN, CAL_WIDTH, CFG, STAC_CAL_MEAN, STAC_CAL_WIDTH, STAC_TEST, TEST, scores_table, splits_table
+from tests.test_evaluate import (
+    CAL_MEAN,
+    CAL_WIDTH,
+    CFG,
+    STAC_CAL_MEAN,
+    STAC_CAL_WIDTH,
+    STAC_TEST,
+    TEST,
+    scores_table,
+    splits_table,
+)
 
 T, F = True, False
 
@@ -43,17 +62,29 @@ def test_component_alphas_and_running_max():
 
 
 def test_conformal_level_counts_the_width_scores_exceeded():
-    band = Band(mu=np.array([1.0, 2.0]), s=np.array([1.0, 2.0]), h=np.array([1.5]), alphas=np.array([0.2]),
-                active=np.array([3, 3]), n_mean=3, n_width=4, width_scores=[np.array([0.0, 1.0, 2.0, 3.0])])
+    band = Band(
+        mu=np.array([1.0, 2.0]),
+        s=np.array([1.0, 2.0]),
+        h=np.array([1.5]),
+        alphas=np.array([0.2]),
+        active=np.array([3, 3]),
+        n_mean=3,
+        n_width=4,
+        width_scores=[np.array([0.0, 1.0, 2.0, 3.0])],
+    )
     # z = (D - mu) / s: call 0 (1 - 1) / 1 = 0 exceeds none; call 1 (8 - 2) / 2 = 3 exceeds 3 of 4; padding is NaN
     np.testing.assert_array_equal(conformal_level(np.array([[1.0, 8.0, np.nan]]), band, 0.2), [[0.0, 0.75, np.nan]])
-    np.testing.assert_array_equal(fused_score(np.array([[0.0, 0.75]]), np.array([[0.5, 0.25]]), "and", 1), [[0.0, 0.25]])
+    np.testing.assert_array_equal(
+        fused_score(np.array([[0.0, 0.75]]), np.array([[0.5, 0.25]]), "and", 1), [[0.0, 0.25]]
+    )
     np.testing.assert_array_equal(fused_score(np.array([[0.0, 0.75]]), np.array([[0.5, 0.25]]), "or", 2), [[0.5, 0.75]])
 
 
 def golden_scores() -> dict[str, pl.DataFrame]:
-    return {"logpZO": scores_table({**CAL_MEAN, **CAL_WIDTH, **{e: c for e, (c, _) in TEST.items()}}),
-            "STAC": scores_table({**STAC_CAL_MEAN, **STAC_CAL_WIDTH, **STAC_TEST})}
+    return {
+        "logpZO": scores_table({**CAL_MEAN, **CAL_WIDTH, **{e: c for e, (c, _) in TEST.items()}}),
+        "STAC": scores_table({**STAC_CAL_MEAN, **STAC_CAL_WIDTH, **STAC_TEST}),
+    }
 
 
 def test_and_on_the_golden_tables():
@@ -98,7 +129,9 @@ def successes(rng, n):
     return rng.normal(size=(n, 1)) + 0.5 * rng.normal(size=(n, K))
 
 
-@pytest.mark.parametrize("rule, per_method, bound", [("or", ALPHA / 2, ALPHA), ("and", ALPHA, ALPHA), ("or", ALPHA, None)])
+@pytest.mark.parametrize(
+    "rule, per_method, bound", [("or", ALPHA / 2, ALPHA), ("and", ALPHA, ALPHA), ("or", ALPHA, None)]
+)
 def test_false_positive_rate_over_seeded_trials(rule, per_method, bound):
     """Two methods with independent success curves (the union bound's worst case), bands from
     10 mean-set and 30 width-set successes, a fresh success tested: OR at alpha/2 each and AND

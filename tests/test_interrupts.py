@@ -23,17 +23,36 @@ pytestmark = pytest.mark.slow
 PARAMS = {
     "scores": {"STAC": {"units": "env"}, "ACE": {"bandwidth": 0.1}},
     "sim": {"image_size": 32, "max_steps": {"lift": 100}},
-    "demos": {"n": 4, "workers": 2, "noise": {"lift": 0.07}, "max_attempts_factor": 5.0, "source": "scripted", "robomimic": {}, "replay_tolerance": 0.05},
+    "demos": {
+        "n": 4,
+        "workers": 2,
+        "noise": {"lift": 0.07},
+        "max_attempts_factor": 5.0,
+        "source": "scripted",
+        "robomimic": {},
+        "replay_tolerance": 0.05,
+    },
     "compute": {"device": "cpu"},
     "ray": {"address": "", "num_gpus_per_worker": 0},
     "rollouts": {
-        "n": {"id": 8}, "workers": 2, "backend": "processes", "stop_on_success": True, "stac_samples": 4,
-        "frames_for": 0, "checkpoint_every": 1, "max_steps": {"lift": 40}, "success_coverage": 0.95, "perturbations": {},
+        "n": {"id": 8},
+        "workers": 2,
+        "backend": "processes",
+        "stop_on_success": True,
+        "stac_samples": 4,
+        "frames_for": 0,
+        "checkpoint_every": 1,
+        "max_steps": {"lift": 40},
+        "success_coverage": 0.95,
+        "perturbations": {},
     },
 }
 STAGES = {
-    "rollouts": (["rollouts", "--task", "lift", "--policy", "flow", "--condition", "id"],
-                 "data/rollouts/.lift-flow-id.zarr.partial", "data/rollouts/lift-flow-id.zarr"),
+    "rollouts": (
+        ["rollouts", "--task", "lift", "--policy", "flow", "--condition", "id"],
+        "data/rollouts/.lift-flow-id.zarr.partial",
+        "data/rollouts/lift-flow-id.zarr",
+    ),
     "collect-demos": (["collect-demos", "--task", "lift"], "data/demos/.lift.zarr.partial", "data/demos/lift.zarr"),
 }
 STAGES["rollouts-ray"] = STAGES["rollouts"]  # the same stage on the Ray backend (a local instance)
@@ -45,8 +64,15 @@ def params_for(stage: str) -> dict:
 
 
 def _cli(cwd, args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "pipeline", *args], cwd=cwd, env=run_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "pipeline", *args],
+        cwd=cwd,
+        env=run_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
 
 
 @pytest.mark.parametrize("stage", sorted(STAGES))

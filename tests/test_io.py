@@ -54,10 +54,15 @@ def test_two_concurrent_writers_never_leave_the_target_missing(tmp_path, kind):
         else:
             tmp.write_text("0" * 100)
     env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
-    writers = [subprocess.Popen([sys.executable, "-c", WRITER, str(target), who, kind], env=env,
-                                stderr=subprocess.PIPE, text=True) for who in "12"]
-    reader = subprocess.Popen([sys.executable, "-c", READER, str(target), kind, "3"], env=env,
-                              stdout=subprocess.PIPE, text=True)
+    writers = [
+        subprocess.Popen(
+            [sys.executable, "-c", WRITER, str(target), who, kind], env=env, stderr=subprocess.PIPE, text=True
+        )
+        for who in "12"
+    ]
+    reader = subprocess.Popen(
+        [sys.executable, "-c", READER, str(target), kind, "3"], env=env, stdout=subprocess.PIPE, text=True
+    )
     errors = [w.communicate(timeout=120)[1] for w in writers]
     assert [w.returncode for w in writers] == [0, 0], errors
     assert reader.communicate(timeout=60)[0].strip() == "0"  # the reader never saw it missing or mixed

@@ -10,8 +10,16 @@ from pipeline.scores import METHOD_NAMES, get_method
 from pipeline.sim import TASKS
 from tests.conftest import ROOT
 
-SECTIONS = {"compute": C.ComputeConfig, "sim": C.SimConfig, "demos": C.DemosConfig, "policy": C.PolicyConfig, "rollouts": C.RolloutsConfig,
-            "calibration": C.CalibrationConfig, "conformal": C.ConformalConfig, "report": C.ReportConfig}
+SECTIONS = {
+    "compute": C.ComputeConfig,
+    "sim": C.SimConfig,
+    "demos": C.DemosConfig,
+    "policy": C.PolicyConfig,
+    "rollouts": C.RolloutsConfig,
+    "calibration": C.CalibrationConfig,
+    "conformal": C.ConformalConfig,
+    "report": C.ReportConfig,
+}
 
 
 PROFILES = ["params.yaml", "params-smoke.yaml", "params-paper.yaml", "params-external.yaml", "params-pusht.yaml"]
@@ -19,8 +27,8 @@ PROFILES = ["params.yaml", "params-smoke.yaml", "params-paper.yaml", "params-ext
 
 @pytest.mark.parametrize("name", PROFILES)
 def test_profile_has_every_key_a_stage_declares(name):
-    from pipeline.dag import STAGES
     from pipeline.core.params import load_params
+    from pipeline.dag import STAGES
 
     methods = yaml.safe_load((ROOT / name).read_text())["methods"]
     for stage in STAGES:
@@ -48,7 +56,10 @@ def test_profile_is_valid(name):
 
 def test_paper_profile_is_the_paper_scale():
     p = yaml.safe_load((ROOT / "params-paper.yaml").read_text())
-    assert set(p["tasks"]) == {"can", "square", "transport", "tool_hang"} and set(p["policies"]) == {"flow", "diffusion"}
+    assert set(p["tasks"]) == {"can", "square", "transport", "tool_hang"} and set(p["policies"]) == {
+        "flow",
+        "diffusion",
+    }
     assert p["demos"]["n"] == 200 and p["rollouts"]["n"] == {"id": 2000, "ood": 2000}
     assert p["rollouts"]["stac_samples"] == 256 and p["conformal"]["alpha"] == 0.05
     # every task can run: an expert or a robomimic file, the policy's cameras, each task's camera bump

@@ -37,8 +37,11 @@ def params(backend: str) -> dict:
 
 def tree_digest(root: Path) -> dict[str, str]:
     """Every file under a store, by relative path: equal digests mean byte-identical stores."""
-    return {f.relative_to(root).as_posix(): hashlib.sha256(f.read_bytes()).hexdigest()
-            for f in sorted(root.rglob("*")) if f.is_file()}
+    return {
+        f.relative_to(root).as_posix(): hashlib.sha256(f.read_bytes()).hexdigest()
+        for f in sorted(root.rglob("*"))
+        if f.is_file()
+    }
 
 
 def project(root: Path, backend: str, policy: Path) -> Path:
@@ -121,6 +124,7 @@ def test_a_killed_ray_worker_is_retried_without_losing_or_repeating_an_episode(p
 
 def test_missing_ray_is_an_actionable_error(monkeypatch):
     from pipeline.parallel import ray_pool
+
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError
     with pytest.raises(PipelineError, match=r"pip install -e '\.\[ray\]'"):
         ray_pool._import_ray()
@@ -151,8 +155,14 @@ def test_ray_address_joins_an_existing_cluster():
     from pipeline.parallel.workers import Backend, ordered_map
     from tests.conftest import run_env
 
-    head = subprocess.Popen([sys.executable, "-c", HEAD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            stderr=subprocess.DEVNULL, env=run_env(), text=True)
+    head = subprocess.Popen(
+        [sys.executable, "-c", HEAD],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        env=run_env(),
+        text=True,
+    )
     try:
         address = head.stdout.readline().strip()
         assert ":" in address, address

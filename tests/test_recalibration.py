@@ -5,9 +5,16 @@ detector's own recorded episode recalibrates it exactly as the band would."""
 import numpy as np
 import pytest
 
-from pipeline.calibration.conformal import ConstantBand, band_from_dict, constant_band, first_exceedance, functional_band, pad_curves
-from pipeline.detector.single import FailureDetector
+from pipeline.calibration.conformal import (
+    ConstantBand,
+    band_from_dict,
+    constant_band,
+    first_exceedance,
+    functional_band,
+    pad_curves,
+)
 from pipeline.core.errors import PipelineError
+from pipeline.detector.single import FailureDetector
 from tests.policy.test_model import tiny_policy
 from tests.test_detector import fitted, meta
 
@@ -96,6 +103,7 @@ def test_the_monitor_worker_adds_each_success_when_recalibrating(monkeypatch):
     """The episode module's worker loop: with `recalibrate`, a success calls the detector's
     add_success before the next episode; a failure does not; without it nothing is added."""
     from pipeline.rollout import episode
+
     added = []
 
     class Detector:

@@ -51,12 +51,20 @@ def test_the_layout_is_robomimics(exported):
         data = f["data"]
         args = json.loads(data.attrs["env_args"])
         assert args["env_name"] == "Lift" and args["env_kwargs"]["robots"] == ["Panda"]
-        assert sorted(data) == ["demo_0", "demo_1"] and [n.decode() for n in f["mask/train"][()]] == ["demo_0", "demo_1"]
+        assert sorted(data) == ["demo_0", "demo_1"] and [n.decode() for n in f["mask/train"][()]] == [
+            "demo_0",
+            "demo_1",
+        ]
         g = data["demo_0"]
         assert g.attrs["num_samples"] == len(g["actions"]) == len(g["states"]) == len(g["dones"])
         assert "<mujoco" in g.attrs["model_file"] and g["dones"][-1] == 1
-        assert set(g["obs"]) >= {"agentview_image", "robot0_eye_in_hand_image", "robot0_eef_pos", "robot0_eef_quat",
-                                 "robot0_gripper_qpos"}
+        assert set(g["obs"]) >= {
+            "agentview_image",
+            "robot0_eye_in_hand_image",
+            "robot0_eef_pos",
+            "robot0_eef_quat",
+            "robot0_gripper_qpos",
+        }
         assert data.attrs["total"] == len(data["demo_0/actions"]) + len(data["demo_1/actions"])
 
 
@@ -75,7 +83,9 @@ def test_round_trip_gives_the_same_states_actions_and_images(exported, tmp_path)
         # later frames: the collection's show the geometry one 2 ms substep stale (pipeline/sim/replay.py)
         assert np.abs(a - b).mean() < 1.0, np.abs(a - b).mean()
     np.testing.assert_allclose(back.read("proprio"), ours.read("proprio"), atol=5e-3)
-    assert max(back.attrs["replay_drift"]) < 0.05  # our own controller replays our own actions (solver warm start aside)
+    assert (
+        max(back.attrs["replay_drift"]) < 0.05
+    )  # our own controller replays our own actions (solver warm start aside)
 
 
 def test_drifting_actions_are_reported(exported, tmp_path, capsys):

@@ -1,14 +1,20 @@
 import polars as pl
 import pytest
 
-from pipeline.core.errors import PipelineError
 from pipeline.calibration.splits import make_splits, split_condition
+from pipeline.core.errors import PipelineError
 
 
 def table(n, succ_every=3):
     success = [i % succ_every != 0 for i in range(n)]
-    return pl.DataFrame({"episode_id": list(range(n)), "success": success, "length": [100 + i for i in range(n)],
-                         "success_step": [100 + i if s else None for i, s in enumerate(success)]})
+    return pl.DataFrame(
+        {
+            "episode_id": list(range(n)),
+            "success": success,
+            "length": [100 + i for i in range(n)],
+            "success_step": [100 + i if s else None for i, s in enumerate(success)],
+        }
+    )
 
 
 def test_roles_partition_and_fractions():
@@ -28,7 +34,9 @@ def test_make_splits_band_kinds():
     assert set(df["band"]) == {"id_only", "setting_dependent"}
     ood_id_only = df.filter((pl.col("condition") == "ood") & (pl.col("band") == "id_only"))
     assert set(ood_id_only["role"]) == {"test"}
-    ood_sd = df.filter((pl.col("condition") == "ood") & (pl.col("band") == "setting_dependent") & (pl.col("split_seed") == 0))
+    ood_sd = df.filter(
+        (pl.col("condition") == "ood") & (pl.col("band") == "setting_dependent") & (pl.col("split_seed") == 0)
+    )
     assert ood_sd["role"].to_list().count("test") == 10
     # one role per episode, condition, seed and band
     assert df.group_by("episode_id", "condition", "split_seed", "band").len()["len"].max() == 1

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from pipeline.scores.STAC import STAC, cumulative_by_episode
 from pipeline.chunks.mmd import rbf_mmd2, stac_divergence
+from pipeline.scores.STAC import STAC, cumulative_by_episode
 
 
 def test_mmd_hand_computed():
@@ -39,4 +39,6 @@ def test_cumulative_by_episode():
     ep = np.array([0, 0, 0, 1, 1, 2])
     np.testing.assert_allclose(cumulative_by_episode(v, ep), [1, 3, 6, 10, 30, 5])
     s = STAC(units="env").fit(np.zeros((3, 2)), np.zeros((3, 4, 1)), action_norm={"low": [-1.0], "high": [1.0]})
-    np.testing.assert_allclose(s.score(np.zeros((6, 2)), np.zeros((6, 4, 1)), stac=v, episode_index=ep), [1, 3, 6, 10, 30, 5])
+    np.testing.assert_allclose(
+        s.score(np.zeros((6, 2)), np.zeros((6, 4, 1)), stac=v, episode_index=ep), [1, 3, 6, 10, 30, 5]
+    )

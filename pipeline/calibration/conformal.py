@@ -31,7 +31,6 @@ import numpy as np
 
 from pipeline.core.errors import PipelineError
 
-
 TRANSFORMS = ("none", "symlog")
 MODULATIONS = ("tfunc", "const", "robust")
 
@@ -83,7 +82,7 @@ class CurveTransform:
         return {"kind": self.kind, "window": int(self.window)}
 
     @classmethod
-    def from_dict(cls, d: dict | None) -> "CurveTransform":
+    def from_dict(cls, d: dict | None) -> CurveTransform:
         return cls(**d) if d else cls()
 
 
@@ -133,7 +132,9 @@ class Band:
         if self.s.ndim == 1:
             self.s = np.tile(self.s, (len(self.alphas), 1))
         if self.s.shape != (len(self.alphas), len(self.mu)):
-            raise PipelineError(f"band modulation has shape {self.s.shape}, expected {(len(self.alphas), len(self.mu))}")
+            raise PipelineError(
+                f"band modulation has shape {self.s.shape}, expected {(len(self.alphas), len(self.mu))}"
+            )
 
     def upper_curves(self, length: int | None = None) -> np.ndarray:
         """[n_alpha, length] upper bounds, held at the last value past the band's end."""
@@ -159,7 +160,7 @@ class Band:
             dev = self.sign * (curve - _hold(self.mu, k))
             return np.array([np.nanmax(dev / _hold(row, k)) if k else np.nan for row in self.s])
 
-    def add_successes(self, curves: list[np.ndarray], max_width: int | None = None) -> "Band":
+    def add_successes(self, curves: list[np.ndarray], max_width: int | None = None) -> Band:
         """The band recalibrated with more successes in its width set (mu and s, fitted on the
         mean set, stay as they are, so split conformal still holds for an episode exchangeable
         with the width set); `max_width` keeps only the most recent that many scores."""
@@ -175,26 +176,45 @@ class Band:
             scores.append(row[-max_width:] if max_width else row)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            h = np.array([conformal_quantile(row, np.array([a]), self.quantile)[0] for row, a in zip(scores, self.alphas)])
+            h = np.array(
+                [conformal_quantile(row, np.array([a]), self.quantile)[0] for row, a in zip(scores, self.alphas)]
+            )
         return replace(self, h=h, width_scores=scores, n_width=len(scores[-1]))
 
     def to_dict(self) -> dict:
         return {
-            "kind": self.kind, "split_seed": self.split_seed,
-            "mu": self.mu.tolist(), "s": self.s.tolist(), "h": _finite_or_none(self.h),
-            "alphas": self.alphas.tolist(), "active": self.active.tolist(), "n_mean": self.n_mean, "n_width": self.n_width,
+            "kind": self.kind,
+            "split_seed": self.split_seed,
+            "mu": self.mu.tolist(),
+            "s": self.s.tolist(),
+            "h": _finite_or_none(self.h),
+            "alphas": self.alphas.tolist(),
+            "active": self.active.tolist(),
+            "n_mean": self.n_mean,
+            "n_width": self.n_width,
             "transform": self.transform.to_dict(),
             "width_scores": None if self.width_scores is None else [r.tolist() for r in self.width_scores],
-            "quantile": self.quantile, "sign": self.sign,
+            "quantile": self.quantile,
+            "sign": self.sign,
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Band":
+    def from_dict(cls, d: dict) -> Band:
         ws = d.get("width_scores")
-        return cls(np.asarray(d["mu"], np.float64), np.asarray(d["s"], np.float64), _inf_for_none(d["h"]),
-                   np.asarray(d["alphas"], np.float64), np.asarray(d["active"]), d["n_mean"], d["n_width"], d.get("split_seed"),
-                   CurveTransform.from_dict(d.get("transform")),
-                   None if ws is None else [np.asarray(r, np.float64) for r in ws], d.get("quantile", "rank"), d.get("sign", 1))
+        return cls(
+            np.asarray(d["mu"], np.float64),
+            np.asarray(d["s"], np.float64),
+            _inf_for_none(d["h"]),
+            np.asarray(d["alphas"], np.float64),
+            np.asarray(d["active"]),
+            d["n_mean"],
+            d["n_width"],
+            d.get("split_seed"),
+            CurveTransform.from_dict(d.get("transform")),
+            None if ws is None else [np.asarray(r, np.float64) for r in ws],
+            d.get("quantile", "rank"),
+            d.get("sign", 1),
+        )
 
 
 @dataclass
@@ -221,11 +241,13 @@ class ConstantBand:
     def h_at(self, alpha: float) -> float:
         return float(self.h[_alpha_index(self.alphas, alpha)])
 
-    def add_successes(self, curves: list[np.ndarray], max_width: int | None = None) -> "ConstantBand":
+    def add_successes(self, curves: list[np.ndarray], max_width: int | None = None) -> ConstantBand:
         """The threshold recalibrated with more successes' final scores (pooled with the
         calibration ones); `max_width` keeps only the most recent that many."""
         if self.finals is None:
-            raise PipelineError("this threshold was stored without its calibration scores; re-run evaluate to recalibrate it")
+            raise PipelineError(
+                "this threshold was stored without its calibration scores; re-run evaluate to recalibrate it"
+            )
         if max_width is not None and max_width < 1:
             raise PipelineError(f"max_width must be >= 1, got {max_width}")
         add = [float(np.asarray(c, np.float64)[np.isfinite(c)][-1]) for c in curves if np.isfinite(c).any()]
@@ -237,15 +259,29 @@ class ConstantBand:
         return replace(self, h=h, finals=finals, n_mean=0, n_width=len(finals))
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "split_seed": self.split_seed, "threshold": _finite_or_none(self.h),
-                "alphas": self.alphas.tolist(), "n_mean": self.n_mean, "n_width": self.n_width,
-                "finals": None if self.finals is None else self.finals.tolist(), "quantile": self.quantile}
+        return {
+            "kind": self.kind,
+            "split_seed": self.split_seed,
+            "threshold": _finite_or_none(self.h),
+            "alphas": self.alphas.tolist(),
+            "n_mean": self.n_mean,
+            "n_width": self.n_width,
+            "finals": None if self.finals is None else self.finals.tolist(),
+            "quantile": self.quantile,
+        }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ConstantBand":
+    def from_dict(cls, d: dict) -> ConstantBand:
         finals = d.get("finals")
-        return cls(_inf_for_none(d["threshold"]), np.asarray(d["alphas"], np.float64), d["n_mean"], d["n_width"], d.get("split_seed"),
-                   finals=None if finals is None else np.asarray(finals, np.float64), quantile=d.get("quantile", "rank"))
+        return cls(
+            _inf_for_none(d["threshold"]),
+            np.asarray(d["alphas"], np.float64),
+            d["n_mean"],
+            d["n_width"],
+            d.get("split_seed"),
+            finals=None if finals is None else np.asarray(finals, np.float64),
+            quantile=d.get("quantile", "rank"),
+        )
 
 
 BAND_KINDS = {"functional": Band, "constant": ConstantBand}
@@ -369,8 +405,18 @@ def functional_band(
         h[i] = conformal_quantile(scores, np.array([a]), quantile)[0]
         n_width = len(scores)
         width_scores.append(scores)
-    return Band(mu, s, h, alphas, active, int(len(mean_set)), int(n_width), width_scores=width_scores,
-                quantile=quantile, sign=-1 if legacy_sign else 1)
+    return Band(
+        mu,
+        s,
+        h,
+        alphas,
+        active,
+        int(len(mean_set)),
+        int(n_width),
+        width_scores=width_scores,
+        quantile=quantile,
+        sign=-1 if legacy_sign else 1,
+    )
 
 
 def _held_and_floored(s: np.ndarray, usable: np.ndarray) -> np.ndarray:

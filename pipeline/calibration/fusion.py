@@ -133,8 +133,10 @@ def load_fusions(raw, methods: list[str] | tuple[str, ...], method_names: tuple[
             raise PipelineError(f"fusions[{i}].name {f.name!r} is used twice; fusion names must be distinct")
         for m in f.of:
             if m not in methods:
-                raise PipelineError(f"fusions[{i}] ({f.name}) combines {m!r}, which is not in methods "
-                                    f"({', '.join(methods)}): its scores would not exist")
+                raise PipelineError(
+                    f"fusions[{i}] ({f.name}) combines {m!r}, which is not in methods "
+                    f"({', '.join(methods)}): its scores would not exist"
+                )
     return out
 
 
@@ -142,4 +144,6 @@ def fusion_named(fusions: list[FusionConfig], name: str) -> FusionConfig:
     for f in fusions:
         if f.name == name:
             return f
-    raise PipelineError(f"no fusion named {name!r} in params fusions (known: {', '.join(f.name for f in fusions) or 'none'})")
+    raise PipelineError(
+        f"no fusion named {name!r} in params fusions (known: {', '.join(f.name for f in fusions) or 'none'})"
+    )

@@ -11,14 +11,21 @@ ROLES = ("cal_mean", "cal_width", "cal_unused", "test")
 BANDS = ("id_only", "setting_dependent")  # band kinds: ID-only calibration, or per shifted condition
 # length: env steps the rollout ran; success_step: the env step of its first success (-1: failure)
 SPLIT_SCHEMA = {
-    "episode_id": pl.Int64, "condition": pl.Utf8, "role": pl.Utf8, "split_seed": pl.Int64, "band": pl.Utf8, "success": pl.Boolean,
-    "length": pl.Int64, "success_step": pl.Int64,
+    "episode_id": pl.Int64,
+    "condition": pl.Utf8,
+    "role": pl.Utf8,
+    "split_seed": pl.Int64,
+    "band": pl.Utf8,
+    "success": pl.Boolean,
+    "length": pl.Int64,
+    "success_step": pl.Int64,
 }
 POOL_FAILURES = ("test", "unused")  # where a calibration pool's failures go
 
 
-def split_condition(episodes: pl.DataFrame, pool_size: int, mean_fraction: float, seed: int,
-                    pool_failures: str = "unused") -> list[str]:
+def split_condition(
+    episodes: pl.DataFrame, pool_size: int, mean_fraction: float, seed: int, pool_failures: str = "unused"
+) -> list[str]:
     """Roles for one condition's rollouts: a shuffled pool of `pool_size`; its successes go to
     the mean set (mean_fraction) and the width set (the rest); its failures are test rollouts
     (`pool_failures="test"`: calibration uses successes only, so they are free test data) or
@@ -27,7 +34,9 @@ def split_condition(episodes: pl.DataFrame, pool_size: int, mean_fraction: float
         raise PipelineError(f"pool_failures must be one of {', '.join(POOL_FAILURES)}, got {pool_failures!r}")
     n = len(episodes)
     if pool_size >= n:
-        raise PipelineError(f"calibration pool ({pool_size}) must be smaller than the {n} rollouts, to leave a test set")
+        raise PipelineError(
+            f"calibration pool ({pool_size}) must be smaller than the {n} rollouts, to leave a test set"
+        )
     rng = np.random.default_rng(seed)
     order = rng.permutation(n)
     success = episodes["success"].to_numpy()
@@ -41,8 +50,14 @@ def split_condition(episodes: pl.DataFrame, pool_size: int, mean_fraction: float
     return roles.tolist()
 
 
-def make_splits(tables: dict[str, pl.DataFrame], n_pool: int, mean_fraction: float, ood_pool_fraction: float, seeds: list[int],
-                pool_failures: str = "unused") -> pl.DataFrame:
+def make_splits(
+    tables: dict[str, pl.DataFrame],
+    n_pool: int,
+    mean_fraction: float,
+    ood_pool_fraction: float,
+    seeds: list[int],
+    pool_failures: str = "unused",
+) -> pl.DataFrame:
     """Rows (episode_id, condition, role, split_seed, band, success, length, success_step) for
     both band kinds; `tables` are the rollouts' episode tables (episode_id, success, length,
     success_step).
@@ -63,11 +78,22 @@ def make_splits(tables: dict[str, pl.DataFrame], n_pool: int, mean_fraction: flo
                 by_band = {"id_only": id_roles, "setting_dependent": id_roles}
             else:
                 pool = max(2, int(round(ood_pool_fraction * len(table))))
-                by_band = {"id_only": ["test"] * len(table), "setting_dependent": split_condition(table, pool, mean_fraction, seed + 10_007, pool_failures)}
+                by_band = {
+                    "id_only": ["test"] * len(table),
+                    "setting_dependent": split_condition(table, pool, mean_fraction, seed + 10_007, pool_failures),
+                }
             for band, roles in by_band.items():
                 rows += [
-                    {"episode_id": e, "condition": cond, "role": r, "split_seed": seed, "band": band, "success": s,
-                     "length": n, "success_step": t}
+                    {
+                        "episode_id": e,
+                        "condition": cond,
+                        "role": r,
+                        "split_seed": seed,
+                        "band": band,
+                        "success": s,
+                        "length": n,
+                        "success_step": t,
+                    }
                     for e, r, s, n, t in zip(ids, roles, table["success"].to_list(), lengths, success_steps)
                 ]
     return pl.DataFrame(rows, schema=SPLIT_SCHEMA)

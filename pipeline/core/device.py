@@ -28,7 +28,8 @@ def resolve(name: str) -> torch.device:
         if not torch.cuda.is_available():
             raise PipelineError(
                 f"compute.device is cuda but torch {torch.__version__} sees no GPU "
-                f"(a CPU-only wheel, or no driver); set compute.device: cpu or auto")
+                f"(a CPU-only wheel, or no driver); set compute.device: cpu or auto"
+            )
         deterministic_cuda()
     return torch.device(name)
 

@@ -17,8 +17,9 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from pipeline.core.errors import PipelineError
 
@@ -111,8 +112,10 @@ def write_text_atomic(target: Path | str, text: str) -> None:
 
 def damaged(path: Path | str, producer: str, exc: BaseException) -> PipelineError:
     detail = str(exc).splitlines()[0][:200] if str(exc) else ""
-    return PipelineError(f"cannot read {path} ({type(exc).__name__}{': ' + detail if detail else ''}): "
-                         f"it is damaged or incomplete; rebuild it with the {producer} stage (dvc repro --force it)")
+    return PipelineError(
+        f"cannot read {path} ({type(exc).__name__}{': ' + detail if detail else ''}): "
+        f"it is damaged or incomplete; rebuild it with the {producer} stage (dvc repro --force it)"
+    )
 
 
 def require(path: Path | str, producer: str) -> Path:

@@ -20,8 +20,24 @@ M = TypeVar("M", bound=BaseModel)
 
 # every top-level key a params file may hold (docs/DESIGN.md, "Params"): a misspelt section
 # would otherwise be ignored while the stage reads the correctly spelt one or fails far later
-TOP_LEVEL = ("seed", "tasks", "policies", "conditions", "methods", "compute", "sim", "demos", "policy",
-             "rollouts", "ray", "scores", "fusions", "calibration", "conformal", "report")
+TOP_LEVEL = (
+    "seed",
+    "tasks",
+    "policies",
+    "conditions",
+    "methods",
+    "compute",
+    "sim",
+    "demos",
+    "policy",
+    "rollouts",
+    "ray",
+    "scores",
+    "fusions",
+    "calibration",
+    "conformal",
+    "report",
+)
 
 
 def read_yaml(path: Path | str) -> dict[str, Any]:
@@ -79,9 +95,13 @@ def validate(model: type[M], data: Any, where: str) -> M:
         if err["type"] == "extra_forbidden":
             parent = _model_at(model, path[:-1])
             allowed = ", ".join(parent.model_fields) if parent is not None else "see docs/DESIGN.md"
-            raise PipelineError(f"params {'.'.join([where, *path[:-1]])}: unknown key {path[-1]!r} (allowed: {allowed})") from None
+            raise PipelineError(
+                f"params {'.'.join([where, *path[:-1]])}: unknown key {path[-1]!r} (allowed: {allowed})"
+            ) from None
         if err["type"] == "missing":
-            raise PipelineError(f"params {loc}: required key is missing (no default in code: set it in the params file)") from None
+            raise PipelineError(
+                f"params {loc}: required key is missing (no default in code: set it in the params file)"
+            ) from None
         if err["type"] == "value_error" and isinstance(err.get("input"), dict):
             # a check across keys (model_post_init): its message names what is wrong, the
             # whole section echoed back would bury it

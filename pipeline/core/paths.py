@@ -12,9 +12,9 @@ from __future__ import annotations
 import contextlib
 import os
 import string
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 ROOT_ENV = "FAIL_DETECT_ROOT"
 _root: Path | None = None
@@ -69,7 +69,9 @@ external_files = Artifact("data", "external", "bring-your-own rollouts, demo emb
 # train-policy (the curve and the timing sit outside the model: DVC outs may not nest)
 policy = Artifact("models/policy", "{task}-{policy}", "a trained policy")
 train_curve = Artifact("reports/train", "{task}-{policy}.csv", "the loss curve, a DVC plot")
-train_timing = Artifact("reports/timings", "train-policy-{task}-{policy}.json", "wall-clock facts (a metrics file outside the model dir)")
+train_timing = Artifact(
+    "reports/timings", "train-policy-{task}-{policy}.json", "wall-clock facts (a metrics file outside the model dir)"
+)
 # rollouts, and the monitor command
 rollouts = Artifact("data/rollouts", "{task}-{policy}-{condition}.zarr", "closed-loop rollouts")
 monitor = Artifact("data/monitor", "{task}-{policy}-{condition}.zarr", "rollouts with a detector online")
@@ -82,10 +84,14 @@ splits = Artifact("data/splits", "{task}-{policy}.parquet", "calibration roles p
 # evaluate
 evaluation = Artifact("reports/eval", "{task}-{policy}-{method}.parquet", "the evaluation table")
 bands = Artifact("reports/bands", "{task}-{policy}-{method}.json", "calibrated bands")
-decisions = Artifact("reports/decisions", "{task}-{policy}-{method}.parquet", "per-test-rollout decisions at the main alpha")
+decisions = Artifact(
+    "reports/decisions", "{task}-{policy}-{method}.parquet", "per-test-rollout decisions at the main alpha"
+)
 detector = Artifact("models/detectors", "{task}-{policy}-{method}", "an exported runtime detector")
 # evaluate-fusion (its tables, bands and detector use the paths above, the fusion's name as the method)
-fused_scores = Artifact("reports/fused", "{task}-{policy}-{fusion}.parquet", "a fusion's per-call scores per split seed")
+fused_scores = Artifact(
+    "reports/fused", "{task}-{policy}-{fusion}.parquet", "a fusion's per-call scores per split seed"
+)
 # report (latency.csv is written by benchmarks/latency.py only; no stage reads it)
 reports = Artifact(".", "reports", "the report folder")
 metrics = Artifact("reports", "metrics.json", "headline metrics")

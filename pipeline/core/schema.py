@@ -35,11 +35,15 @@ class Strict(BaseModel):
 
 
 class ComputeConfig(Strict):
-    threads: int = Field(ge=1, le=256, description="torch intra-op threads of a stage's main process "
-                         "(rollout and demo workers use one each)")
+    threads: int = Field(
+        ge=1,
+        le=256,
+        description="torch intra-op threads of a stage's main process " "(rollout and demo workers use one each)",
+    )
     device: Literal["auto", "cpu", "cuda"] = Field(
         description="where torch runs: policy training and sampling, embed-demos, train-score, score "
-                    "(auto: cuda when torch sees a GPU)")
+        "(auto: cuda when torch sees a GPU)"
+    )
 
     def apply(self):
         """Set this process's torch threads and return the resolved torch.device."""
@@ -90,9 +94,12 @@ class DemosConfig(Strict):
     noise: dict[str, float]
     max_attempts_factor: float = Field(ge=1.0, description="give up after n * factor episodes")
     source: Literal["scripted", "robomimic"] | dict[str, Literal["scripted", "robomimic"]] = Field(
-        description="our scripted experts, or robomimic HDF5 files: for every task, or per task ({task: source})")
+        description="our scripted experts, or robomimic HDF5 files: for every task, or per task ({task: source})"
+    )
     robomimic: dict[str, RobomimicSource] = Field(description="per task, its file (source: robomimic)")
-    replay_tolerance: float = Field(gt=0, description="robomimic: max |qpos| drift of replayed actions before a demo is reported")
+    replay_tolerance: float = Field(
+        gt=0, description="robomimic: max |qpos| drift of replayed actions before a demo is reported"
+    )
 
     @field_validator("robomimic")
     @classmethod
@@ -156,14 +163,18 @@ class DiffusionConfig(Strict):
     train_steps: int = Field(ge=2)
     sample_steps: int = Field(ge=1)
     sampler: str = Field(pattern="^(ddim|ddpm)$")
-    prediction: Literal["epsilon", "sample"] = Field(description="what the net regresses: the noise, or the clean chunk")
+    prediction: Literal["epsilon", "sample"] = Field(
+        description="what the net regresses: the noise, or the clean chunk"
+    )
     clip_sample: bool = Field(description="clip each step's predicted clean chunk to the normalized range [-1, 1]")
     train: dict = Field(description="overrides of policy.train for this policy ({} for none)")
 
 
 class PolicyConfig(Strict):
     cameras: list[str] | dict[str, list[str]] = Field(
-        description="cameras the policy observes, for every task or per task ({task: [...]}); rollouts render only these")
+        description="cameras the policy observes, for every task or per task ({task: [...]}); "
+        "rollouts render only these"
+    )
     camera_dropout: dict[str, float] = Field(
         description="per camera, the probability of zeroing its features for a training sample "
         "(modality dropout: a policy that may not lean on the wrist camera alone uses agentview too)",
@@ -198,7 +209,9 @@ class PolicyConfig(Strict):
             raise ValueError(f"policy.cameras has no entry for task {task!r}")
         bad = [c for c in cams if c not in TASK_SPECS[task].cameras]
         if bad:
-            raise ValueError(f"task {task!r} has no camera {bad[0]!r} (its cameras: {', '.join(TASK_SPECS[task].cameras)})")
+            raise ValueError(
+                f"task {task!r} has no camera {bad[0]!r} (its cameras: {', '.join(TASK_SPECS[task].cameras)})"
+            )
         return list(cams)
 
     def model_post_init(self, __context) -> None:
@@ -215,13 +228,13 @@ class PolicyConfig(Strict):
         observed = {c for cams in per_task.values() for c in cams}
         for cam, prob in self.camera_dropout.items():
             if cam not in observed or not 0 <= prob < 1:
-                raise ValueError(f"camera_dropout needs observed cameras and probabilities in [0, 1), got {cam}: {prob}")
+                raise ValueError(
+                    f"camera_dropout needs observed cameras and probabilities in [0, 1), got {cam}: {prob}"
+                )
         if self.action_horizon > self.pred_horizon:
             raise ValueError(f"action_horizon ({self.action_horizon}) must be <= pred_horizon ({self.pred_horizon})")
         if self.pred_horizon % (2 ** (len(self.unet.down_dims) - 1)):
-            raise ValueError(
-                f"pred_horizon ({self.pred_horizon}) must be divisible by 2^(len(unet.down_dims)-1)"
-            )
+            raise ValueError(f"pred_horizon ({self.pred_horizon}) must be divisible by 2^(len(unet.down_dims)-1)")
 
 
 class PerturbationSpec(BaseModel):
@@ -230,31 +243,48 @@ class PerturbationSpec(BaseModel):
 
 
 class RayConfig(Strict):
-    address: str = Field(description='"" starts a private local Ray instance; "auto" or "ray://head:10001" '
-                                     "joins an existing cluster")
-    num_gpus_per_worker: float = Field(ge=0, le=8, description="GPUs each rollout worker holds (0.125: 8 "
-                                       "workers share a GPU); > 0 needs compute.device cuda")
+    address: str = Field(
+        description='"" starts a private local Ray instance; "auto" or "ray://head:10001" ' "joins an existing cluster"
+    )
+    num_gpus_per_worker: float = Field(
+        ge=0,
+        le=8,
+        description="GPUs each rollout worker holds (0.125: 8 " "workers share a GPU); > 0 needs compute.device cuda",
+    )
 
 
 class RolloutsConfig(Strict):
     n: dict[str, PositiveInt]
     workers: int = Field(ge=1, le=64)
-    backend: Literal["processes", "ray"] = Field(description="where demo and rollout workers run: a process "
-                                                 "pool on this machine, or Ray actors (the `ray` section)")
+    backend: Literal["processes", "ray"] = Field(
+        description="where demo and rollout workers run: a process "
+        "pool on this machine, or Ray actors (the `ray` section)"
+    )
     stop_on_success: bool
     stac_samples: int = Field(ge=2, description="B: chunks sampled per call for STAC")
     frames_for: int = Field(ge=0)
     checkpoint_every: int = Field(ge=1)
     perturbations: dict[str, PerturbationSpec]
-    max_steps: dict[str, PositiveInt] = Field(description="per-task rollout horizon; a task not listed uses sim.max_steps")
-    success_coverage: float = Field(gt=0, le=1, description="Push-T: the goal coverage at which a rollout succeeds "
-                                    "(gym-pusht's own is 0.95; demos always use 0.95, so that the expert finishes)")
+    max_steps: dict[str, PositiveInt] = Field(
+        description="per-task rollout horizon; a task not listed uses sim.max_steps"
+    )
+    success_coverage: float = Field(
+        gt=0,
+        le=1,
+        description="Push-T: the goal coverage at which a rollout succeeds "
+        "(gym-pusht's own is 0.95; demos always use 0.95, so that the expert finishes)",
+    )
     # the monitor command's keys; the rollouts stage does not declare them, so they never re-run it
     monitor: str | None = Field(None, description="score method whose exported detector the monitor runs online")
     stop_on_detection: bool = Field(True, description="monitor: end an episode at the detector's first flag")
-    monitor_n: dict[str, PositiveInt] = Field({}, description="monitor: rollouts per condition (seeds as in the rollouts stage)")
-    monitor_recalibrate: bool = Field(False, description="monitor: add each successful episode to the detector's "
-                                      "width set before the next (sequential: one worker; needs stop_on_detection false)")
+    monitor_n: dict[str, PositiveInt] = Field(
+        {}, description="monitor: rollouts per condition (seeds as in the rollouts stage)"
+    )
+    monitor_recalibrate: bool = Field(
+        False,
+        description="monitor: add each successful episode to the detector's "
+        "width set before the next (sequential: one worker; needs stop_on_detection false)",
+    )
 
     @field_validator("n", "monitor_n")
     @classmethod
@@ -276,8 +306,12 @@ class CalibrationConfig(Strict):
     split_seeds: list[int] = Field(min_length=1)
     n_pool: int = Field(ge=2, description="ID rollouts per calibration pool")
     mean_fraction: float = Field(gt=0, lt=1)
-    ood_pool_fraction: float = Field(gt=0, lt=1, description="share of shifted rollouts used to calibrate setting-dependent bands")
-    pool_failures: Literal["test", "unused"] = Field(description="a calibration pool's failures: test rollouts, or unused")
+    ood_pool_fraction: float = Field(
+        gt=0, lt=1, description="share of shifted rollouts used to calibrate setting-dependent bands"
+    )
+    pool_failures: Literal["test", "unused"] = Field(
+        description="a calibration pool's failures: test rollouts, or unused"
+    )
 
     @field_validator("split_seeds")
     @classmethod
@@ -323,7 +357,9 @@ class FusionConfig(Strict):
     name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description="the fusion's name in tables, files and figures")
     of: list[str] = Field(min_length=2, max_length=2, description="the two score methods it combines")
     rule: Literal["and", "or"] = Field(description="and: both fire; or: either fires")
-    window: int = Field(ge=1, description="a method fires at call k if it exceeded its band at one of calls k-window+1..k")
+    window: int = Field(
+        ge=1, description="a method fires at call k if it exceeded its band at one of calls k-window+1..k"
+    )
 
     @field_validator("of")
     @classmethod
@@ -336,11 +372,17 @@ class ReportConfig(Strict):
     physical_examples: int = Field(ge=0)
     bar_metrics: list[str]
     calibration_sizes: list[PositiveInt | Literal["all"]] = Field(
-        min_length=1, description="numbers of calibration successes the calibration-size sweep tries (all: every one)")
-    calibration_draws: int = Field(ge=1, description="random draws of the calibration successes per size and split seed")
+        min_length=1, description="numbers of calibration successes the calibration-size sweep tries (all: every one)"
+    )
+    calibration_draws: int = Field(
+        ge=1, description="random draws of the calibration successes per size and split seed"
+    )
     recalibration_max_width: PositiveInt | None = Field(
-        description="online recalibration replay: keep the most recent this many width-set scores (null: all)")
-    recalibration_bin: PositiveInt = Field(description="online recalibration replay: bin width of the added-successes axis")
+        description="online recalibration replay: keep the most recent this many width-set scores (null: all)"
+    )
+    recalibration_bin: PositiveInt = Field(
+        description="online recalibration replay: bin width of the added-successes axis"
+    )
 
     @field_validator("calibration_sizes")
     @classmethod

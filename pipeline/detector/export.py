@@ -6,10 +6,10 @@ from __future__ import annotations
 import hashlib
 import json
 
-from pipeline.core import paths
 from pipeline.calibration.conformal import band_from_dict
-from pipeline.detector.single import FailureDetector, weights_digest
+from pipeline.core import paths
 from pipeline.core.io import load_torch
+from pipeline.detector.single import FailureDetector, weights_digest
 from pipeline.policy.model import Policy
 from pipeline.scores.base import ScoreMethod
 
@@ -28,10 +28,13 @@ def policy_record(task: str, policy: str) -> dict:
     }
 
 
-def detector_meta(task: str, policy: str, model: ScoreMethod, band_dict: dict, alpha: float, modulation: str,
-                  prec: dict) -> dict:
+def detector_meta(
+    task: str, policy: str, model: ScoreMethod, band_dict: dict, alpha: float, modulation: str, prec: dict
+) -> dict:
     pmeta = prec["meta"]
-    fingerprint = json.dumps({"band": band_dict, "alpha": alpha, "score": model.hparams, "policy": pmeta}, sort_keys=True)
+    fingerprint = json.dumps(
+        {"band": band_dict, "alpha": alpha, "score": model.hparams, "policy": pmeta}, sort_keys=True
+    )
     return {
         "task": task,
         "policy_kind": policy,
@@ -52,7 +55,8 @@ def detector_meta(task: str, policy: str, model: ScoreMethod, band_dict: dict, a
     }
 
 
-def build_detector(task: str, policy: str, model: ScoreMethod, band_dict: dict, alpha: float,
-                   modulation: str, prec: dict) -> FailureDetector:
+def build_detector(
+    task: str, policy: str, model: ScoreMethod, band_dict: dict, alpha: float, modulation: str, prec: dict
+) -> FailureDetector:
     meta = detector_meta(task, policy, model, band_dict, alpha, modulation, prec)
     return FailureDetector.from_band(model, band_from_dict(band_dict), alpha, meta)

@@ -20,10 +20,10 @@ from typing import Any, Literal
 import numpy as np
 
 from pipeline.calibration.conformal import Band, ConstantBand
-from pipeline.detector.single import FORMAT_VERSION, META_FILE, Decision, FailureDetector
-from pipeline.core.errors import PipelineError
 from pipeline.calibration.fusion import RULES, conformal_level
+from pipeline.core.errors import PipelineError
 from pipeline.core.io import read_json
+from pipeline.detector.single import FORMAT_VERSION, META_FILE, Decision, FailureDetector
 from pipeline.scores.base import ScoreMethod
 
 FUSION_FILE = "fusion.json"
@@ -52,9 +52,17 @@ class FusedDetector:
         self.reset()
 
     @classmethod
-    def from_bands(cls, name: str, models: dict[str, ScoreMethod], bands: dict[str, Band | ConstantBand],
-                   component_alpha: float, rule: str, window: int, metas: dict[str, dict[str, Any]],
-                   meta: dict[str, Any]) -> "FusedDetector":
+    def from_bands(
+        cls,
+        name: str,
+        models: dict[str, ScoreMethod],
+        bands: dict[str, Band | ConstantBand],
+        component_alpha: float,
+        rule: str,
+        window: int,
+        metas: dict[str, dict[str, Any]],
+        meta: dict[str, Any],
+    ) -> FusedDetector:
         """Each method's detector at `component_alpha` (with its own `metas[m]`); `meta` is the fusion's."""
         dets = {m: FailureDetector.from_band(models[m], bands[m], component_alpha, metas[m]) for m in models}
         return cls(name, dets, rule, window, {**meta, "component_alpha": float(component_alpha)})
@@ -77,7 +85,9 @@ class FusedDetector:
     def _level(self, m: str) -> float:
         det = self.detectors[m]
         curve = np.asarray(det.episode_scores, dtype=np.float64)[None]
-        return float(conformal_level(curve, det.band, det.meta["alpha"])[0, -1]) if det.band is not None else float("nan")
+        return (
+            float(conformal_level(curve, det.band, det.meta["alpha"])[0, -1]) if det.band is not None else float("nan")
+        )
 
     def step(self, obs_features, action_chunk, samples=None) -> FusedDecision:
         k = self.call_index
@@ -86,8 +96,8 @@ class FusedDetector:
         for m, d in parts.items():
             self._over[m].append(d.flagged)
             self._levels[m].append(self._level(m))
-            fired[m] = any(self._over[m][-self.window:])
-            tail = [x for x in self._levels[m][-self.window:] if np.isfinite(x)]
+            fired[m] = any(self._over[m][-self.window :])
+            tail = [x for x in self._levels[m][-self.window :] if np.isfinite(x)]
             levels[m] = max(tail) if tail else float("nan")
         invalid = any(d.invalid for d in parts.values())
         both = list(fired.values())
@@ -110,19 +120,33 @@ class FusedDetector:
         d.mkdir(parents=True, exist_ok=True)
         for m, det in self.detectors.items():
             det.save(d / m)
-        body = {"format_version": FORMAT_VERSION, **self.meta, "name": self.name, "rule": self.rule,
-                "window": self.window, "of": list(self.detectors), "finite": self.finite}
+        body = {
+            "format_version": FORMAT_VERSION,
+            **self.meta,
+            "name": self.name,
+            "rule": self.rule,
+            "window": self.window,
+            "of": list(self.detectors),
+            "finite": self.finite,
+        }
         (d / FUSION_FILE).write_text(json.dumps(body, indent=1))
 
     @classmethod
-    def load(cls, directory: Path | str, policy: Any = None, on_invalid: Literal["alarm", "raise"] = "alarm",
-             allow_other_weights: bool = False) -> "FusedDetector":
+    def load(
+        cls,
+        directory: Path | str,
+        policy: Any = None,
+        on_invalid: Literal["alarm", "raise"] = "alarm",
+        allow_other_weights: bool = False,
+    ) -> FusedDetector:
         d = Path(directory)
         meta = read_json(d / FUSION_FILE, "evaluate-fusion")
         if "unavailable" in meta:
             raise PipelineError(f"{d}: this fusion could not be calibrated: {meta['unavailable']}")
         if meta.get("format_version") != FORMAT_VERSION:
-            raise PipelineError(f"{d}: fusion format {meta.get('format_version')} is not {FORMAT_VERSION}; re-export it")
+            raise PipelineError(
+                f"{d}: fusion format {meta.get('format_version')} is not {FORMAT_VERSION}; re-export it"
+            )
         dets = {m: FailureDetector.load(d / m, policy, on_invalid, allow_other_weights) for m in meta["of"]}
         name, rule, window = meta.pop("name"), meta.pop("rule"), meta.pop("window")
         for k in ("of", "finite"):
@@ -130,8 +154,12 @@ class FusedDetector:
         return cls(name, dets, rule, window, meta)
 
 
-def load_detector(directory: Path | str, policy: Any = None, on_invalid: Literal["alarm", "raise"] = "alarm",
-                  allow_other_weights: bool = False) -> FailureDetector | FusedDetector:
+def load_detector(
+    directory: Path | str,
+    policy: Any = None,
+    on_invalid: Literal["alarm", "raise"] = "alarm",
+    allow_other_weights: bool = False,
+) -> FailureDetector | FusedDetector:
     """The exported detector in `directory`, a method's (detector.json) or a fusion's (fusion.json)."""
     d = Path(directory)
     if (d / FUSION_FILE).exists():

@@ -69,8 +69,13 @@ class FailureDetector:
     (`Decision.flagged` and `Decision.invalid`) and leaves a streaming method's state as it was,
     so it recovers at the next finite call. `on_invalid="raise"` raises instead."""
 
-    def __init__(self, model: ScoreMethod, threshold: np.ndarray, meta: dict[str, Any],
-                 on_invalid: Literal["alarm", "raise"] = "alarm"):
+    def __init__(
+        self,
+        model: ScoreMethod,
+        threshold: np.ndarray,
+        meta: dict[str, Any],
+        on_invalid: Literal["alarm", "raise"] = "alarm",
+    ):
         if on_invalid not in ("alarm", "raise"):
             raise PipelineError(f"on_invalid must be 'alarm' or 'raise', got {on_invalid!r}")
         self.on_invalid = on_invalid
@@ -90,17 +95,28 @@ class FailureDetector:
 
     # -- construction ----------------------------------------------------------------
     @classmethod
-    def from_band(cls, model: ScoreMethod, band: Band | ConstantBand, alpha: float, meta: dict[str, Any]) -> "FailureDetector":
+    def from_band(
+        cls, model: ScoreMethod, band: Band | ConstantBand, alpha: float, meta: dict[str, Any]
+    ) -> FailureDetector:
         """The detector of `model` thresholded by `band` at one of its calibrated alphas."""
         threshold = band.upper(alpha)
         h = band.h_at(alpha)
-        calibration = {"kind": band.kind, "h": float(h) if np.isfinite(h) else None,
-                       "n_mean": band.n_mean, "n_width": band.n_width}
+        calibration = {
+            "kind": band.kind,
+            "h": float(h) if np.isfinite(h) else None,
+            "n_mean": band.n_mean,
+            "n_width": band.n_width,
+        }
         if isinstance(band, Band):
             calibration["calls"] = len(band.mu)
             calibration["transform"] = band.transform.to_dict()
-        meta = {**meta, "alpha": float(alpha), "calibration": calibration,
-                "finite": bool(np.isfinite(threshold).all()), "band": band.to_dict()}
+        meta = {
+            **meta,
+            "alpha": float(alpha),
+            "calibration": calibration,
+            "finite": bool(np.isfinite(threshold).all()),
+            "band": band.to_dict(),
+        }
         return cls(model, threshold, meta)
 
     # -- online recalibration ------------------------------------------------------------
@@ -116,7 +132,9 @@ class FailureDetector:
             raise PipelineError("this detector was exported without its band; re-run evaluate to recalibrate online")
         curve = np.asarray(self._episode if scores is None else scores, dtype=np.float64)
         if curve.ndim != 1 or not np.isfinite(curve).any():
-            raise PipelineError(f"add_success needs a 1-D curve of per-call scores with a finite value, got shape {curve.shape}")
+            raise PipelineError(
+                f"add_success needs a 1-D curve of per-call scores with a finite value, got shape {curve.shape}"
+            )
         alpha = float(self.meta["alpha"])
         self.band = self.band.add_successes([curve], max_width)
         self.threshold = np.atleast_1d(self.band.upper(alpha)).astype(np.float64)
@@ -136,8 +154,13 @@ class FailureDetector:
         (d / META_FILE).write_text(json.dumps(body, indent=1))
 
     @classmethod
-    def load(cls, directory: Path | str, policy: Any = None, on_invalid: Literal["alarm", "raise"] = "alarm",
-             allow_other_weights: bool = False) -> "FailureDetector":
+    def load(
+        cls,
+        directory: Path | str,
+        policy: Any = None,
+        on_invalid: Literal["alarm", "raise"] = "alarm",
+        allow_other_weights: bool = False,
+    ) -> FailureDetector:
         """Load an exported detector. With `policy` (a pipeline Policy), check that its encoder
         output and action shapes are the ones the score model was trained on, and that its
         weights are the ones the detector was calibrated with (`allow_other_weights=True`
@@ -150,24 +173,34 @@ class FailureDetector:
         if "unavailable" in meta:
             raise PipelineError(f"{d}: this detector could not be calibrated: {meta['unavailable']}")
         if meta.get("format_version") != FORMAT_VERSION:
-            raise PipelineError(f"{d}: detector format {meta.get('format_version')} is not {FORMAT_VERSION}; re-export it")
+            raise PipelineError(
+                f"{d}: detector format {meta.get('format_version')} is not {FORMAT_VERSION}; re-export it"
+            )
         threshold = np.array([np.inf if x is None else x for x in meta.pop("threshold")], dtype=np.float64)
         model = ScoreMethod.load(d / MODEL_DIR)
         if policy is not None:
             want = meta["policy"]
-            got = {"obs_dim": int(policy.obs_dim), "pred_horizon": int(policy.cfg.pred_horizon),
-                   "action_dim": int(policy.action_dim), "action_horizon": int(policy.cfg.action_horizon)}
+            got = {
+                "obs_dim": int(policy.obs_dim),
+                "pred_horizon": int(policy.cfg.pred_horizon),
+                "action_dim": int(policy.action_dim),
+                "action_horizon": int(policy.cfg.action_horizon),
+            }
             bad = {k: (v, want[k]) for k, v in got.items() if int(want[k]) != v}
             if bad:
                 detail = ", ".join(f"{k} {v[0]} (detector expects {v[1]})" for k, v in bad.items())
                 raise PipelineError(f"{d}: the policy does not match the detector's encoder/action dims: {detail}")
             digest = want.get("weights_digest")
             if digest is not None and not allow_other_weights and weights_digest(policy.state_dict()) != digest:
-                raise PipelineError(f"{d}: the policy's weights differ from those the detector was calibrated with "
-                                    f"(weights digest {digest[:12]}); pass allow_other_weights=True to accept them")
+                raise PipelineError(
+                    f"{d}: the policy's weights differ from those the detector was calibrated with "
+                    f"(weights digest {digest[:12]}); pass allow_other_weights=True to accept them"
+                )
         if not np.isfinite(threshold).all():
-            warnings.warn(f"{d}: the threshold is +inf somewhere (too few width-set successes); it never flags there",
-                          stacklevel=2)
+            warnings.warn(
+                f"{d}: the threshold is +inf somewhere (too few width-set successes); it never flags there",
+                stacklevel=2,
+            )
         meta.pop("method", None)
         return cls(model, threshold, meta, on_invalid=on_invalid)
 
@@ -211,4 +244,3 @@ class FailureDetector:
             self.first_flag = k
         self.call_index = k + 1
         return Decision(float(score), thr, flagged, k, invalid, float(raw))
-

@@ -20,8 +20,17 @@ import numpy as np
 from pipeline.core.errors import PipelineError
 from pipeline.evaluation.metrics import live_calls, twa_credit
 
-CI_METRICS = ("balanced_accuracy", "weighted_accuracy", "tpr", "tnr", "detection_time", "auroc",
-              "time_matched_auroc", "earliness", "twa")
+CI_METRICS = (
+    "balanced_accuracy",
+    "weighted_accuracy",
+    "tpr",
+    "tnr",
+    "detection_time",
+    "auroc",
+    "time_matched_auroc",
+    "earliness",
+    "twa",
+)
 
 
 @dataclass
@@ -95,8 +104,9 @@ def replicate_metrics(d: SeedData, c: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def bootstrap_setting(data: dict[str, list[SeedData]], n_boot: int = 1000, seed: int = 0,
-                      level: float = 0.95) -> tuple[dict[str, dict[str, np.ndarray]], dict]:
+def bootstrap_setting(
+    data: dict[str, list[SeedData]], n_boot: int = 1000, seed: int = 0, level: float = 0.95
+) -> tuple[dict[str, dict[str, np.ndarray]], dict]:
     """data: method -> its SeedData per split seed (the same seeds and rollout order for every
     method). Returns (replicates: method -> metric -> [n_boot] means over split seeds, and
     summary: method -> metric -> (lo, hi) percentile CI)."""
@@ -134,8 +144,9 @@ def _interval(v: np.ndarray, lo_q: float, hi_q: float) -> tuple[float, float]:
     return float(np.percentile(v, lo_q)), float(np.percentile(v, hi_q))
 
 
-def paired_difference(reps: dict[str, dict[str, np.ndarray]], a: str, b: str, metric: str,
-                      level: float = 0.95) -> tuple[float, float]:
+def paired_difference(
+    reps: dict[str, dict[str, np.ndarray]], a: str, b: str, metric: str, level: float = 0.95
+) -> tuple[float, float]:
     """Percentile CI of metric(a) - metric(b) over the shared replicates."""
     lo_q, hi_q = 100 * (1 - level) / 2, 100 * (1 + level) / 2
     return _interval(reps[a][metric] - reps[b][metric], lo_q, hi_q)

@@ -24,16 +24,17 @@ import polars as pl
 
 from pipeline.calibration.conformal import check_alphas
 from pipeline.core.errors import PipelineError
-from pipeline.evaluation.table import decide, seen_curves
-from pipeline.evaluation.metrics import wilson
 from pipeline.core.schema import ConformalConfig
+from pipeline.evaluation.metrics import wilson
+from pipeline.evaluation.table import decide, seen_curves
 from pipeline.scores import get_method
 
 ALL = 0  # the size that means every calibration success
 
 
-def draw_sets(mean_ids: list[int], width_ids: list[int], n: int, mean_fraction: float,
-              rng: np.random.Generator) -> tuple[list[int], list[int]]:
+def draw_sets(
+    mean_ids: list[int], width_ids: list[int], n: int, mean_fraction: float, rng: np.random.Generator
+) -> tuple[list[int], list[int]]:
     """The split's own (mean, width) sets for n = ALL; else n of their pooled successes at
     random, the first round(mean_fraction * n) of them the mean set."""
     if n == ALL:
@@ -44,8 +45,16 @@ def draw_sets(mean_ids: list[int], width_ids: list[int], n: int, mean_fraction: 
     return chosen[:k], chosen[k:]
 
 
-def calibration_size_sweep(method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg: ConformalConfig,
-                           modulation: str, mean_fraction: float, sizes: list[int], draws: int) -> pl.DataFrame:
+def calibration_size_sweep(
+    method: str,
+    scores: pl.DataFrame,
+    splits: pl.DataFrame,
+    cfg: ConformalConfig,
+    modulation: str,
+    mean_fraction: float,
+    sizes: list[int],
+    draws: int,
+) -> pl.DataFrame:
     """One row per condition x size x split seed x draw: tpr, tnr, whether the band is
     infinite, and the mean- and width-set sizes. Sizes above a split's number of calibration
     successes are skipped for that split (`available` says how many it has)."""
@@ -68,26 +77,43 @@ def calibration_size_sweep(method: str, scores: pl.DataFrame, splits: pl.DataFra
             if n != ALL and n > available:
                 continue
             for d in range(1 if n == ALL else draws):
-                mean_ids, width_ids = draw_sets(split_mean, split_width, n, mean_fraction,
-                                               np.random.default_rng([seed, n, d]))
+                mean_ids, width_ids = draw_sets(
+                    split_mean, split_width, n, mean_fraction, np.random.default_rng([seed, n, d])
+                )
                 for cond, test in tests.items():
                     failed = ~test["success"].to_numpy()
                     test_curves = [seen[cond][e] for e in test["episode_id"].to_list()]
                     try:
                         with warnings.catch_warnings():
                             warnings.simplefilter("ignore")
-                            first, band = decide(threshold_kind, [seen["id"][e] for e in mean_ids],
-                                                 [seen["id"][e] for e in width_ids], test_curves, alphas, modulation, cfg)
+                            first, band = decide(
+                                threshold_kind,
+                                [seen["id"][e] for e in mean_ids],
+                                [seen["id"][e] for e in width_ids],
+                                test_curves,
+                                alphas,
+                                modulation,
+                                cfg,
+                            )
                         flagged, infinite = first[0] >= 0, not math.isfinite(float(band.h[0]))
                     except PipelineError:  # no band can be built from these sets: it never flags
                         flagged, infinite = np.zeros(len(test_curves), bool), True
-                    rows.append({
-                        "method": method, "condition": cond, "size": n, "n_cal": len(mean_ids) + len(width_ids),
-                        "available": available, "split_seed": int(seed), "draw": d,
-                        "n_mean": len(mean_ids), "n_width": len(width_ids), "infinite": infinite,
-                        "tpr": float(flagged[failed].mean()) if failed.any() else float("nan"),
-                        "tnr": float((~flagged[~failed]).mean()) if (~failed).any() else float("nan"),
-                    })
+                    rows.append(
+                        {
+                            "method": method,
+                            "condition": cond,
+                            "size": n,
+                            "n_cal": len(mean_ids) + len(width_ids),
+                            "available": available,
+                            "split_seed": int(seed),
+                            "draw": d,
+                            "n_mean": len(mean_ids),
+                            "n_width": len(width_ids),
+                            "infinite": infinite,
+                            "tpr": float(flagged[failed].mean()) if failed.any() else float("nan"),
+                            "tnr": float((~flagged[~failed]).mean()) if (~failed).any() else float("nan"),
+                        }
+                    )
     return pl.DataFrame(rows)
 
 
@@ -98,13 +124,22 @@ def summarize_sweep(rows: pl.DataFrame) -> pl.DataFrame:
     for (method, cond, size), g in rows.group_by(["method", "condition", "size"], maintain_order=True):
         k, n = int(g["infinite"].sum()), len(g)
         lo, hi = wilson(k, n)
-        rec = {"method": method, "condition": cond, "size": "all" if size == ALL else str(size),
-               "n_cal": float(g["n_cal"].mean()), "n_width": float(g["n_width"].mean()), "replicates": n}
+        rec = {
+            "method": method,
+            "condition": cond,
+            "size": "all" if size == ALL else str(size),
+            "n_cal": float(g["n_cal"].mean()),
+            "n_width": float(g["n_width"].mean()),
+            "replicates": n,
+        }
         for m in ("tpr", "tnr"):
             v = g[m].drop_nans().to_numpy()
             rec[m] = float(v.mean()) if len(v) else float("nan")
-            rec[f"{m}_lo"], rec[f"{m}_hi"] = ((float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5)))
-                                              if len(v) else (float("nan"), float("nan")))
+            rec[f"{m}_lo"], rec[f"{m}_hi"] = (
+                (float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5)))
+                if len(v)
+                else (float("nan"), float("nan"))
+            )
         rec.update(infinite_share=k / n, infinite_lo=lo, infinite_hi=hi)
         out.append(rec)
     return pl.DataFrame(out)

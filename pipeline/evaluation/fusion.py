@@ -10,20 +10,47 @@ import numpy as np
 import polars as pl
 
 from pipeline.calibration.conformal import band_key, pad_curves
+from pipeline.calibration.fusion import (
+    component_alpha,
+    conformal_level,
+    exceedances,
+    first_true,
+    fuse,
+    fused_score,
+    windowed,
+)
 from pipeline.core.errors import PipelineError
-from pipeline.evaluation.table import (DECISION_SCHEMA, decision_rows, calibrate, cells, check_tested, metric_rows,
-                                 no_band_rows, seen_curves)
-from pipeline.calibration.fusion import component_alpha, conformal_level, exceedances, first_true, fuse, fused_score, windowed
-from pipeline.evaluation.metrics import time_matched_auroc
 from pipeline.core.schema import ConformalConfig, FusionConfig
+from pipeline.evaluation.metrics import time_matched_auroc
+from pipeline.evaluation.table import (
+    DECISION_SCHEMA,
+    calibrate,
+    cells,
+    check_tested,
+    decision_rows,
+    metric_rows,
+    no_band_rows,
+    seen_curves,
+)
 from pipeline.scores import get_method
 
-FUSED_SCORES_SCHEMA = {"split_seed": pl.Int64, "episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64,
-                       "t_env": pl.Int64, "score": pl.Float64}
+FUSED_SCORES_SCHEMA = {
+    "split_seed": pl.Int64,
+    "episode_id": pl.Int64,
+    "condition": pl.Utf8,
+    "call": pl.Int64,
+    "t_env": pl.Int64,
+    "score": pl.Float64,
+}
 
 
-def evaluate_fusion(fusion: FusionConfig, scores: dict[str, pl.DataFrame], splits: pl.DataFrame, cfg: ConformalConfig,
-                    main_modulation: str) -> tuple[pl.DataFrame, dict, pl.DataFrame, pl.DataFrame]:
+def evaluate_fusion(
+    fusion: FusionConfig,
+    scores: dict[str, pl.DataFrame],
+    splits: pl.DataFrame,
+    cfg: ConformalConfig,
+    main_modulation: str,
+) -> tuple[pl.DataFrame, dict, pl.DataFrame, pl.DataFrame]:
     """The fusion's evaluation rows (as `evaluate_method`'s; `h` is NaN, the note says where a
     component's band is +inf), its components' bands ({method: {band_key: band}}, calibrated
     at the components' alphas, of the first split seed that calibrates both), the decisions at
@@ -42,36 +69,73 @@ def evaluate_fusion(fusion: FusionConfig, scores: dict[str, pl.DataFrame], split
             check_tested(m, cell, seen[m][0])
         test_t = [seen[a][1][cell.cond][e] for e in cell.test_ids]
         tests = {m: pad_curves([seen[m][0][cell.cond][e] for e in cell.test_ids]) for m in fusion.of}
-        if [len(seen[a][0][cell.cond][e]) for e in cell.test_ids] != [len(seen[b][0][cell.cond][e]) for e in cell.test_ids]:
-            raise PipelineError(f"{fusion.name}: {a} and {b} have different numbers of calls for the same {cell.cond} "
-                                f"rollouts; re-run score for both")
+        if [len(seen[a][0][cell.cond][e]) for e in cell.test_ids] != [
+            len(seen[b][0][cell.cond][e]) for e in cell.test_ids
+        ]:
+            raise PipelineError(
+                f"{fusion.name}: {a} and {b} have different numbers of calls for the same {cell.cond} "
+                f"rollouts; re-run score for both"
+            )
         lengths = [len(t) for t in test_t]
         for modulation in cfg.modulations:
-            base = {"method": fusion.name, "condition": cell.cond, "band": cell.band_kind, "modulation": modulation,
-                    "split_seed": cell.seed, "n_mean": len(cell.mean_ids), "n_width": len(cell.width_ids)}
+            base = {
+                "method": fusion.name,
+                "condition": cell.cond,
+                "band": cell.band_kind,
+                "modulation": modulation,
+                "split_seed": cell.seed,
+                "n_mean": len(cell.mean_ids),
+                "n_width": len(cell.width_ids),
+            }
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    fitted = {m: calibrate(kinds[m], [seen[m][0][cell.cal_cond][e] for e in cell.mean_ids],
-                                           [seen[m][0][cell.cal_cond][e] for e in cell.width_ids], comp, modulation, cfg)
-                              for m in fusion.of}
+                    fitted = {
+                        m: calibrate(
+                            kinds[m],
+                            [seen[m][0][cell.cal_cond][e] for e in cell.mean_ids],
+                            [seen[m][0][cell.cal_cond][e] for e in cell.width_ids],
+                            comp,
+                            modulation,
+                            cfg,
+                        )
+                        for m in fusion.of
+                    }
             except PipelineError as exc:
                 empty = np.full(len(cell.test_ids), np.nan)
-                rows += no_band_rows(base, alphas, cell, empty, {"time_matched_auroc": float("nan"),
-                                                                 "reference_step": cell.reference_step}, exc)
+                rows += no_band_rows(
+                    base,
+                    alphas,
+                    cell,
+                    empty,
+                    {"time_matched_auroc": float("nan"), "reference_step": cell.reference_step},
+                    exc,
+                )
                 decisions += decision_rows(base, cell, np.full(len(cell.test_ids), -1), test_t, empty)
                 continue
-            fired = fuse(windowed(exceedances(tests[a], fitted[a]), fusion.window),
-                         windowed(exceedances(tests[b], fitted[b]), fusion.window), fusion.rule)
+            fired = fuse(
+                windowed(exceedances(tests[a], fitted[a]), fusion.window),
+                windowed(exceedances(tests[b], fitted[b]), fusion.window),
+                fusion.rule,
+            )
             first = first_true(fired)
-            level = fused_score(conformal_level(tests[a], fitted[a], comp[main]),
-                                conformal_level(tests[b], fitted[b], comp[main]), fusion.rule, fusion.window)
+            level = fused_score(
+                conformal_level(tests[a], fitted[a], comp[main]),
+                conformal_level(tests[b], fitted[b], comp[main]),
+                fusion.rule,
+                fusion.window,
+            )
             curves = [row[:n] for row, n in zip(level, lengths)]
             max_score = np.array([np.max(c) if len(c) else np.nan for c in curves])
-            matched = {"time_matched_auroc": time_matched_auroc(curves, cell.failed), "reference_step": cell.reference_step}
+            matched = {
+                "time_matched_auroc": time_matched_auroc(curves, cell.failed),
+                "reference_step": cell.reference_step,
+            }
             inf = {m: ~np.isfinite(fitted[m].h) for m in fusion.of}
             never = (inf[a] | inf[b]) if fusion.rule == "and" else (inf[a] & inf[b])
-            rows += metric_rows(base, alphas, np.full(len(alphas), np.nan), first, cell, test_t, max_score, matched, never)
+            rows += metric_rows(
+                base, alphas, np.full(len(alphas), np.nan), first, cell, test_t, max_score, matched, never
+            )
             decisions += decision_rows(base, cell, first[main], test_t, max_score)
             key = band_key(cell.band_kind, cell.cond, modulation)
             if key not in bands[a] and cell.cond == cell.cal_cond:
@@ -79,10 +143,27 @@ def evaluate_fusion(fusion: FusionConfig, scores: dict[str, pl.DataFrame], split
                     fitted[m].split_seed = int(cell.seed)
                     bands[m][key] = fitted[m].to_dict()
             if cell.band_kind == "id_only" and modulation == main_modulation:
-                fused_rows += [{"split_seed": int(cell.seed), "episode_id": int(e), "condition": cell.cond, "call": k,
-                                "t_env": int(t[k]), "score": float(c[k])}
-                               for e, c, t in zip(cell.test_ids, curves, test_t) for k in range(len(c))]
-    meta = {"rule": fusion.rule, "window": fusion.window, "of": list(fusion.of),
-            "component_alphas": dict(zip(map(str, alphas.tolist()), comp.tolist()))}
-    return (pl.DataFrame(rows), {"fusion": meta, **bands}, pl.DataFrame(decisions, schema=DECISION_SCHEMA),
-            pl.DataFrame(fused_rows, schema=FUSED_SCORES_SCHEMA))
+                fused_rows += [
+                    {
+                        "split_seed": int(cell.seed),
+                        "episode_id": int(e),
+                        "condition": cell.cond,
+                        "call": k,
+                        "t_env": int(t[k]),
+                        "score": float(c[k]),
+                    }
+                    for e, c, t in zip(cell.test_ids, curves, test_t)
+                    for k in range(len(c))
+                ]
+    meta = {
+        "rule": fusion.rule,
+        "window": fusion.window,
+        "of": list(fusion.of),
+        "component_alphas": dict(zip(map(str, alphas.tolist()), comp.tolist())),
+    }
+    return (
+        pl.DataFrame(rows),
+        {"fusion": meta, **bands},
+        pl.DataFrame(decisions, schema=DECISION_SCHEMA),
+        pl.DataFrame(fused_rows, schema=FUSED_SCORES_SCHEMA),
+    )

@@ -12,8 +12,18 @@ from sklearn.metrics import roc_auc_score
 
 from pipeline.core.errors import PipelineError
 
-METRICS = ("tpr", "tnr", "balanced_accuracy", "weighted_accuracy", "detection_time", "auroc", "fpr_test_successes",
-           "time_matched_auroc", "earliness", "twa")
+METRICS = (
+    "tpr",
+    "tnr",
+    "balanced_accuracy",
+    "weighted_accuracy",
+    "detection_time",
+    "auroc",
+    "fpr_test_successes",
+    "time_matched_auroc",
+    "earliness",
+    "twa",
+)
 
 
 def detection_metrics(flagged: np.ndarray, failed: np.ndarray, flag_t_env: np.ndarray, max_score: np.ndarray) -> dict:

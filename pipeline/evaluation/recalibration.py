@@ -18,14 +18,21 @@ import polars as pl
 
 from pipeline.calibration.conformal import first_exceedance
 from pipeline.core.errors import PipelineError
-from pipeline.evaluation.table import calibrate, seen_curves
-from pipeline.evaluation.metrics import wilson
 from pipeline.core.schema import ConformalConfig
+from pipeline.evaluation.metrics import wilson
+from pipeline.evaluation.table import calibrate, seen_curves
 from pipeline.scores import get_method
 
 
-def recalibration_stream(method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg: ConformalConfig,
-                         modulation: str, condition: str, max_width: int | None) -> pl.DataFrame:
+def recalibration_stream(
+    method: str,
+    scores: pl.DataFrame,
+    splits: pl.DataFrame,
+    cfg: ConformalConfig,
+    modulation: str,
+    condition: str,
+    max_width: int | None,
+) -> pl.DataFrame:
     """One row per split seed x episode of `condition` (in deployment order): position, added
     (successes joined before it), success, flagged. No rows for a split seed without a band."""
     threshold_kind = get_method(method).threshold
@@ -51,9 +58,19 @@ def recalibration_stream(method: str, scores: pl.DataFrame, splits: pl.DataFrame
         for pos, (eid, ok) in enumerate(zip(ids, success)):
             curve = seen[condition][int(eid)]
             flagged = bool(first_exceedance(curve[None], band.upper(cfg.alpha))[0] >= 0)
-            rows.append({"method": method, "condition": condition, "split_seed": int(seed), "position": pos,
-                         "episode_id": int(eid), "added": added, "success": bool(ok), "flagged": flagged,
-                         "finite": bool(np.isfinite(band.h_at(cfg.alpha)))})
+            rows.append(
+                {
+                    "method": method,
+                    "condition": condition,
+                    "split_seed": int(seed),
+                    "position": pos,
+                    "episode_id": int(eid),
+                    "added": added,
+                    "success": bool(ok),
+                    "flagged": flagged,
+                    "finite": bool(np.isfinite(band.h_at(cfg.alpha))),
+                }
+            )
             if ok:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
@@ -77,7 +94,19 @@ def summarize_stream(rows: pl.DataFrame, bin_size: int) -> pl.DataFrame:
         k_tp, n_tp = int(fail["flagged"].sum()), len(fail)
         fa_lo, fa_hi = wilson(k_fa, n_fa)
         tp_lo, tp_hi = wilson(k_tp, n_tp)
-        out.append({"method": method, "added": f"{b}-{b + bin_size - 1}", "added_from": int(b),
-                    "successes": n_fa, "fpr": k_fa / n_fa if n_fa else float("nan"), "fpr_lo": fa_lo, "fpr_hi": fa_hi,
-                    "failures": n_tp, "tpr": k_tp / n_tp if n_tp else float("nan"), "tpr_lo": tp_lo, "tpr_hi": tp_hi})
+        out.append(
+            {
+                "method": method,
+                "added": f"{b}-{b + bin_size - 1}",
+                "added_from": int(b),
+                "successes": n_fa,
+                "fpr": k_fa / n_fa if n_fa else float("nan"),
+                "fpr_lo": fa_lo,
+                "fpr_hi": fa_hi,
+                "failures": n_tp,
+                "tpr": k_tp / n_tp if n_tp else float("nan"),
+                "tpr_lo": tp_lo,
+                "tpr_hi": tp_hi,
+            }
+        )
     return pl.DataFrame(out).sort("method", "added_from")

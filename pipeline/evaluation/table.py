@@ -4,20 +4,28 @@ and alpha. Pure: polars tables in, polars table (and band dicts) out."""
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Iterator
 
 import numpy as np
 import polars as pl
 
-from pipeline.calibration.conformal import Band, ConstantBand, CurveTransform, band_key, constant_band, first_exceedance, functional_band, pad_curves
+from pipeline.calibration.conformal import (
+    Band,
+    ConstantBand,
+    CurveTransform,
+    band_key,
+    constant_band,
+    first_exceedance,
+    functional_band,
+    pad_curves,
+)
+from pipeline.calibration.splits import BANDS
 from pipeline.core.errors import PipelineError
-from pipeline.evaluation.metrics import detection_metrics, earliness, time_matched_auroc, twa
 from pipeline.core.params import validate
 from pipeline.core.schema import ConformalConfig
+from pipeline.evaluation.metrics import detection_metrics, earliness, time_matched_auroc, twa
 from pipeline.scores import get_method
-from pipeline.calibration.splits import BANDS
-
 
 
 def evaluation_params(p: dict) -> tuple[ConformalConfig, str, list[int]]:
@@ -26,8 +34,10 @@ def evaluation_params(p: dict) -> tuple[ConformalConfig, str, list[int]]:
     cfg = validate(ConformalConfig, p["conformal"], "conformal")
     modulation = p["report"]["main_modulation"]
     if modulation not in cfg.modulations:
-        raise PipelineError(f"report.main_modulation {modulation!r} is not in conformal.modulations "
-                            f"(allowed: {', '.join(cfg.modulations)})")
+        raise PipelineError(
+            f"report.main_modulation {modulation!r} is not in conformal.modulations "
+            f"(allowed: {', '.join(cfg.modulations)})"
+        )
     seeds = p["calibration"]["split_seeds"]
     if not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds):
         raise PipelineError(f"calibration.split_seeds must be a non-empty list of distinct seeds, got {seeds!r}")
@@ -49,23 +59,44 @@ def curve_transform(threshold_kind: str, cfg: ConformalConfig) -> CurveTransform
     return CurveTransform(cfg.transform, cfg.smooth) if threshold_kind == "band" else CurveTransform()
 
 
-def calibrate(threshold_kind: str, cal_mean: list[np.ndarray], cal_width: list[np.ndarray], alphas: np.ndarray,
-              modulation: str, cfg: ConformalConfig) -> Band | ConstantBand:
+def calibrate(
+    threshold_kind: str,
+    cal_mean: list[np.ndarray],
+    cal_width: list[np.ndarray],
+    alphas: np.ndarray,
+    modulation: str,
+    cfg: ConformalConfig,
+) -> Band | ConstantBand:
     """The band a method's `threshold` kind calls for, from its calibration successes' curves
     (already transformed by `curve_transform`)."""
     if threshold_kind == "constant":
         finals = np.array([c[-1] for c in cal_mean + cal_width if len(c)])
         return constant_band(finals, alphas, cfg.quantile, n_mean=len(cal_mean))
     if threshold_kind == "band":
-        band = functional_band(pad_curves(cal_mean), pad_curves(cal_width), alphas, modulation, cfg.min_active,
-                               cfg.quantile, cfg.legacy_sign, cfg.robust_quantile)
+        band = functional_band(
+            pad_curves(cal_mean),
+            pad_curves(cal_width),
+            alphas,
+            modulation,
+            cfg.min_active,
+            cfg.quantile,
+            cfg.legacy_sign,
+            cfg.robust_quantile,
+        )
         band.transform = curve_transform(threshold_kind, cfg)
         return band
     raise PipelineError(f"unknown threshold kind {threshold_kind!r} (known: band, constant)")
 
 
-def decide(threshold_kind: str, cal_mean: list[np.ndarray], cal_width: list[np.ndarray], test: list[np.ndarray],
-           alphas: np.ndarray, modulation: str, cfg: ConformalConfig) -> tuple[np.ndarray, Band | ConstantBand]:
+def decide(
+    threshold_kind: str,
+    cal_mean: list[np.ndarray],
+    cal_width: list[np.ndarray],
+    test: list[np.ndarray],
+    alphas: np.ndarray,
+    modulation: str,
+    cfg: ConformalConfig,
+) -> tuple[np.ndarray, Band | ConstantBand]:
     """First flagged call per test curve per alpha ([n_alpha, N], -1 if never) and the band."""
     tests = pad_curves(test)
     band = calibrate(threshold_kind, cal_mean, cal_width, alphas, modulation, cfg)
@@ -73,9 +104,18 @@ def decide(threshold_kind: str, cal_mean: list[np.ndarray], cal_width: list[np.n
 
 
 DECISION_SCHEMA = {
-    "method": pl.Utf8, "condition": pl.Utf8, "band": pl.Utf8, "modulation": pl.Utf8, "split_seed": pl.Int64,
-    "episode_id": pl.Int64, "failed": pl.Boolean, "flagged": pl.Boolean, "flag_t_env": pl.Float64,
-    "length": pl.Int64, "max_score": pl.Float64, "reference_step": pl.Float64,
+    "method": pl.Utf8,
+    "condition": pl.Utf8,
+    "band": pl.Utf8,
+    "modulation": pl.Utf8,
+    "split_seed": pl.Int64,
+    "episode_id": pl.Int64,
+    "failed": pl.Boolean,
+    "flagged": pl.Boolean,
+    "flag_t_env": pl.Float64,
+    "length": pl.Int64,
+    "max_score": pl.Float64,
+    "reference_step": pl.Float64,
 }
 
 
@@ -106,21 +146,31 @@ def cells(splits: pl.DataFrame) -> Iterator[Cell]:
                 cal = sp.filter(pl.col("condition") == cal_cond)
                 test = sp.filter((pl.col("condition") == cond) & (pl.col("role") == "test"))
                 cal_succ = cal.filter(pl.col("role").is_in(["cal_mean", "cal_width"]))["success_step"].to_numpy()
-                yield Cell(seed, band_kind, cond, cal_cond,
-                           cal.filter(pl.col("role") == "cal_mean")["episode_id"].to_list(),
-                           cal.filter(pl.col("role") == "cal_width")["episode_id"].to_list(),
-                           test["episode_id"].to_list(), ~test["success"].to_numpy(), test["length"].to_numpy(),
-                           float(np.median(cal_succ)) if len(cal_succ) else float("nan"))
+                yield Cell(
+                    seed,
+                    band_kind,
+                    cond,
+                    cal_cond,
+                    cal.filter(pl.col("role") == "cal_mean")["episode_id"].to_list(),
+                    cal.filter(pl.col("role") == "cal_width")["episode_id"].to_list(),
+                    test["episode_id"].to_list(),
+                    ~test["success"].to_numpy(),
+                    test["length"].to_numpy(),
+                    float(np.median(cal_succ)) if len(cal_succ) else float("nan"),
+                )
 
 
-def seen_curves(method: str, scores: pl.DataFrame, conditions: list[str], cfg: ConformalConfig
-                ) -> tuple[dict[str, dict[int, np.ndarray]], dict[str, dict[int, np.ndarray]]]:
+def seen_curves(
+    method: str, scores: pl.DataFrame, conditions: list[str], cfg: ConformalConfig
+) -> tuple[dict[str, dict[int, np.ndarray]], dict[str, dict[int, np.ndarray]]]:
     """Per condition, episode -> the curve a band sees (through the method's transform), and
     episode -> its t_env per call."""
     tf = curve_transform(get_method(method).threshold, cfg)
     curves = {c: curves_by_episode(scores, c) for c in conditions}
-    return ({c: {e: tf.apply(v[0]) for e, v in cur.items()} for c, cur in curves.items()},
-            {c: {e: v[1] for e, v in cur.items()} for c, cur in curves.items()})
+    return (
+        {c: {e: tf.apply(v[0]) for e, v in cur.items()} for c, cur in curves.items()},
+        {c: {e: v[1] for e, v in cur.items()} for c, cur in curves.items()},
+    )
 
 
 def check_tested(method: str, cell: Cell, curves: dict[str, dict[int, np.ndarray]]) -> None:
@@ -129,8 +179,17 @@ def check_tested(method: str, cell: Cell, curves: dict[str, dict[int, np.ndarray
         raise PipelineError(f"{method}: no scores for {len(missing)} {cell.cond} test rollouts (re-run score)")
 
 
-def metric_rows(base: dict, alphas: np.ndarray, h: np.ndarray, first: np.ndarray, cell: Cell, test_t: list[np.ndarray],
-                max_score: np.ndarray, matched: dict, never: np.ndarray | None = None) -> list[dict]:
+def metric_rows(
+    base: dict,
+    alphas: np.ndarray,
+    h: np.ndarray,
+    first: np.ndarray,
+    cell: Cell,
+    test_t: list[np.ndarray],
+    max_score: np.ndarray,
+    matched: dict,
+    never: np.ndarray | None = None,
+) -> list[dict]:
     """One row per alpha from each test rollout's first flagged call ([n_alpha, N], -1: never).
     `never` [n_alpha]: where the threshold cannot flag (default: where h is +inf)."""
     never = ~np.isfinite(h) if never is None else never
@@ -139,15 +198,20 @@ def metric_rows(base: dict, alphas: np.ndarray, h: np.ndarray, first: np.ndarray
         flagged = first[i] >= 0
         t_flag = np.array([t[k] if k >= 0 else -1 for t, k in zip(test_t, first[i])], dtype=np.float64)
         m = detection_metrics(flagged, cell.failed, t_flag, max_score)
-        m.update(matched, earliness=earliness(flagged, cell.failed, t_flag, cell.reference_step),
-                 twa=twa(flagged, cell.failed, t_flag, cell.lengths))
+        m.update(
+            matched,
+            earliness=earliness(flagged, cell.failed, t_flag, cell.reference_step),
+            twa=twa(flagged, cell.failed, t_flag, cell.lengths),
+        )
         if never[i]:
             m["note"] = "; ".join(x for x in [m["note"], "band is +inf (width set too small)"] if x)
         rows.append({**base, "alpha": float(a), "h": float(h[i]), **m})
     return rows
 
 
-def no_band_rows(base: dict, alphas: np.ndarray, cell: Cell, max_score: np.ndarray, matched: dict, exc: Exception) -> list[dict]:
+def no_band_rows(
+    base: dict, alphas: np.ndarray, cell: Cell, max_score: np.ndarray, matched: dict, exc: Exception
+) -> list[dict]:
     """No decision is possible: decision metrics are NaN; AUROC needs no band."""
     n = len(cell.test_ids)
     m = detection_metrics(np.zeros(n, bool), cell.failed, np.zeros(n), max_score)
@@ -156,8 +220,9 @@ def no_band_rows(base: dict, alphas: np.ndarray, cell: Cell, max_score: np.ndarr
     return [{**base, "alpha": float(a), "h": float("nan"), **m, "note": f"no band: {exc}"} for a in alphas]
 
 
-def evaluate_method(method: str, scores: pl.DataFrame, splits: pl.DataFrame,
-                    cfg: ConformalConfig) -> tuple[pl.DataFrame, dict, pl.DataFrame]:
+def evaluate_method(
+    method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg: ConformalConfig
+) -> tuple[pl.DataFrame, dict, pl.DataFrame]:
     """One row per condition x band kind x modulation x alpha x split seed; the bands of the
     first split seed that calibrates each (band kind, condition, modulation), keyed by `band_key`;
     and the per-test-rollout decisions at the main alpha (`cfg.alpha`), which the report
@@ -174,17 +239,32 @@ def evaluate_method(method: str, scores: pl.DataFrame, splits: pl.DataFrame,
         test_t = [times[cell.cond][e] for e in cell.test_ids]
         test_curves = [raw[cell.cond][e][0] for e in cell.test_ids]
         max_score = np.array([np.max(c) if len(c) else np.nan for c in test_curves])
-        matched = {"time_matched_auroc": time_matched_auroc(test_curves, cell.failed), "reference_step": cell.reference_step}
+        matched = {
+            "time_matched_auroc": time_matched_auroc(test_curves, cell.failed),
+            "reference_step": cell.reference_step,
+        }
         for modulation in cfg.modulations:
-            base = {"method": method, "condition": cell.cond, "band": cell.band_kind, "modulation": modulation,
-                    "split_seed": cell.seed, "n_mean": len(cell.mean_ids), "n_width": len(cell.width_ids)}
+            base = {
+                "method": method,
+                "condition": cell.cond,
+                "band": cell.band_kind,
+                "modulation": modulation,
+                "split_seed": cell.seed,
+                "n_mean": len(cell.mean_ids),
+                "n_width": len(cell.width_ids),
+            }
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     first, band = decide(
-                        threshold_kind, [seen[cell.cal_cond][e] for e in cell.mean_ids],
+                        threshold_kind,
+                        [seen[cell.cal_cond][e] for e in cell.mean_ids],
                         [seen[cell.cal_cond][e] for e in cell.width_ids],
-                        [seen[cell.cond][e] for e in cell.test_ids], alphas, modulation, cfg)
+                        [seen[cell.cond][e] for e in cell.test_ids],
+                        alphas,
+                        modulation,
+                        cfg,
+                    )
             except PipelineError as exc:
                 rows += no_band_rows(base, alphas, cell, max_score, matched, exc)
                 decisions += decision_rows(base, cell, np.full(len(cell.test_ids), -1), test_t, max_score)
@@ -198,9 +278,20 @@ def evaluate_method(method: str, scores: pl.DataFrame, splits: pl.DataFrame,
     return pl.DataFrame(rows), bands, pl.DataFrame(decisions, schema=DECISION_SCHEMA)
 
 
-def decision_rows(base: dict, cell: Cell, first: np.ndarray, test_t: list[np.ndarray], max_score: np.ndarray) -> list[dict]:
+def decision_rows(
+    base: dict, cell: Cell, first: np.ndarray, test_t: list[np.ndarray], max_score: np.ndarray
+) -> list[dict]:
     keep = {k: base[k] for k in ("method", "condition", "band", "modulation", "split_seed")}
-    return [{**keep, "episode_id": int(e), "failed": bool(f), "flagged": bool(k >= 0),
-             "flag_t_env": float(t[k]) if k >= 0 else -1.0, "length": int(n), "max_score": float(ms),
-             "reference_step": cell.reference_step}
-            for e, f, k, t, n, ms in zip(cell.test_ids, cell.failed, first, test_t, cell.lengths, max_score)]
+    return [
+        {
+            **keep,
+            "episode_id": int(e),
+            "failed": bool(f),
+            "flagged": bool(k >= 0),
+            "flag_t_env": float(t[k]) if k >= 0 else -1.0,
+            "length": int(n),
+            "max_score": float(ms),
+            "reference_step": cell.reference_step,
+        }
+        for e, f, k, t, n, ms in zip(cell.test_ids, cell.failed, first, test_t, cell.lengths, max_score)
+    ]

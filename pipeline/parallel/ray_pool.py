@@ -15,7 +15,8 @@ nodes need this project installed (the same commit) and the same GL setup.
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 from pipeline.core.errors import PipelineError
 
@@ -27,8 +28,10 @@ def _import_ray():
     try:
         import ray
     except ImportError:
-        raise PipelineError("rollouts.backend is ray, but Ray is not installed: pip install -e '.[ray]' "
-                            "(or set rollouts.backend: processes)") from None
+        raise PipelineError(
+            "rollouts.backend is ray, but Ray is not installed: pip install -e '.[ray]' "
+            "(or set rollouts.backend: processes)"
+        ) from None
     return ray
 
 
@@ -48,8 +51,13 @@ def _start(ray, address: str, workers: int, num_gpus: float) -> bool:
     if ray.is_initialized():
         return False
     env = {k: os.environ[k] for k in ENV_VARS if k in os.environ}
-    opts: dict[str, Any] = dict(runtime_env={"env_vars": env} if env else None, log_to_driver=False,
-                                include_dashboard=False, configure_logging=True, logging_level="ERROR")
+    opts: dict[str, Any] = dict(
+        runtime_env={"env_vars": env} if env else None,
+        log_to_driver=False,
+        include_dashboard=False,
+        configure_logging=True,
+        logging_level="ERROR",
+    )
     if address:
         ray.init(address=address, **opts)
     else:
@@ -60,22 +68,32 @@ def _start(ray, address: str, workers: int, num_gpus: float) -> bool:
     have = ray.cluster_resources()
     if have.get("CPU", 0) < 1 or (num_gpus > 0 and have.get("GPU", 0) < num_gpus):
         ray.shutdown()
-        raise PipelineError(f"the Ray cluster at {address or 'local'} has {have.get('CPU', 0):g} CPUs and "
-                            f"{have.get('GPU', 0):g} GPUs; a worker needs 1 CPU and ray.num_gpus_per_worker "
-                            f"= {num_gpus:g} GPUs")
+        raise PipelineError(
+            f"the Ray cluster at {address or 'local'} has {have.get('CPU', 0):g} CPUs and "
+            f"{have.get('GPU', 0):g} GPUs; a worker needs 1 CPU and ray.num_gpus_per_worker "
+            f"= {num_gpus:g} GPUs"
+        )
     return True
 
 
-def ray_ordered_map(func: Callable[[Any], Any], jobs: Sequence[Any], workers: int, initializer: Callable[..., None],
-                    initargs: tuple, address: str = "", num_gpus: float = 0.0) -> Iterator[Any]:
+def ray_ordered_map(
+    func: Callable[[Any], Any],
+    jobs: Sequence[Any],
+    workers: int,
+    initializer: Callable[..., None],
+    initargs: tuple,
+    address: str = "",
+    num_gpus: float = 0.0,
+) -> Iterator[Any]:
     """Yield func(job) in job order, computed by `workers` Ray actors (see the module doc)."""
     ray = _import_ray()
     from ray.exceptions import ActorDiedError, RayActorError
     from ray.util import ActorPool
 
     started = _start(ray, address, workers, num_gpus)
-    actor_cls = ray.remote(Worker).options(num_cpus=1, num_gpus=num_gpus, max_restarts=RETRIES,
-                                           max_task_retries=RETRIES)
+    actor_cls = ray.remote(Worker).options(
+        num_cpus=1, num_gpus=num_gpus, max_restarts=RETRIES, max_task_retries=RETRIES
+    )
     actors = [actor_cls.remote(func, initializer, initargs) for _ in range(min(workers, len(jobs)))]
     try:
         pool = ActorPool(actors)
@@ -84,7 +102,8 @@ def ray_ordered_map(func: Callable[[Any], Any], jobs: Sequence[Any], workers: in
         raise PipelineError(
             f"a Ray worker died {RETRIES + 1} times on the same job, or could not start ({type(exc).__name__}); "
             "finished work is kept: fix the cause (see the worker logs in the Ray session directory, "
-            "/tmp/ray/session_latest/logs) and run the same command again to resume") from None
+            "/tmp/ray/session_latest/logs) and run the same command again to resume"
+        ) from None
     finally:  # an interrupt, an error, or the consumer stopped early: no actor outlives the map
         for actor in actors:
             ray.kill(actor, no_restart=True)

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import signal
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from pipeline.core.errors import PipelineError
 
@@ -61,8 +62,14 @@ def _init(initializer: Callable[..., None], initargs: tuple) -> None:
     initializer(*initargs)
 
 
-def ordered_map(func: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
-                initializer: Callable[..., None], initargs: tuple = (), backend: Backend = PROCESSES) -> Iterator[Any]:
+def ordered_map(
+    func: Callable[[Any], Any],
+    jobs: Sequence[Any],
+    workers: int,
+    initializer: Callable[..., None],
+    initargs: tuple = (),
+    backend: Backend = PROCESSES,
+) -> Iterator[Any]:
     """Yield func(job) in job order. `initializer(*initargs)` sets up each worker (module-level
     callables only: workers are spawned). Closing the generator early stops the workers."""
     if not jobs:
@@ -90,7 +97,8 @@ def ordered_map(func: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
                     if {w.pid for w in pool._pool} != started:
                         raise PipelineError(
                             "a worker process died (killed, out of memory, or a crash in native code) and its "
-                            "job is lost; finished work is kept: run the same command again to resume") from None
+                            "job is lost; finished work is kept: run the same command again to resume"
+                        ) from None
             yield item
         pool.close()
     finally:  # an interrupt, an error, or the consumer stopped early: no worker outlives us

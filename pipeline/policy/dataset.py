@@ -37,7 +37,7 @@ class DemoWindows:
     def __len__(self) -> int:
         return len(self.obs_idx)
 
-    def to(self, device: torch.device) -> "DemoWindows":
+    def to(self, device: torch.device) -> DemoWindows:
         """Move the windows to `device` once (uint8 frames: the paper's 200 demos of a task take
         a few GB), so that batches are gathered there and no host copy stalls a GPU step."""
         self.images = {c: v.to(device) for c, v in self.images.items()}

@@ -12,6 +12,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from pipeline.core import device as dev
+
+
 def _gn(c: int) -> nn.GroupNorm:
     return nn.GroupNorm(max(1, c // 8), c)
 
@@ -81,7 +83,9 @@ def crop_images(x: torch.Tensor, size: int, train: bool, generator: torch.Genera
     # drawn on the CPU (the generator's device): only their values are used
     tops = torch.randint(0, h - size + 1, (x.shape[0],), generator=generator)
     lefts = torch.randint(0, w - size + 1, (x.shape[0],), generator=generator)
-    return torch.stack([x[i, :, t : t + size, l : l + size] for i, (t, l) in enumerate(zip(tops.tolist(), lefts.tolist()))])
+    return torch.stack(
+        [x[i, :, t : t + size, left : left + size] for i, (t, left) in enumerate(zip(tops.tolist(), lefts.tolist()))]
+    )
 
 
 class ObsEncoder(nn.Module):

@@ -13,6 +13,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from pipeline.core import device as dev
+
 TIME_SCALE = 1000.0  # flow time s in [0, 1] is embedded as s * 1000, like diffusion steps
 
 
@@ -29,7 +30,13 @@ class FlowHead(nn.Module):
         return F.mse_loss(self.net(xs, s * TIME_SCALE, cond), z - a)
 
     @torch.no_grad()
-    def sample(self, cond: torch.Tensor, shape: tuple[int, int], generator: torch.Generator | None = None, steps: int | None = None) -> torch.Tensor:
+    def sample(
+        self,
+        cond: torch.Tensor,
+        shape: tuple[int, int],
+        generator: torch.Generator | None = None,
+        steps: int | None = None,
+    ) -> torch.Tensor:
         k = steps or self.sample_steps
         x = dev.randn((cond.shape[0], *shape), generator, cond.device)
         for i in range(k):
@@ -49,8 +56,15 @@ class DiffusionHead(nn.Module):
     """DDPM over action chunks; the net predicts the noise (`epsilon`) or the clean chunk
     (`sample`), and sampling runs DDIM (eta = 0) or ancestral DDPM from either."""
 
-    def __init__(self, net: nn.Module, train_steps: int = 100, sample_steps: int = 10, sampler: str = "ddim",
-                 prediction: str = "epsilon", clip_sample: bool = True):
+    def __init__(
+        self,
+        net: nn.Module,
+        train_steps: int = 100,
+        sample_steps: int = 10,
+        sampler: str = "ddim",
+        prediction: str = "epsilon",
+        clip_sample: bool = True,
+    ):
         super().__init__()
         if sampler not in ("ddim", "ddpm"):
             raise ValueError(f"sampler must be 'ddim' or 'ddpm', got {sampler!r}")
@@ -78,7 +92,13 @@ class DiffusionHead(nn.Module):
         return [int(round(self.train_steps - 1 - i * stride)) for i in range(steps)]
 
     @torch.no_grad()
-    def sample(self, cond: torch.Tensor, shape: tuple[int, int], generator: torch.Generator | None = None, steps: int | None = None) -> torch.Tensor:
+    def sample(
+        self,
+        cond: torch.Tensor,
+        shape: tuple[int, int],
+        generator: torch.Generator | None = None,
+        steps: int | None = None,
+    ) -> torch.Tensor:
         k = steps or self.sample_steps
         b = cond.shape[0]
         x = dev.randn((b, *shape), generator, cond.device)

@@ -15,15 +15,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from pipeline.core.schema import PolicyConfig
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import damaged, load_torch, read_json
+from pipeline.core.schema import PolicyConfig
 from pipeline.policy import TRAINED
 from pipeline.policy.encoder import ObsEncoder
 from pipeline.policy.heads import DiffusionHead, FlowHead
 from pipeline.policy.normalizer import MinMaxNormalizer
 from pipeline.policy.unet import ConditionalUnet1D
-
 
 
 class Policy(nn.Module):
@@ -45,9 +44,19 @@ class Policy(nn.Module):
         self.action_norm, self.proprio_norm = action_norm, proprio_norm
         e = cfg.encoder
         self.encoder = ObsEncoder(
-            cameras, proprio_dim, cfg.obs_horizon, cfg.crop, e.channels, e.blocks, e.keypoints, e.feature_dim, cfg.camera_dropout
+            cameras,
+            proprio_dim,
+            cfg.obs_horizon,
+            cfg.crop,
+            e.channels,
+            e.blocks,
+            e.keypoints,
+            e.feature_dim,
+            cfg.camera_dropout,
         )
-        net = ConditionalUnet1D(action_dim, self.encoder.out_dim, cfg.unet.down_dims, cfg.unet.kernel_size, cfg.unet.time_emb_dim)
+        net = ConditionalUnet1D(
+            action_dim, self.encoder.out_dim, cfg.unet.down_dims, cfg.unet.kernel_size, cfg.unet.time_emb_dim
+        )
         if kind == "flow":
             self.head: nn.Module = FlowHead(net, cfg.flow.sample_steps)
         else:
@@ -113,7 +122,7 @@ class Policy(nn.Module):
         return read_json(directory / "config.json", "train-policy")
 
     @classmethod
-    def load(cls, directory: Path | str, device: torch.device | str = "cpu") -> "Policy":
+    def load(cls, directory: Path | str, device: torch.device | str = "cpu") -> Policy:
         directory = Path(directory)
         meta = cls.read_meta(directory)
         norm = read_json(directory / "normalizer.json", "train-policy")

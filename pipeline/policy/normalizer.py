@@ -14,7 +14,7 @@ class MinMaxNormalizer:
     high: np.ndarray
 
     @classmethod
-    def fit(cls, x: np.ndarray, eps: float = 1e-4) -> "MinMaxNormalizer":
+    def fit(cls, x: np.ndarray, eps: float = 1e-4) -> MinMaxNormalizer:
         x = np.asarray(x, dtype=np.float64).reshape(-1, np.shape(x)[-1])
         low, high = x.min(axis=0), x.max(axis=0)
         # constant dims map to 0 instead of dividing by ~0
@@ -45,5 +45,5 @@ class MinMaxNormalizer:
         return {"low": self.low.tolist(), "high": self.high.tolist()}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "MinMaxNormalizer":
+    def from_dict(cls, d: dict) -> MinMaxNormalizer:
         return cls(np.asarray(d["low"], dtype=np.float32), np.asarray(d["high"], dtype=np.float32))

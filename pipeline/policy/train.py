@@ -11,11 +11,11 @@ import numpy as np
 import torch
 
 from pipeline.core.errors import PipelineError
+from pipeline.core.progress import progress
 from pipeline.core.schema import PolicyConfig
 from pipeline.policy.dataset import DemoWindows
 from pipeline.policy.model import Policy
 from pipeline.policy.normalizer import MinMaxNormalizer
-from pipeline.core.progress import progress
 from pipeline.stores.episodes import EpisodeStore
 
 
@@ -36,8 +36,16 @@ def lr_lambda(warmup: int, total: int):
     return f
 
 
-def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, threads: int, label: str = "",
-                 device: torch.device | str = "cpu", task: str | None = None) -> TrainResult:
+def train_policy(
+    store: EpisodeStore,
+    kind: str,
+    cfg: PolicyConfig,
+    seed: int,
+    threads: int,
+    label: str = "",
+    device: torch.device | str = "cpu",
+    task: str | None = None,
+) -> TrainResult:
     """Train on `device`. The demo windows move there once (`DemoWindows.to`), so a GPU gathers
     its batches in its own memory; the random draws stay on a CPU generator (pipeline/core/device.py).
     `task` picks the cameras when policy.cameras is per task (default: the store's task)."""
@@ -93,12 +101,21 @@ def train_policy(store: EpisodeStore, kind: str, cfg: PolicyConfig, seed: int, t
                         pe.mul_(d).add_(p.detach(), alpha=1 - d)
                 losses.append(loss.item())
                 if not math.isfinite(losses[-1]):
-                    raise PipelineError(f"policy training diverged: the loss is {losses[-1]} at step {step + 1} "
-                                        f"(epoch {epoch + 1}, lr {tc.lr}); lower policy.train.lr")
+                    raise PipelineError(
+                        f"policy training diverged: the loss is {losses[-1]} at step {step + 1} "
+                        f"(epoch {epoch + 1}, lr {tc.lr}); lower policy.train.lr"
+                    )
                 step += 1
                 bar.update(job, advance=1, info=f"epoch {epoch + 1} loss {np.mean(losses[-20:]):.4f}")
             if losses:
-                curve.append({"epoch": epoch + 1, "step": step, "loss": float(np.mean(losses)), "lr": float(sched.get_last_lr()[0])})
+                curve.append(
+                    {
+                        "epoch": epoch + 1,
+                        "step": step,
+                        "loss": float(np.mean(losses)),
+                        "lr": float(sched.get_last_lr()[0]),
+                    }
+                )
             if step >= total:
                 break
     return TrainResult(ema, curve, time.perf_counter() - t0)

@@ -43,10 +43,15 @@ class CondResBlock(nn.Module):
 
 
 class ConditionalUnet1D(nn.Module):
-    def __init__(self, action_dim: int, cond_dim: int, down_dims: list[int], kernel_size: int = 5, time_emb_dim: int = 64):
+    def __init__(
+        self, action_dim: int, cond_dim: int, down_dims: list[int], kernel_size: int = 5, time_emb_dim: int = 64
+    ):
         super().__init__()
         self.time = nn.Sequential(
-            SinusoidalEmb(time_emb_dim), nn.Linear(time_emb_dim, 4 * time_emb_dim), nn.Mish(), nn.Linear(4 * time_emb_dim, time_emb_dim)
+            SinusoidalEmb(time_emb_dim),
+            nn.Linear(time_emb_dim, 4 * time_emb_dim),
+            nn.Mish(),
+            nn.Linear(4 * time_emb_dim, time_emb_dim),
         )
         cdim = time_emb_dim + cond_dim
         dims = [action_dim, *down_dims]
@@ -56,8 +61,11 @@ class ConditionalUnet1D(nn.Module):
             last = i == len(pairs) - 1
             self.down.append(
                 nn.ModuleList(
-                    [CondResBlock(a, b, cdim, kernel_size), CondResBlock(b, b, cdim, kernel_size),
-                     nn.Conv1d(b, b, 3, 2, 1) if not last else nn.Identity()]
+                    [
+                        CondResBlock(a, b, cdim, kernel_size),
+                        CondResBlock(b, b, cdim, kernel_size),
+                        nn.Conv1d(b, b, 3, 2, 1) if not last else nn.Identity(),
+                    ]
                 )
             )
         mid = down_dims[-1]
@@ -67,11 +75,16 @@ class ConditionalUnet1D(nn.Module):
         for a, b in reversed(pairs[1:]):
             self.up.append(
                 nn.ModuleList(
-                    [CondResBlock(2 * b, a, cdim, kernel_size), CondResBlock(a, a, cdim, kernel_size),
-                     nn.ConvTranspose1d(a, a, 4, 2, 1)]
+                    [
+                        CondResBlock(2 * b, a, cdim, kernel_size),
+                        CondResBlock(a, a, cdim, kernel_size),
+                        nn.ConvTranspose1d(a, a, 4, 2, 1),
+                    ]
                 )
             )
-        self.final = nn.Sequential(Conv1dBlock(down_dims[0], down_dims[0], kernel_size), nn.Conv1d(down_dims[0], action_dim, 1))
+        self.final = nn.Sequential(
+            Conv1dBlock(down_dims[0], down_dims[0], kernel_size), nn.Conv1d(down_dims[0], action_dim, 1)
+        )
 
     def forward(self, x: torch.Tensor, t: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
         """x: [B, H, Da], t: [B], cond: [B, d_O] -> [B, H, Da]."""

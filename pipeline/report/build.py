@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from pipeline.calibration.conformal import CurveTransform, band_from_dict, band_key, first_exceedance
+from pipeline.core.schema import ConformalConfig
 from pipeline.evaluation.bootstrap import CI_METRICS, SeedData, bootstrap_setting, paired_difference, significant
 from pipeline.evaluation.calibration_size import calibration_size_sweep, summarize_sweep
-from pipeline.evaluation.recalibration import recalibration_stream, summarize_stream
-from pipeline.calibration.conformal import CurveTransform, band_from_dict, band_key, first_exceedance
 from pipeline.evaluation.metrics import METRICS
-from pipeline.core.schema import ConformalConfig
+from pipeline.evaluation.recalibration import recalibration_stream, summarize_stream
 from pipeline.report import figures
 from pipeline.report.ranking import control_of, headline, is_control, rank_methods
 from pipeline.scores import get_method
@@ -26,7 +26,8 @@ from pipeline.sim.tasks import spec as task_spec
 @dataclass(frozen=True)
 class ScoreStudies:
     """The settings of the report's per-method studies: the calibration-size sweep
-    (pipeline/evaluation/calibration_size.py) and the online-recalibration replay (pipeline/evaluation/recalibration.py)."""
+    (pipeline/evaluation/calibration_size.py) and the online-recalibration replay
+    (pipeline/evaluation/recalibration.py)."""
 
     conformal: ConformalConfig
     mean_fraction: float
@@ -53,9 +54,13 @@ class ReportInputs:
     decisions: dict[tuple[str, str, str], pl.DataFrame] = field(default_factory=dict)  # (task, policy, method)
     n_boot: int = 1000
     physical_examples: int = 3
-    bar_metrics: list[str] = field(default_factory=lambda: ["balanced_accuracy", "weighted_accuracy", "tpr", "tnr", "detection_time"])
+    bar_metrics: list[str] = field(
+        default_factory=lambda: ["balanced_accuracy", "weighted_accuracy", "tpr", "tnr", "detection_time"]
+    )
     sweep: ScoreStudies | None = None  # the calibration-size sweep; None: no such section
-    fusions: dict[str, dict] = field(default_factory=dict)  # fusion name -> {"of", "rule", "window"}; listed in `methods` too
+    fusions: dict[str, dict] = field(
+        default_factory=dict
+    )  # fusion name -> {"of", "rule", "window"}; listed in `methods` too
 
     @property
     def score_methods(self) -> list[str]:
@@ -70,13 +75,13 @@ def summarize(df: pl.DataFrame, alpha: float, modulation: str, band: str = "id_o
     for m in METRICS:
         v = pl.col(m).filter(pl.col(m).is_not_nan())
         aggs += [v.mean().alias(m), (v.std(ddof=1) / v.count().sqrt()).alias(f"{m}_se")]
-    return sel.group_by("method", "condition", maintain_order=True).agg(*aggs, pl.col("n_mean").mean(), pl.col("n_width").mean())
+    return sel.group_by("method", "condition", maintain_order=True).agg(
+        *aggs, pl.col("n_mean").mean(), pl.col("n_width").mean()
+    )
 
 
 def _clean(x):
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
-
-
 
 
 def setting_uncertainty(inp: ReportInputs, task: str, policy: str, cond: str) -> tuple[dict, dict]:
@@ -87,15 +92,24 @@ def setting_uncertainty(inp: ReportInputs, task: str, policy: str, cond: str) ->
         dec = inp.decisions.get((task, policy, m))
         if dec is None:
             continue
-        dec = dec.filter((pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation) & (pl.col("condition") == cond))
+        dec = dec.filter(
+            (pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation) & (pl.col("condition") == cond)
+        )
         sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
         per_seed = []
         for (seed,), g in dec.sort("split_seed", "episode_id").group_by(["split_seed"], maintain_order=True):
             curves = _curves(sc, seed)
-            per_seed.append(SeedData(g["failed"].to_numpy(), g["flagged"].to_numpy(), g["flag_t_env"].to_numpy(),
-                                     g["length"].to_numpy(), g["max_score"].to_numpy(),
-                                     [curves.get(int(e), np.zeros(0)) for e in g["episode_id"]],
-                                     float(g["reference_step"][0])))
+            per_seed.append(
+                SeedData(
+                    g["failed"].to_numpy(),
+                    g["flagged"].to_numpy(),
+                    g["flag_t_env"].to_numpy(),
+                    g["length"].to_numpy(),
+                    g["max_score"].to_numpy(),
+                    [curves.get(int(e), np.zeros(0)) for e in g["episode_id"]],
+                    float(g["reference_step"][0]),
+                )
+            )
         data[m] = per_seed
     return bootstrap_setting(data, inp.n_boot)
 
@@ -111,7 +125,8 @@ def _curves(sc: pl.DataFrame, seed: int) -> dict[int, np.ndarray]:
 
 def metrics_json(inp: ReportInputs, uncertainty: dict | None = None) -> dict:
     """Headline metrics per task/policy/condition/method (means over split seeds), with
-    `<metric>_ci` (95 % stratified bootstrap) and `balanced_accuracy_minus_control_ci` (the margin over the length-only control) when
+    `<metric>_ci` (95 % stratified bootstrap) and `balanced_accuracy_minus_control_ci` (the margin
+    over the length-only control) when
     the CIs were computed."""
     out: dict = {}
     uncertainty = uncertainty or {}
@@ -136,14 +151,24 @@ def metrics_json(inp: ReportInputs, uncertainty: dict | None = None) -> dict:
 def significance_table(summary: pl.DataFrame, reps: dict, ci: dict, metric: str = "balanced_accuracy") -> pl.DataFrame:
     """Methods by `metric` (best first) with their 95 % CI, the paired CI of the gap to the next
     method and to the length-only control, and whether each excludes zero."""
-    vals = {r["method"]: r[metric] for r in summary.iter_rows(named=True) if r[metric] is not None and math.isfinite(r[metric])}
+    vals = {
+        r["method"]: r[metric]
+        for r in summary.iter_rows(named=True)
+        if r[metric] is not None and math.isfinite(r[metric])
+    }
     ranked = sorted((m for m in vals if not is_control(m)), key=lambda m: -vals[m])
     order = ranked + [m for m in vals if is_control(m)]  # the control takes no rank: listed last
     control = control_of(list(reps))
     rows = []
     for i, m in enumerate(order):
         lo, hi = ci.get(m, {}).get(metric, (float("nan"), float("nan")))
-        row = {"rank": str(i + 1) if i < len(ranked) else "control", "method": m, metric: vals[m], "ci_low": lo, "ci_high": hi}
+        row = {
+            "rank": str(i + 1) if i < len(ranked) else "control",
+            "method": m,
+            metric: vals[m],
+            "ci_low": lo,
+            "ci_high": hi,
+        }
         if i + 1 < len(ranked) and m in reps and order[i + 1] in reps:
             d = paired_difference(reps, m, order[i + 1], metric)
             row.update(gap_to_next_low=d[0], gap_to_next_high=d[1], beats_next=significant(d))
@@ -169,7 +194,15 @@ def build(inp: ReportInputs, out: Path) -> dict:
     # -- success rates -----------------------------------------------------------------
     rows = []
     for (task, policy, cond), ep in inp.episodes.items():
-        rows.append({"task": task, "policy": policy, "condition": cond, "rollouts": len(ep), "success_rate": float(ep["success"].mean())})
+        rows.append(
+            {
+                "task": task,
+                "policy": policy,
+                "condition": cond,
+                "rollouts": len(ep),
+                "success_rate": float(ep["success"].mean()),
+            }
+        )
     success = pl.DataFrame(rows)
     success.write_csv(plot_dir / "success_rate.csv")
     tables.append(_table("Success rate (Table success_rate)", success))
@@ -184,20 +217,39 @@ def build(inp: ReportInputs, out: Path) -> dict:
                 reps, ci = setting_uncertainty(inp, task, policy, cond)
                 uncertainty[(task, policy, cond)] = (reps, ci)
                 summary = _with_ci(summary, ci)
-                tables.append(_table(f"Balanced accuracy with 95 % bootstrap CIs and paired gaps, {setting} "
-                                     f"(beats_next: the gap to the next rank excludes 0; beats_control: the margin "
-                                     f"over the length-only control excludes 0)", significance_table(summary, reps, ci)))
-                tables.append(_table(f"Length-robust metrics with 95 % bootstrap CIs, {setting}", _ci_table(summary, ci)))
+                tables.append(
+                    _table(
+                        f"Balanced accuracy with 95 % bootstrap CIs and paired gaps, {setting} "
+                        f"(beats_next: the gap to the next rank excludes 0; beats_control: the margin "
+                        f"over the length-only control excludes 0)",
+                        significance_table(summary, reps, ci),
+                    )
+                )
+                tables.append(
+                    _table(f"Length-robust metrics with 95 % bootstrap CIs, {setting}", _ci_table(summary, ci))
+                )
                 ep = inp.episodes[(task, policy, cond)]
                 # when successes complete (= their length when rollouts stop at success)
                 lens = ep.filter(pl.col("success"))["success_step"].to_numpy().astype(float)
-                sl = (float(lens.mean()), float(lens.std(ddof=1) / np.sqrt(len(lens))) if len(lens) > 1 else float("nan")) if len(lens) else None
+                sl = (
+                    (
+                        float(lens.mean()),
+                        float(lens.std(ddof=1) / np.sqrt(len(lens))) if len(lens) > 1 else float("nan"),
+                    )
+                    if len(lens)
+                    else None
+                )
                 figures.barplots(summary, inp.bar_metrics, setting, fig_dir / f"bars-{setting}.png", sl, pdf_dir)
                 for r in summary.iter_rows(named=True):
                     bar_rows.append({"setting": setting, **{k: r[k] for k in ["method", *METRICS]}})
                 n_settings += 1
-                ranks = rank_methods({r["method"]: r["balanced_accuracy"] for r in summary.iter_rows(named=True)
-                                      if not is_control(r["method"])})
+                ranks = rank_methods(
+                    {
+                        r["method"]: r["balanced_accuracy"]
+                        for r in summary.iter_rows(named=True)
+                        if not is_control(r["method"])
+                    }
+                )
                 for m, rk in ranks.items():
                     topcount[m][0] += rk == 1
                     topcount[m][1] += rk <= 3
@@ -214,76 +266,156 @@ def build(inp: ReportInputs, out: Path) -> dict:
                     titles[m] = m + (" (cumulative)" if method.cumulative else "")
                     b = inp.bands[(task, policy, m)].get(band_key("id_only", "id", inp.modulation))
                     seed0 = b["split_seed"] if b is not None else sp["split_seed"].min()
-                    test = sp.filter((pl.col("split_seed") == seed0) & (pl.col("band") == "id_only") & (pl.col("condition") == cond) & (pl.col("role") == "test"))
+                    test = sp.filter(
+                        (pl.col("split_seed") == seed0)
+                        & (pl.col("band") == "id_only")
+                        & (pl.col("condition") == cond)
+                        & (pl.col("role") == "test")
+                    )
                     sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
                     fails = dict(zip(test["episode_id"].to_list(), (~test["success"]).to_list()))
                     tf = band_from_dict(b).transform if b is not None else CurveTransform()
                     if not tf.identity:
-                        parts = ([tf.kind] if tf.kind != "none" else []) + ([f"mean of {tf.window} calls"] if tf.window > 1 else [])
+                        parts = ([tf.kind] if tf.kind != "none" else []) + (
+                            [f"mean of {tf.window} calls"] if tf.window > 1 else []
+                        )
                         titles[m] += f" ({', '.join(parts)})"
                     curves[m] = [
                         (g["t_env"].to_numpy(), tf.apply(g["score"].to_numpy()), fails[int(eid)])
-                        for (eid,), g in sc.filter(pl.col("episode_id").is_in(list(fails))).sort("episode_id", "call").group_by(["episode_id"], maintain_order=True)
+                        for (eid,), g in sc.filter(pl.col("episode_id").is_in(list(fails)))
+                        .sort("episode_id", "call")
+                        .group_by(["episode_id"], maintain_order=True)
                     ]
                     uppers[m] = _band_upper(b, inp.alpha)
-                figures.score_curves(curves, uppers, setting, fig_dir / f"scores-{setting}.png", pdf_dir, labels, titles)
-                sections.append(_fig(f"Score curves with the CP band, {setting} (alpha={inp.alpha}, ID-only band)", f"figures/scores-{setting}.png"))
+                figures.score_curves(
+                    curves, uppers, setting, fig_dir / f"scores-{setting}.png", pdf_dir, labels, titles
+                )
+                sections.append(
+                    _fig(
+                        f"Score curves with the CP band, {setting} (alpha={inp.alpha}, ID-only band)",
+                        f"figures/scores-{setting}.png",
+                    )
+                )
             for m in inp.methods:
-                df = inp.eval[(task, policy, m)].filter((pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation))
-                g = df.group_by("condition", "alpha").agg(pl.col("tpr").mean(), pl.col("tnr").mean()).sort("condition", "alpha")
+                df = inp.eval[(task, policy, m)].filter(
+                    (pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation)
+                )
+                g = (
+                    df.group_by("condition", "alpha")
+                    .agg(pl.col("tpr").mean(), pl.col("tnr").mean())
+                    .sort("condition", "alpha")
+                )
                 alpha_rows += [{"task": task, "policy": policy, "method": m, **r} for r in g.iter_rows(named=True)]
-                c = df.filter(pl.col("alpha") == inp.alpha).group_by("condition").agg(pl.col("n_mean").mean(), pl.col("n_width").mean()).sort("condition")
+                c = (
+                    df.filter(pl.col("alpha") == inp.alpha)
+                    .group_by("condition")
+                    .agg(pl.col("n_mean").mean(), pl.col("n_width").mean())
+                    .sort("condition")
+                )
                 if m == inp.methods[0]:
                     calib_rows += [{"task": task, "policy": policy, **r} for r in c.iter_rows(named=True)]
             at = pl.DataFrame(alpha_rows).filter((pl.col("task") == task) & (pl.col("policy") == policy))
             lead = headline(inp.score_methods)
             figures.alpha_ablation(at, fig_dir / f"alpha-{task}-{policy}.png", highlight=lead, pdf_dir=pdf_dir)
-            sections.append(_fig(f"Alpha ablation, {task}-{policy} ({lead} highlighted)", f"figures/alpha-{task}-{policy}.png"))
+            sections.append(
+                _fig(f"Alpha ablation, {task}-{policy} ({lead} highlighted)", f"figures/alpha-{task}-{policy}.png")
+            )
             if inp.sweep is not None:
                 tables.append(_calibration_size_section(inp, task, policy, fig_dir, pdf_dir, sections))
-                tables += [_recalibration_section(inp, task, policy, cond, fig_dir, pdf_dir, sections)
-                           for cond in inp.conditions if cond != "id"]
+                tables += [
+                    _recalibration_section(inp, task, policy, cond, fig_dir, pdf_dir, sections)
+                    for cond in inp.conditions
+                    if cond != "id"
+                ]
             examples = _physical_examples(inp, task, policy)
             figures.physical(examples, fig_dir / f"physical-{task}-{policy}.png", pdf_dir)
-            sections.append(_fig(f"Physical interpretation, {task}-{policy}: {headline(inp.score_methods)} at the detection time", f"figures/physical-{task}-{policy}.png"))
+            sections.append(
+                _fig(
+                    f"Physical interpretation, {task}-{policy}: {headline(inp.score_methods)} at the detection time",
+                    f"figures/physical-{task}-{policy}.png",
+                )
+            )
     pl.DataFrame(bar_rows).write_csv(plot_dir / "metrics.csv")
-    pl.DataFrame(alpha_rows).sort("task", "policy", "method", "condition", "alpha").write_csv(plot_dir / "alpha_ablation.csv")
-    tables.append(_table("Calibration counts (mean-set and width-set sizes, mean over split seeds)", pl.DataFrame(calib_rows)))
+    pl.DataFrame(alpha_rows).sort("task", "policy", "method", "condition", "alpha").write_csv(
+        plot_dir / "alpha_ablation.csv"
+    )
+    tables.append(
+        _table("Calibration counts (mean-set and width-set sizes, mean over split seeds)", pl.DataFrame(calib_rows))
+    )
     top = pl.DataFrame([{"method": m, "top1": v[0], "top3": v[1], "settings": n_settings} for m, v in topcount.items()])
-    tables.append(_table("Top-1 / top-3 counts by balanced accuracy", top.sort("top1", "top3", descending=True, maintain_order=True)))
-    tables.append("<h2>Per-step scoring latency</h2><p>Absent from this report: latency is a property of "
-                  "the machine, not of the pipeline's inputs, so no stage measures it. Run "
-                  "<code>python benchmarks/latency.py</code> after <code>dvc repro</code>; it prints the table "
-                  "(detectors vs the policy, per step at batch 1).</p>")
+    tables.append(
+        _table(
+            "Top-1 / top-3 counts by balanced accuracy", top.sort("top1", "top3", descending=True, maintain_order=True)
+        )
+    )
+    tables.append(
+        "<h2>Per-step scoring latency</h2><p>Absent from this report: latency is a property of "
+        "the machine, not of the pipeline's inputs, so no stage measures it. Run "
+        "<code>python benchmarks/latency.py</code> after <code>dvc repro</code>; it prints the table "
+        "(detectors vs the policy, per step at batch 1).</p>"
+    )
     page = _page(inp, tables, sections)
     (out / "index.html").write_text(page)
     return metrics_json(inp, uncertainty)
 
 
-def _calibration_size_section(inp: ReportInputs, task: str, policy: str, fig_dir: Path, pdf_dir: Path,
-                              sections: list[str]) -> str:
+def _calibration_size_section(
+    inp: ReportInputs, task: str, policy: str, fig_dir: Path, pdf_dir: Path, sections: list[str]
+) -> str:
     """The calibration-size sweep of every method: its figure (appended to `sections`) and table."""
     sw = inp.sweep
-    rows = pl.concat([calibration_size_sweep(m, inp.scores[(task, policy, m)], inp.splits[(task, policy)], sw.conformal,
-                                             inp.modulation, sw.mean_fraction, sw.sizes, sw.draws)
-                      for m in inp.score_methods], how="diagonal_relaxed")
+    rows = pl.concat(
+        [
+            calibration_size_sweep(
+                m,
+                inp.scores[(task, policy, m)],
+                inp.splits[(task, policy)],
+                sw.conformal,
+                inp.modulation,
+                sw.mean_fraction,
+                sw.sizes,
+                sw.draws,
+            )
+            for m in inp.score_methods
+        ],
+        how="diagonal_relaxed",
+    )
     summary = summarize_sweep(rows)
     name = f"calibration-size-{task}-{policy}"
     figures.calibration_size(summary, f"{task}-{policy}", fig_dir / f"{name}.png", pdf_dir)
-    sections.append(_fig(f"Calibration-size sweep, {task}-{policy} (alpha={inp.alpha}, ID-only band; bars: "
-                         f"2.5-97.5 % over split seeds and {sw.draws} draws)", f"figures/{name}.png"))
-    return _table(f"Calibration-size sweep, {task}-{policy}: TPR and TNR at alpha={inp.alpha} against the number "
-                  f"of calibration successes (mean over split seeds x draws, with the 2.5-97.5 % range: the spread "
-                  f"of which successes one calibrates on), and the share of +inf bands (never flags) with its "
-                  f"Wilson 95 % CI", summary)
+    sections.append(
+        _fig(
+            f"Calibration-size sweep, {task}-{policy} (alpha={inp.alpha}, ID-only band; bars: "
+            f"2.5-97.5 % over split seeds and {sw.draws} draws)",
+            f"figures/{name}.png",
+        )
+    )
+    return _table(
+        f"Calibration-size sweep, {task}-{policy}: TPR and TNR at alpha={inp.alpha} against the number "
+        f"of calibration successes (mean over split seeds x draws, with the 2.5-97.5 % range: the spread "
+        f"of which successes one calibrates on), and the share of +inf bands (never flags) with its "
+        f"Wilson 95 % CI",
+        summary,
+    )
 
 
-def _recalibration_section(inp: ReportInputs, task: str, policy: str, cond: str, fig_dir: Path, pdf_dir: Path,
-                           sections: list[str]) -> str:
+def _recalibration_section(
+    inp: ReportInputs, task: str, policy: str, cond: str, fig_dir: Path, pdf_dir: Path, sections: list[str]
+) -> str:
     """The online-recalibration replay on one shifted condition: figure and table."""
     sw = inp.sweep
-    rows = [recalibration_stream(m, inp.scores[(task, policy, m)], inp.splits[(task, policy)], sw.conformal,
-                                 inp.modulation, cond, sw.recalibration_max_width) for m in inp.score_methods]
+    rows = [
+        recalibration_stream(
+            m,
+            inp.scores[(task, policy, m)],
+            inp.splits[(task, policy)],
+            sw.conformal,
+            inp.modulation,
+            cond,
+            sw.recalibration_max_width,
+        )
+        for m in inp.score_methods
+    ]
     rows = [r for r in rows if not r.is_empty()]
     if not rows:
         return _table(f"Online recalibration, {task}-{policy}-{cond}", pl.DataFrame())
@@ -291,12 +423,19 @@ def _recalibration_section(inp: ReportInputs, task: str, policy: str, cond: str,
     name = f"recalibration-{task}-{policy}-{cond}"
     window = "all" if sw.recalibration_max_width is None else f"the latest {sw.recalibration_max_width}"
     figures.recalibration(summary, f"{task}-{policy}-{cond}", inp.alpha, fig_dir / f"{name}.png", pdf_dir)
-    sections.append(_fig(f"Online recalibration, {task}-{policy}-{cond}: each {cond} test rollout decided by the "
-                         f"ID-only band, each success then added to its width set (keeping {window})",
-                         f"figures/{name}.png"))
-    return _table(f"Online recalibration, {task}-{policy}-{cond} (alpha={inp.alpha}; rates per bin of successes "
-                  f"already added, pooled over split seeds, with Wilson 95 % CIs that ignore the dependence "
-                  f"within a seed's stream)", summary.drop("added_from"))
+    sections.append(
+        _fig(
+            f"Online recalibration, {task}-{policy}-{cond}: each {cond} test rollout decided by the "
+            f"ID-only band, each success then added to its width set (keeping {window})",
+            f"figures/{name}.png",
+        )
+    )
+    return _table(
+        f"Online recalibration, {task}-{policy}-{cond} (alpha={inp.alpha}; rates per bin of successes "
+        f"already added, pooled over split seeds, with Wilson 95 % CIs that ignore the dependence "
+        f"within a seed's stream)",
+        summary.drop("added_from"),
+    )
 
 
 def _with_ci(summary: pl.DataFrame, ci: dict) -> pl.DataFrame:
@@ -326,12 +465,19 @@ def _fused_curves(inp: ReportInputs, task: str, policy: str, name: str, cond: st
     sc = inp.scores[(task, policy, name)].filter(pl.col("condition") == cond)
     seed = int(sc["split_seed"].min()) if sc.height else 0
     sp = inp.splits[(task, policy)]
-    test = sp.filter((pl.col("split_seed") == seed) & (pl.col("band") == "id_only") & (pl.col("condition") == cond)
-                     & (pl.col("role") == "test"))
+    test = sp.filter(
+        (pl.col("split_seed") == seed)
+        & (pl.col("band") == "id_only")
+        & (pl.col("condition") == cond)
+        & (pl.col("role") == "test")
+    )
     fails = dict(zip(test["episode_id"].to_list(), (~test["success"]).to_list()))
     sc = sc.filter(pl.col("split_seed") == seed).sort("episode_id", "call")
-    curves = [(g["t_env"].to_numpy(), g["score"].to_numpy(), fails[int(e)])
-              for (e,), g in sc.group_by(["episode_id"], maintain_order=True) if int(e) in fails]
+    curves = [
+        (g["t_env"].to_numpy(), g["score"].to_numpy(), fails[int(e)])
+        for (e,), g in sc.group_by(["episode_id"], maintain_order=True)
+        if int(e) in fails
+    ]
     title = f"{name} ({f['of'][0]} {f['rule'].upper()} {f['of'][1]}, w={f['window']}; fused level)"
     return curves, None, "flags on its methods' bands", title
 
@@ -365,8 +511,17 @@ def _physical_examples(inp: ReportInputs, task: str, policy: str) -> list[dict]:
             k = int(first_exceedance(s[None], up)[0]) if up is not None else -1
             start = int(ends[j - 1]) if j else 0
             frame = frames[start + (k if k >= 0 else len(s) - 1)]
-            out.append({"t_env": t, "score": s, "upper": up, "flag_index": k, "frame": frame,
-                        "camera": task_spec(task).figure_camera, "title": f"{cond} episode {eid} (failure)"})
+            out.append(
+                {
+                    "t_env": t,
+                    "score": s,
+                    "upper": up,
+                    "flag_index": k,
+                    "frame": frame,
+                    "camera": task_spec(task).figure_camera,
+                    "title": f"{cond} episode {eid} (failure)",
+                }
+            )
     return out
 
 
@@ -389,13 +544,20 @@ def _table(title: str, df: pl.DataFrame) -> str:
 
 
 def _page(inp: ReportInputs, tables: list[str], sections: list[str]) -> str:
-    style = "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}img{max-width:100%}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-size:12px}"
+    style = (
+        "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}img{max-width:100%}"
+        "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-size:12px}"
+    )
     return (
         "<!DOCTYPE html><html><head><meta charset='utf-8'><title>FAIL-Detect report</title>"
         f"<style>{style}</style></head><body><h1>FAIL-Detect report</h1>"
-        f"<p>tasks: {', '.join(inp.tasks)}; policies: {', '.join(inp.policies)}; conditions: {', '.join(inp.conditions)}; "
+        f"<p>tasks: {', '.join(inp.tasks)}; policies: {', '.join(inp.policies)}; "
+        f"conditions: {', '.join(inp.conditions)}; "
         f"main alpha = {inp.alpha}, modulation = {inp.modulation}, ID-only band unless noted.</p>"
-        + "".join(tables) + "<h2>Figures</h2>" + "".join(sections) + "</body></html>\n"
+        + "".join(tables)
+        + "<h2>Figures</h2>"
+        + "".join(sections)
+        + "</body></html>\n"
     )
 
 

@@ -14,12 +14,21 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import polars as pl  # noqa: E402
 
-from pipeline.report.ranking import family_sizes, headline, ordered_methods, top_colors  # noqa: E402
+from pipeline.report.ranking import family_sizes, ordered_methods, top_colors  # noqa: E402
 
 os.environ.setdefault("SOURCE_DATE_EPOCH", "0")
 plt.rcParams.update({"svg.hashsalt": "fail-detect", "font.size": 8, "figure.dpi": 100})
-LABELS = {"balanced_accuracy": "balanced acc.", "weighted_accuracy": "weighted acc.", "tpr": "TPR", "tnr": "TNR", "detection_time": "detection time (env steps)",
-          "time_matched_auroc": "time-matched AUROC", "earliness": "earliness", "twa": "TWA", "auroc": "AUROC"}
+LABELS = {
+    "balanced_accuracy": "balanced acc.",
+    "weighted_accuracy": "weighted acc.",
+    "tpr": "TPR",
+    "tnr": "TNR",
+    "detection_time": "detection time (env steps)",
+    "time_matched_auroc": "time-matched AUROC",
+    "earliness": "earliness",
+    "twa": "TWA",
+    "auroc": "AUROC",
+}
 
 
 def save(fig, png: Path, pdf_dir: Path | None = None) -> None:
@@ -27,13 +36,23 @@ def save(fig, png: Path, pdf_dir: Path | None = None) -> None:
     fig.savefig(png, metadata={"Software": None}, bbox_inches="tight")
     if pdf_dir is not None:
         pdf_dir.mkdir(parents=True, exist_ok=True)
-        fig.savefig(pdf_dir / (png.stem + ".pdf"), metadata={"CreationDate": None, "ModDate": None, "Producer": None, "Creator": None}, bbox_inches="tight")
+        fig.savefig(
+            pdf_dir / (png.stem + ".pdf"),
+            metadata={"CreationDate": None, "ModDate": None, "Producer": None, "Creator": None},
+            bbox_inches="tight",
+        )
     plt.close(fig)
 
 
-def score_curves(curves: dict[str, list[tuple[np.ndarray, np.ndarray, bool]]], uppers: dict[str, np.ndarray | None],
-                 title: str, png: Path, pdf_dir: Path | None = None, labels: dict[str, str] | None = None,
-                 titles: dict[str, str] | None = None) -> None:
+def score_curves(
+    curves: dict[str, list[tuple[np.ndarray, np.ndarray, bool]]],
+    uppers: dict[str, np.ndarray | None],
+    title: str,
+    png: Path,
+    pdf_dir: Path | None = None,
+    labels: dict[str, str] | None = None,
+    titles: dict[str, str] | None = None,
+) -> None:
     """curves[method] = [(t_env, score, failed), ...]; uppers[method] = the threshold by call (one
     value for a constant threshold); labels[method] names the threshold in the legend and
     titles[method] is the panel title (both default to the band and the method name)."""
@@ -54,15 +73,21 @@ def score_curves(curves: dict[str, list[tuple[np.ndarray, np.ndarray, bool]]], u
             ax.legend(loc="upper left", fontsize=6)
         ax.set_title(titles.get(m, m))
         ax.set_xlabel("env step")
-    for ax in list(axes.flat)[len(methods):]:
+    for ax in list(axes.flat)[len(methods) :]:
         ax.axis("off")
     fig.suptitle(f"{title}: test rollouts (red = failure, blue = success)")
     fig.tight_layout()
     save(fig, png, pdf_dir)
 
 
-def barplots(summary: pl.DataFrame, metrics: list[str], title: str, png: Path, success_len: tuple[float, float] | None,
-             pdf_dir: Path | None = None) -> None:
+def barplots(
+    summary: pl.DataFrame,
+    metrics: list[str],
+    title: str,
+    png: Path,
+    success_len: tuple[float, float] | None,
+    pdf_dir: Path | None = None,
+) -> None:
     """summary: one row per method with <metric> and either <metric>_lo/_hi (bootstrap CI, drawn
     as error bars) or <metric>_se columns."""
     methods = ordered_methods(summary["method"].to_list())
@@ -75,9 +100,10 @@ def barplots(summary: pl.DataFrame, metrics: list[str], title: str, png: Path, s
         if f"{metric}_lo" in summary.columns:
             rows = {r["method"]: r for r in summary.iter_rows(named=True)}
 
-            def gap(m, side):
+            def gap(m, side, rows=rows, metric=metric, y=y):
                 b = rows[m][f"{metric}_{side}"]
                 return abs(b - y[methods.index(m)]) if b is not None and np.isfinite(b) else 0.0
+
             e = np.array([[gap(m, "lo") for m in methods], [gap(m, "hi") for m in methods]])
         else:
             ses = {r["method"]: r[f"{metric}_se"] for r in summary.iter_rows(named=True)}

@@ -45,8 +45,10 @@ def top_colors(values: dict[str, float], higher_is_better: bool = True) -> dict[
     """Method -> bar colour: top 1/2/3 red/cyan/green, others light grey; the length-only control
     is dark grey and takes no rank."""
     ranks = rank_methods({m: v for m, v in values.items() if not is_control(m)}, higher_is_better)
-    return {m: CONTROL_COLOR if is_control(m) else (TOP_COLORS[ranks[m] - 1] if ranks.get(m, 99) <= 3 else "lightgrey")
-            for m in values}
+    return {
+        m: CONTROL_COLOR if is_control(m) else (TOP_COLORS[ranks[m] - 1] if ranks.get(m, 99) <= 3 else "lightgrey")
+        for m in values
+    }
 
 
 def _key(method: str) -> tuple[int, str]:

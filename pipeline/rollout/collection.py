@@ -12,31 +12,31 @@ from __future__ import annotations
 import contextlib
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import polars as pl
 
-from pipeline.core import paths
-from pipeline.stores.checkpoints import Checkpoints, fingerprint
-from pipeline.rollout.episode import RolloutSpec, init_worker, run_rollouts
-from pipeline.core.device import resolve
 from pipeline.chunks.mmd import STAC_UNITS
+from pipeline.core import paths
+from pipeline.core.device import resolve
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path
 from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.progress import console, progress
 from pipeline.core.schema import RolloutsConfig, SimConfig
+from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.parallel.workers import PROCESSES, Backend, load_backend
 from pipeline.policy import KINDS
 from pipeline.policy.model import Policy
-from pipeline.core.progress import console, progress
-from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.rollout.episode import RolloutSpec, init_worker, run_rollouts
 from pipeline.sim import TASKS
 from pipeline.sim.env import EnvConfig
 from pipeline.sim.perturbations import make_perturbation
 from pipeline.sim.tasks import spec as task_spec
+from pipeline.stores.checkpoints import Checkpoints, fingerprint
 from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
-from pipeline.parallel.workers import PROCESSES, Backend, load_backend
 
 EPISODE_SCHEMA = {
     "episode_id": pl.Int64,
@@ -53,8 +53,10 @@ FRAME_SCHEMA = {"episode_id": pl.Int64}
 
 
 def _fingerprint(spec: RolloutSpec, cfg: RolloutsConfig, n: int) -> str:
-    parts = [json.dumps({"spec": repr(spec), "cfg": cfg.model_dump(), "n": n}, sort_keys=True, default=str),
-             (Path(spec.policy_dir) / "model.pt").read_bytes()]
+    parts = [
+        json.dumps({"spec": repr(spec), "cfg": cfg.model_dump(), "n": n}, sort_keys=True, default=str),
+        (Path(spec.policy_dir) / "model.pt").read_bytes(),
+    ]
     if spec.monitor_dir:  # a method's detector.json, or a fusion's fusion.json and its methods' files
         parts += [f.read_bytes() for f in sorted(Path(spec.monitor_dir).rglob("*.json"))]
     return fingerprint(*parts)
@@ -132,8 +134,17 @@ class Execution:
     backend: Backend = PROCESSES
 
 
-def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: RolloutsConfig, recorded: Recorded,
-              monitor_dir: Path | None = None, device: str = "cpu", recalibrate: bool = False) -> RolloutSpec:
+def make_spec(
+    task: str,
+    policy: str,
+    condition: str,
+    sim: SimConfig,
+    cfg: RolloutsConfig,
+    recorded: Recorded,
+    monitor_dir: Path | None = None,
+    device: str = "cpu",
+    recalibrate: bool = False,
+) -> RolloutSpec:
     pert = cfg.perturbations[condition].model_dump() if condition != "id" else None
     if pert is not None:  # build it once here, so bad options fail before any worker starts
         make_perturbation(pert["name"], task, **{k: v for k, v in pert.items() if k != "name"})
@@ -167,8 +178,9 @@ def make_spec(task: str, policy: str, condition: str, sim: SimConfig, cfg: Rollo
     )
 
 
-def load_inputs(task: str, policy: str, condition: str, params: Path,
-                keys: list[str]) -> tuple[SimConfig, RolloutsConfig, Recorded, Execution]:
+def load_inputs(
+    task: str, policy: str, condition: str, params: Path, keys: list[str]
+) -> tuple[SimConfig, RolloutsConfig, Recorded, Execution]:
     """The validated sim and rollouts params of a closed-loop stage (rollouts, monitor), the
     params of the scores recorded per call (scores.STAC.units, scores.ACE), and where it computes."""
     p = load_params(params, keys)
@@ -181,30 +193,50 @@ def load_inputs(task: str, policy: str, condition: str, params: Path,
     check_choice("scores.STAC.units", units, STAC_UNITS)
     bandwidth = (p["scores"].get("ACE") or {}).get("bandwidth")
     if isinstance(bandwidth, bool) or not isinstance(bandwidth, (int, float)) or not bandwidth > 0:
-        raise PipelineError(f"scores.ACE.bandwidth must be a number > 0 (the kernel the rollouts record ACE with), "
-                            f"got {bandwidth!r}")
+        raise PipelineError(
+            f"scores.ACE.bandwidth must be a number > 0 (the kernel the rollouts record ACE with), "
+            f"got {bandwidth!r}"
+        )
     backend = load_backend(p)
     device = resolve(p["compute"]["device"]).type
     if device == "cuda" and backend.name == "ray" and backend.num_gpus == 0:
-        raise PipelineError("compute.device is cuda with rollouts.backend ray, but ray.num_gpus_per_worker is 0: "
-                            "Ray gives such workers no GPU; set it to a fraction such as 0.125")
+        raise PipelineError(
+            "compute.device is cuda with rollouts.backend ray, but ray.num_gpus_per_worker is 0: "
+            "Ray gives such workers no GPU; set it to a fraction such as 0.125"
+        )
     return sim, cfg, Recorded(units, float(bandwidth)), Execution(device, backend)
 
 
-def collect(spec: RolloutSpec, cfg: RolloutsConfig, condition: str, n: int, out: Path, label: str, attrs: dict,
-            initializer: Callable[[RolloutSpec], None] = init_worker, backend: Backend = PROCESSES) -> EpisodeStore:
+def collect(
+    spec: RolloutSpec,
+    cfg: RolloutsConfig,
+    condition: str,
+    n: int,
+    out: Path,
+    label: str,
+    attrs: dict,
+    initializer: Callable[[RolloutSpec], None] = init_worker,
+    backend: Backend = PROCESSES,
+) -> EpisodeStore:
     """Run n seeded rollouts in worker processes, checkpointed per chunk, merged atomically.
     `initializer` sets up each worker (the monitor's also loads its detector). Ctrl-C keeps
     the finished chunks and raises `Interrupted` saying where they are."""
     ck = Checkpoints(out, _fingerprint(spec, cfg, n))
-    attrs = {**attrs, "stac_samples": cfg.stac_samples, "stop_on_success": cfg.stop_on_success,
-             "perturbation": spec.perturbation, "monitor": spec.monitor_dir, "stop_on_detection": spec.stop_on_detection}
+    attrs = {
+        **attrs,
+        "stac_samples": cfg.stac_samples,
+        "stop_on_success": cfg.stop_on_success,
+        "perturbation": spec.perturbation,
+        "monitor": spec.monitor_dir,
+        "stop_on_detection": spec.stop_on_detection,
+    }
     seeds = [ROLLOUT_SEED_BASE[condition] + i for i in range(n)]
     size = cfg.checkpoint_every
     n_chunks = -(-n // size)
     todo = [i for i in range(n) if not ck.done(i // size)]
-    successes = sum(int(EpisodeStore(ck.chunk(c), "rollouts").episodes["success"].sum())
-                    for c in range(n_chunks) if ck.done(c))
+    successes = sum(
+        int(EpisodeStore(ck.chunk(c), "rollouts").episodes["success"].sum()) for c in range(n_chunks) if ck.done(c)
+    )
     finished = n - len(todo)
     t0 = time.perf_counter()
     steps = 0

@@ -8,17 +8,17 @@ steps each call observes.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Callable, Iterator
 
 import numpy as np
 import torch
 
 from pipeline.chunks.entropy import chunk_entropy
 from pipeline.chunks.mmd import stac_divergence
+from pipeline.parallel.workers import PROCESSES, Backend, ordered_map
 from pipeline.sim.env import EnvConfig, TaskEnv, open_env
 from pipeline.sim.perturbations import make_perturbation
-from pipeline.parallel.workers import PROCESSES, Backend, ordered_map
 
 
 @dataclass
@@ -51,7 +51,17 @@ def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames:
     def observe() -> None:
         history[env.t] = (env.render(), env.proprio())
 
-    rec = {"obs": [], "action": [], "stac": [], "ace": [], "t_env": [], "frame": [], "det_score": [], "det_threshold": [], "det_flag": []}
+    rec = {
+        "obs": [],
+        "action": [],
+        "stac": [],
+        "ace": [],
+        "t_env": [],
+        "frame": [],
+        "det_score": [],
+        "det_threshold": [],
+        "det_flag": [],
+    }
     detected_call = detected_step = -1
     if detector is not None:
         detector.reset()
@@ -198,11 +208,24 @@ def _work(job: tuple[int, bool]) -> dict:
     return ep
 
 
-def run_rollouts(spec: RolloutSpec, jobs: list[tuple[int, bool]], workers: int,
-                 initializer: Callable[[RolloutSpec], None] = init_worker, backend: Backend = PROCESSES) -> Iterator[dict]:
+def run_rollouts(
+    spec: RolloutSpec,
+    jobs: list[tuple[int, bool]],
+    workers: int,
+    initializer: Callable[[RolloutSpec], None] = init_worker,
+    backend: Backend = PROCESSES,
+) -> Iterator[dict]:
     """Yield finished episodes in job order; each episode depends only on its seed.
     `initializer(spec)` sets up each worker (a module-level function: workers are spawned)."""
     yield from ordered_map(_work, jobs, workers, initializer, (spec,), backend)
 
 
-__all__ = ["RolloutSpec", "attach_detector", "init_worker", "run_episode", "run_rollouts", "trace_for_inference", "worker_policy"]
+__all__ = [
+    "RolloutSpec",
+    "attach_detector",
+    "init_worker",
+    "run_episode",
+    "run_rollouts",
+    "trace_for_inference",
+    "worker_policy",
+]

@@ -4,9 +4,9 @@ rollouts import no score-method code (and an edit to a method never re-runs them
 
 from __future__ import annotations
 
+from pipeline.detector.fused import load_detector
 from pipeline.rollout import episode
 from pipeline.rollout.episode import RolloutSpec
-from pipeline.detector.fused import load_detector
 
 
 def init_monitored_worker(spec: RolloutSpec) -> None:

@@ -34,8 +34,10 @@ class ACE(ScoreMethod):
 
     def _score(self, obs, actions, ace=None, **_):
         if ace is None:
-            raise PipelineError("ACE scores need the per-call entropies the rollouts record (`ace`); "
-                                "rollouts recorded before ACE existed lack them: re-run rollouts")
+            raise PipelineError(
+                "ACE scores need the per-call entropies the rollouts record (`ace`); "
+                "rollouts recorded before ACE existed lack them: re-run rollouts"
+            )
         if len(ace) != len(obs):
             raise PipelineError(f"ACE: {len(ace)} entropies for {len(obs)} calls")
         return np.asarray(ace, dtype=np.float64)

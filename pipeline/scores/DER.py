@@ -33,7 +33,9 @@ class DERConfig(TrainedConfig):
     hidden: int = Field(ge=1)
     reg: float = Field(ge=0, description="weight of the evidence regularizer")
     activation: Literal["tanh", "silu"]
-    epistemic: Literal["nu", "kappa"] = Field(description="divisor of the epistemic trace: nu (the authors') or kappa (NIW posterior of the mean)")
+    epistemic: Literal["nu", "kappa"] = Field(
+        description="divisor of the epistemic trace: nu (the authors') or kappa (NIW posterior of the mean)"
+    )
 
 
 class NIWHead(nn.Module):
@@ -59,8 +61,11 @@ def niw_nll(y, mu, psi, kappa, nu, reg: float) -> torch.Tensor:
     scale = psi * ((kappa + 1) / (kappa * dof))[:, None]
     maha = (((y - mu) ** 2) / scale).sum(-1)
     logp = (
-        torch.lgamma((dof + p) / 2) - torch.lgamma(dof / 2) - 0.5 * p * torch.log(dof * math.pi)
-        - 0.5 * torch.log(scale).sum(-1) - 0.5 * (dof + p) * torch.log1p(maha / dof)
+        torch.lgamma((dof + p) / 2)
+        - torch.lgamma(dof / 2)
+        - 0.5 * p * torch.log(dof * math.pi)
+        - 0.5 * torch.log(scale).sum(-1)
+        - 0.5 * (dof + p) * torch.log1p(maha / dof)
     )
     evidence = 2 * kappa + nu
     return (-logp + reg * (y - mu).abs().mean(-1) * evidence / p).mean()
@@ -83,8 +88,11 @@ class DER(ScoreMethod):
         y = self.tensor(flat_actions(actions))
         head, reg = self.nets["head"], self.cfg.reg
         self.state["loss"] = train_loop(
-            head.parameters(), lambda idx, gen: niw_nll(y[idx], *head(x[idx]), reg),
-            len(x), self.cfg, self.seed,
+            head.parameters(),
+            lambda idx, gen: niw_nll(y[idx], *head(x[idx]), reg),
+            len(x),
+            self.cfg,
+            self.seed,
         )[-1]
 
     def _score(self, obs, actions, **_):

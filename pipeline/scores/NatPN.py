@@ -62,7 +62,11 @@ class NatPN(ScoreMethod):
 
     def _build(self) -> None:
         self.nets["net"] = NatPNNet(
-            self.dims[0], self.cfg.latent_dim, self.state["classes"], self.cfg.hidden, self.cfg.transforms,
+            self.dims[0],
+            self.cfg.latent_dim,
+            self.state["classes"],
+            self.cfg.hidden,
+            self.cfg.transforms,
             self.cfg.encoder == "mlp",
         )
 
@@ -89,9 +93,7 @@ class NatPN(ScoreMethod):
             # a small flow NLL term keeps the density well-trained where the Bayesian loss is flat
             return (-expected_ll - entropy_reg * ent).mean() + flow_weight * nll_flow
 
-        self.state["loss"] = train_loop(
-            net.parameters(), loss, len(x), self.cfg, self.seed
-        )[-1]
+        self.state["loss"] = train_loop(net.parameters(), loss, len(x), self.cfg, self.seed)[-1]
 
     def _score(self, obs, actions, **_):
         x = self.tensor(Standardizer.from_state(self.state["scaler"])(obs))

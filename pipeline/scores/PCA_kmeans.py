@@ -6,8 +6,8 @@ from __future__ import annotations
 import pickle
 from pathlib import Path
 
-from sklearn.cluster import KMeans
 from pydantic import Field
+from sklearn.cluster import KMeans
 from sklearn.decomposition import PCA
 
 from pipeline.scores.base import MethodConfig, ScoreMethod

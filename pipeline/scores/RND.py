@@ -43,8 +43,11 @@ class RND(ScoreMethod):
         with torch.no_grad():
             y = target(x)
         self.state["loss"] = train_loop(
-            pred.parameters(), lambda idx, gen: ((pred(x[idx]) - y[idx]) ** 2).sum(-1).mean(),
-            len(x), self.cfg, self.seed,
+            pred.parameters(),
+            lambda idx, gen: ((pred(x[idx]) - y[idx]) ** 2).sum(-1).mean(),
+            len(x),
+            self.cfg,
+            self.seed,
         )[-1]
 
     def _score(self, obs, actions, **_):

@@ -23,7 +23,9 @@ class SPARCConfig(MethodConfig):
         return v
 
 
-def sparc(speed: np.ndarray, fs: float = 20.0, pad_level: int = 4, fc: float = 10.0, amp_th: float = 0.05) -> np.ndarray:
+def sparc(
+    speed: np.ndarray, fs: float = 20.0, pad_level: int = 4, fc: float = 10.0, amp_th: float = 0.05
+) -> np.ndarray:
     """SPARC (Balasubramanian et al. 2015) of each row of `speed` [N, T] (T samples at `fs`
     Hz): the arc length of the normalized magnitude spectrum (zero-padded to 2^(ceil(log2 T) +
     pad_level) points) over [0, fc], cut to the span where it is at least `amp_th`, with
@@ -57,8 +59,10 @@ class SPARC(ScoreMethod):
 
     def _check_dims(self, action_dim: int) -> None:
         if max(self.cfg.dims) >= action_dim:
-            raise PipelineError(f"params scores.SPARC.dims: {self.cfg.dims} has an index past the "
-                                f"action dimension {action_dim} (allowed: 0..{action_dim - 1})")
+            raise PipelineError(
+                f"params scores.SPARC.dims: {self.cfg.dims} has an index past the "
+                f"action dimension {action_dim} (allowed: 0..{action_dim - 1})"
+            )
 
     def _score(self, obs, actions, **_):
         self._check_dims(actions.shape[2])

@@ -11,8 +11,8 @@ from typing import Literal
 
 import numpy as np
 
-from pipeline.core.errors import PipelineError
 from pipeline.chunks.mmd import stac_divergence
+from pipeline.core.errors import PipelineError
 from pipeline.scores.base import MethodConfig, ScoreMethod
 
 

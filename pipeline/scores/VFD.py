@@ -53,8 +53,9 @@ class VFD(ScoreMethod):
     def _build(self) -> None:
         u = self.state["unet"]
         for key in ("policy", "twin"):
-            self.nets[key] = ConditionalUnet1D(u["action_dim"], u["cond_dim"], u["down_dims"], u["kernel_size"],
-                                               u["time_emb_dim"])
+            self.nets[key] = ConditionalUnet1D(
+                u["action_dim"], u["cond_dim"], u["down_dims"], u["kernel_size"], u["time_emb_dim"]
+            )
         h, da = self.dims[1], self.dims[2]
         z = torch.randn((h, da), generator=torch.Generator().manual_seed(self.seed + self.cfg.seed_offset + 1))
         self._noise = z
@@ -64,21 +65,32 @@ class VFD(ScoreMethod):
         policy = self._policy
         meta = policy["meta"]
         if meta["kind"] not in ("flow", "diffusion"):
-            raise PipelineError(f"VFD compares against the policy's own head, and a {meta['kind']} policy has none here: "
-                                f"drop VFD from methods")
+            raise PipelineError(
+                f"VFD compares against the policy's own head, and a {meta['kind']} policy has none here: "
+                f"drop VFD from methods"
+            )
         unet = meta["config"]["unet"]
         diff = meta["config"]["diffusion"]
-        self.state["head"] = {"kind": meta["kind"], "train_steps": int(diff["train_steps"]),
-                              "prediction": diff["prediction"]}
-        self.state["unet"] = {"action_dim": int(meta["action_dim"]), "cond_dim": int(meta["obs_dim"]),
-                              "down_dims": list(unet["down_dims"]), "kernel_size": int(unet["kernel_size"]),
-                              "time_emb_dim": int(unet["time_emb_dim"])}
+        self.state["head"] = {
+            "kind": meta["kind"],
+            "train_steps": int(diff["train_steps"]),
+            "prediction": diff["prediction"],
+        }
+        self.state["unet"] = {
+            "action_dim": int(meta["action_dim"]),
+            "cond_dim": int(meta["obs_dim"]),
+            "down_dims": list(unet["down_dims"]),
+            "kernel_size": int(unet["kernel_size"]),
+            "time_emb_dim": int(unet["time_emb_dim"]),
+        }
         if obs.shape[1] != meta["obs_dim"] or actions.shape[2] != meta["action_dim"]:
-            raise PipelineError(f"VFD: demo features (d_O {obs.shape[1]}, Da {actions.shape[2]}) do not match the "
-                                f"policy (d_O {meta['obs_dim']}, Da {meta['action_dim']}); re-run embed-demos")
+            raise PipelineError(
+                f"VFD: demo features (d_O {obs.shape[1]}, Da {actions.shape[2]}) do not match the "
+                f"policy (d_O {meta['obs_dim']}, Da {meta['action_dim']}); re-run embed-demos"
+            )
         torch.manual_seed(self.seed + self.cfg.seed_offset)  # the twin's initialization
         self.build()
-        weights = {k[len(HEAD):]: v for k, v in policy["weights"].items() if k.startswith(HEAD)}
+        weights = {k[len(HEAD) :]: v for k, v in policy["weights"].items() if k.startswith(HEAD)}
         self.nets["policy"].load_state_dict(weights)
         for p in self.nets["policy"].parameters():
             p.requires_grad_(False)
@@ -98,8 +110,9 @@ class VFD(ScoreMethod):
             target = z if head["prediction"] == "epsilon" else x0
             return F.mse_loss(twin(ab.sqrt() * x0 + (1 - ab).sqrt() * z, t.float(), c), target)
 
-        self.state["loss"] = train_loop(twin.parameters(), loss, len(obs), self.cfg, self.seed + self.cfg.seed_offset,
-                                        self.cfg.weight_decay)
+        self.state["loss"] = train_loop(
+            twin.parameters(), loss, len(obs), self.cfg, self.seed + self.cfg.seed_offset, self.cfg.weight_decay
+        )
 
     def _load_extra(self, d) -> None:
         for p in self.nets["policy"].parameters():

@@ -25,8 +25,12 @@ def _method_class(path: Path) -> str | None:
             continue
         for stmt in node.body:
             target = stmt.targets[0] if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1 else None
-            if (isinstance(target, ast.Name) and target.id == "name" and isinstance(stmt.value, ast.Constant)
-                    and stmt.value.value == path.stem):
+            if (
+                isinstance(target, ast.Name)
+                and target.id == "name"
+                and isinstance(stmt.value, ast.Constant)
+                and stmt.value.value == path.stem
+            ):
                 return node.name
     return None
 

@@ -37,7 +37,7 @@ class Standardizer:
     def __init__(self, mean: np.ndarray | None = None, std: np.ndarray | None = None):
         self.mean, self.std = mean, std
 
-    def fit(self, x: np.ndarray) -> "Standardizer":
+    def fit(self, x: np.ndarray) -> Standardizer:
         self.mean = x.mean(0).astype(np.float32)
         self.std = np.maximum(x.std(0), 1e-6).astype(np.float32)
         return self
@@ -49,7 +49,7 @@ class Standardizer:
         return {"mean": self.mean.tolist(), "std": self.std.tolist()}
 
     @classmethod
-    def from_state(cls, s: dict) -> "Standardizer":
+    def from_state(cls, s: dict) -> Standardizer:
         return cls(np.asarray(s["mean"], np.float32), np.asarray(s["std"], np.float32))
 
 
@@ -109,7 +109,7 @@ class ScoreMethod:
         self.dims: tuple[int, int, int] | None = None  # d_O, H, Da
         self.device = torch.device("cpu")
 
-    def to(self, device: torch.device | str) -> "ScoreMethod":
+    def to(self, device: torch.device | str) -> ScoreMethod:
         """Fit and score on `device` (compute.device); inputs and outputs stay numpy arrays."""
         self.device = torch.device(device)
         for net in self.nets.values():
@@ -133,8 +133,9 @@ class ScoreMethod:
         return ((env_chunks - (high + low) / 2) / ((high - low) / 2)).astype(np.float32)
 
     # -- protocol ----------------------------------------------------------------------
-    def fit(self, obs: np.ndarray, actions: np.ndarray, action_norm: dict | None = None,
-            policy: dict | None = None) -> "ScoreMethod":
+    def fit(
+        self, obs: np.ndarray, actions: np.ndarray, action_norm: dict | None = None, policy: dict | None = None
+    ) -> ScoreMethod:
         """Fit on demo features. `action_norm` ({"low", "high"} of the policy's min-max action
         normalizer) is kept in the model's state by methods that convert env-unit actions;
         `policy` ({"meta": its config.json, "weights": its state dict}) is read by methods that
@@ -147,8 +148,10 @@ class ScoreMethod:
         if self.needs_action_norm:
             if action_norm is None:
                 raise PipelineError(f"{self.name} needs the policy's action normalizer: fit(..., action_norm=...)")
-            self.state["action_norm"] = {"low": list(map(float, action_norm["low"])),
-                                         "high": list(map(float, action_norm["high"]))}
+            self.state["action_norm"] = {
+                "low": list(map(float, action_norm["low"])),
+                "high": list(map(float, action_norm["high"])),
+            }
         self.dims = (obs.shape[1], actions.shape[1], actions.shape[2])
         torch.manual_seed(self.seed)
         try:
@@ -180,7 +183,7 @@ class ScoreMethod:
         self._save_extra(d)
 
     @classmethod
-    def load(cls, directory: Path | str) -> "ScoreMethod":
+    def load(cls, directory: Path | str) -> ScoreMethod:
         d = Path(directory)
         if not (d / "score.json").exists():
             raise PipelineError(f"no trained score model in {d} (run train-score first)")
@@ -209,8 +212,9 @@ class ScoreMethod:
         """The per-episode state of `stream_step` at an episode's first call."""
         return None
 
-    def stream_step(self, state: Any, obs: np.ndarray, action: np.ndarray, samples: np.ndarray | None,
-                    executed: int) -> tuple[float, Any]:
+    def stream_step(
+        self, state: Any, obs: np.ndarray, action: np.ndarray, samples: np.ndarray | None, executed: int
+    ) -> tuple[float, Any]:
         """Score one call: O_t [d_O], A_t [H, Da], the B sampled chunks [B, H, Da] (streaming
         methods only) and the executed steps per chunk. Returns (score, next state)."""
         score = self.score(np.asarray(obs, np.float32)[None], np.asarray(action, np.float32)[None])
@@ -253,7 +257,6 @@ class ScoreMethod:
         return obs, actions
 
 
-
 def train_loop(params, loss_fn, n: int, cfg: TrainedConfig, seed: int, weight_decay: float = 0.0) -> list[float]:
     """Minibatch AdamW over `n` samples; `loss_fn(idx, generator) -> loss`. Returns epoch losses."""
     epochs, batch, lr = cfg.epochs, cfg.batch_size, cfg.lr
@@ -271,8 +274,10 @@ def train_loop(params, loss_fn, n: int, cfg: TrainedConfig, seed: int, weight_de
             opt.step()
             total += loss.item() * len(idx)
         if not np.isfinite(total):
-            raise TrainingDiverged(f"training diverged: the loss is {total / n} in epoch {len(history) + 1} of "
-                                   f"{epochs} (lr {lr}); lower lr")
+            raise TrainingDiverged(
+                f"training diverged: the loss is {total / n} in epoch {len(history) + 1} of "
+                f"{epochs} (lr {lr}); lower lr"
+            )
         history.append(total / n)
     return history
 

@@ -32,7 +32,9 @@ class VelocityNet(nn.Module):
         return self.net(torch.cat([x, arg.sin(), arg.cos()], dim=-1))
 
 
-def fm_loss(net: VelocityNet, x0: torch.Tensor, gen: torch.Generator, consistency: float = 0.0, delta: float = 0.05) -> torch.Tensor:
+def fm_loss(
+    net: VelocityNet, x0: torch.Tensor, gen: torch.Generator, consistency: float = 0.0, delta: float = 0.05
+) -> torch.Tensor:
     """Flow matching from x0 (s = 0) to noise z (s = 1) along x_s = x0 + s (z - x0), with s
     uniform on the whole path [0, 1]. With `consistency` > 0, the Consistency-FM term: the
     velocity at s and at s + delta (s uniform on [0, 1 - delta], the later one detached) must
@@ -71,7 +73,11 @@ class FlowOnObs(ScoreMethod):
         net = self.nets["flow"]
         weight = self._consistency()
         self.state["loss"] = train_loop(
-            net.parameters(), lambda idx, gen: fm_loss(net, x[idx], gen, weight), len(x), self.cfg, self.seed,
+            net.parameters(),
+            lambda idx, gen: fm_loss(net, x[idx], gen, weight),
+            len(x),
+            self.cfg,
+            self.seed,
         )[-1]
 
     def _x(self, obs: np.ndarray) -> torch.Tensor:

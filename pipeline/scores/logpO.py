@@ -61,8 +61,13 @@ class LogpO(FlowOnObs):
                 return torch.cat([v, dv[:, None]], dim=1)
 
             steps = self.cfg.ode_steps
-            out = odeint(f, torch.cat([x, torch.zeros(len(x), 1, device=x.device)], 1), torch.tensor([0.0, 1.0], device=x.device),
-                         method="rk4", options={"step_size": 1.0 / steps})[-1]
+            out = odeint(
+                f,
+                torch.cat([x, torch.zeros(len(x), 1, device=x.device)], 1),
+                torch.tensor([0.0, 1.0], device=x.device),
+                method="rk4",
+                options={"step_size": 1.0 / steps},
+            )[-1]
             x1, div = out[:, :d], out[:, d]
         log_pz = -0.5 * (x1**2).sum(-1) - 0.5 * d * math.log(2 * math.pi)
         return (-(log_pz + div)).cpu().numpy()

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Iterator
+from collections.abc import Iterator
 
 import numpy as np
 
-from pipeline.sim.env import CAMERAS, EnvConfig, TaskEnv, open_env
 from pipeline.parallel.workers import PROCESSES, Backend, ordered_map
+from pipeline.sim.env import CAMERAS, EnvConfig, TaskEnv, open_env
 from pipeline.sim.experts import make_expert
 
 _ENV: TaskEnv | None = None
@@ -33,9 +33,7 @@ def expert_episode(env: TaskEnv, seed: int, noise: float) -> dict:
             success = True
             break
     arrays = {f"{cam}_image": np.stack(frames[cam]) for cam in env.cfg.cameras}
-    arrays.update(
-        proprio=np.stack(proprio), action=np.stack(actions), state=np.stack(states)
-    )
+    arrays.update(proprio=np.stack(proprio), action=np.stack(actions), state=np.stack(states))
     return {"seed": seed, "success": success, "length": len(actions), "arrays": arrays}
 
 
@@ -53,8 +51,9 @@ def _work(job: tuple[int, float]) -> dict:
     return expert_episode(_ENV, seed, noise)
 
 
-def run_episodes(cfg: EnvConfig, seeds: list[int], noise: float, workers: int,
-                 backend: Backend = PROCESSES) -> Iterator[dict]:
+def run_episodes(
+    cfg: EnvConfig, seeds: list[int], noise: float, workers: int, backend: Backend = PROCESSES
+) -> Iterator[dict]:
     """Yield episodes in seed order (deterministic), computed by `workers` workers."""
     yield from ordered_map(_work, [(s, noise) for s in seeds], workers, _init, (cfg,), backend)
 

@@ -11,7 +11,6 @@ core), and `hard_reset=False` keeps one model and GL context alive across episod
 from __future__ import annotations
 
 import gc
-
 import os
 from dataclasses import dataclass
 
@@ -48,7 +47,9 @@ class EnvConfig:
             self.cameras = spec(self.task).cameras
         unknown = [c for c in self.cameras if c not in spec(self.task).cameras]
         if unknown:
-            raise PipelineError(f"task {self.task!r} has no camera {unknown[0]!r} (cameras: {', '.join(spec(self.task).cameras)})")
+            raise PipelineError(
+                f"task {self.task!r} has no camera {unknown[0]!r} (cameras: {', '.join(spec(self.task).cameras)})"
+            )
         if not 16 <= self.image_size <= 512:
             raise PipelineError(f"image_size must be in [16, 512], got {self.image_size}")
         if self.max_steps < 1:
@@ -185,10 +186,7 @@ class TaskEnv:
         gc.disable()
         try:
             self.sim._render_context_offscreen.gl_ctx.make_current()
-            return {
-                cam: np.ascontiguousarray(self.sim.render(s, s, camera_name=cam)[::-1])
-                for cam in self.cfg.cameras
-            }
+            return {cam: np.ascontiguousarray(self.sim.render(s, s, camera_name=cam)[::-1]) for cam in self.cfg.cameras}
         finally:
             if enabled:
                 gc.enable()

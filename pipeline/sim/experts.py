@@ -189,8 +189,13 @@ class SquareExpert(Expert):
         return a
 
 
-EXPERTS = {"lift": LiftExpert, "can": CanExpert, "square": SquareExpert, "transport": TransportExpert,
-           "pusht": PushTExpert}
+EXPERTS = {
+    "lift": LiftExpert,
+    "can": CanExpert,
+    "square": SquareExpert,
+    "transport": TransportExpert,
+    "pusht": PushTExpert,
+}
 # tool_hang has none yet (docs/DESIGN.md, "Simulation"): its demos come from robomimic (demos.source: robomimic)
 
 

@@ -10,8 +10,8 @@ after that env step.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -73,8 +73,11 @@ class BlockShift:
         self._undo()
 
 
-REGISTRY: dict[str, Callable[..., object]] = {"camera_bump": CameraBump, "dim_lights": DimLights,
-                                              "block_shift": BlockShift}
+REGISTRY: dict[str, Callable[..., object]] = {
+    "camera_bump": CameraBump,
+    "dim_lights": DimLights,
+    "block_shift": BlockShift,
+}
 BACKEND_ONLY = {"dim_lights": "robosuite", "block_shift": "pusht"}  # the others work on every task
 
 
@@ -94,8 +97,10 @@ def _bump_defaults(task: str, kwargs: dict) -> dict:
     kwargs.setdefault("offset", tuple(float(x) for x in offset))
     kwargs.setdefault("trigger_step", bump.trigger_step)
     if kwargs["camera"] not in spec(task).cameras:
-        raise PipelineError(f"camera_bump: task {task!r} has no camera {kwargs['camera']!r} "
-                            f"(its cameras: {', '.join(spec(task).cameras)})")
+        raise PipelineError(
+            f"camera_bump: task {task!r} has no camera {kwargs['camera']!r} "
+            f"(its cameras: {', '.join(spec(task).cameras)})"
+        )
     kwargs["offset"] = tuple(float(x) for x in kwargs["offset"])
     if len(kwargs["offset"]) != 3:
         raise PipelineError(f"camera_bump offset needs 3 values (metres), got {list(kwargs['offset'])}")

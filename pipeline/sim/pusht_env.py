@@ -118,8 +118,9 @@ class PushTTaskEnv:
             c = TABLE_PX / 2
             m = cv2.getRotationMatrix2D((c, c), float(self.view[2]), 1.0)
             m[:, 2] += self.view[:2]
-            img = cv2.warpAffine(img, m, (int(TABLE_PX), int(TABLE_PX)), flags=cv2.INTER_LINEAR,
-                                 borderValue=(255, 255, 255))
+            img = cv2.warpAffine(
+                img, m, (int(TABLE_PX), int(TABLE_PX)), flags=cv2.INTER_LINEAR, borderValue=(255, 255, 255)
+            )
         s = self.cfg.image_size
         return {self.cfg.cameras[0]: cv2.resize(img, (s, s), interpolation=cv2.INTER_AREA)}
 
@@ -137,8 +138,9 @@ class PushTTaskEnv:
     def state(self) -> np.ndarray:
         """Pusher position and velocity, block position, angle, velocity and angular velocity."""
         a, b = self.env.agent, self.env.block
-        return np.array([*a.position, *a.velocity, *b.position, b.angle, *b.velocity, b.angular_velocity],
-                        dtype=np.float64)
+        return np.array(
+            [*a.position, *a.velocity, *b.position, b.angle, *b.velocity, b.angular_velocity], dtype=np.float64
+        )
 
     def close(self) -> None:
         self.env.close()

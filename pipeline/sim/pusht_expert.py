@@ -188,8 +188,9 @@ class PushTExpert:
             a0 = np.arctan2(*(agent - cog)[::-1])
             turn = (np.arctan2(*(stand - cog)[::-1]) - a0 + np.pi) % (2 * np.pi) - np.pi
             k = max(int(np.ceil(abs(turn) / 0.5)), 1)
-            route = [cog + RING * np.array([np.cos(a0 + turn * i / k), np.sin(a0 + turn * i / k)])
-                     for i in range(k + 1)] + route
+            route = [
+                cog + RING * np.array([np.cos(a0 + turn * i / k), np.sin(a0 + turn * i / k)]) for i in range(k + 1)
+            ] + route
         out, p = [], agent
         for q in route:
             q = np.clip(q, MARGIN, TABLE_PX - MARGIN)

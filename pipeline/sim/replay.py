@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.core.errors import PipelineError
-from pipeline.sources.robomimic import RobomimicDemo
 from pipeline.sim.env import TaskEnv
+from pipeline.sources.robomimic import RobomimicDemo
 
 
 def load_model(env: TaskEnv, xml: str) -> None:
@@ -48,11 +48,15 @@ def replay(env: TaskEnv, demo: RobomimicDemo) -> tuple[dict[str, np.ndarray], np
     load_model(env, demo.model_file)
     dim = len(env.state())
     if demo.states.shape[1] != dim:
-        raise PipelineError(f"{demo.name}: states have {demo.states.shape[1]} entries, this model's flattened state "
-                            f"{dim}: the file was recorded with another model")
+        raise PipelineError(
+            f"{demo.name}: states have {demo.states.shape[1]} entries, this model's flattened state "
+            f"{dim}: the file was recorded with another model"
+        )
     if demo.actions.shape[1] != env.action_dim:
-        raise PipelineError(f"{demo.name}: actions have {demo.actions.shape[1]} dims, {env.task}'s OSC_POSE "
-                            f"controllers take {env.action_dim}")
+        raise PipelineError(
+            f"{demo.name}: actions have {demo.actions.shape[1]} dims, {env.task}'s OSC_POSE "
+            f"controllers take {env.action_dim}"
+        )
     frames = {cam: [] for cam in env.cfg.cameras}
     proprio = []
     for s in demo.states:
@@ -72,5 +76,7 @@ def replay(env: TaskEnv, demo: RobomimicDemo) -> tuple[dict[str, np.ndarray], np
         env.step(a)
         drift[t + 1] = float(np.max(np.abs(env.state()[1 : 1 + nq] - demo.states[t + 1][1 : 1 + nq])))
     arrays = {f"{cam}_image": np.stack(frames[cam]) for cam in env.cfg.cameras}
-    arrays.update(proprio=np.stack(proprio), action=demo.actions.astype(np.float32), state=demo.states.astype(np.float64))
+    arrays.update(
+        proprio=np.stack(proprio), action=demo.actions.astype(np.float32), state=demo.states.astype(np.float64)
+    )
     return arrays, drift, success

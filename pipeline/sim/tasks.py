@@ -54,16 +54,28 @@ _AGENTVIEW = ("agentview", "robot0_eye_in_hand")
 TASK_SPECS: dict[str, TaskSpec] = {
     "lift": TaskSpec("Lift", ("Panda",), _AGENTVIEW, 400, CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 50)),
     "can": TaskSpec("PickPlaceCan", ("Panda",), _AGENTVIEW, 400, CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 15)),
-    "square": TaskSpec("NutAssemblySquare", ("Panda",), _AGENTVIEW, 400,
-                       CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 50)),
-    "transport": TaskSpec("TwoArmTransport", ("Panda", "Panda"),
-                          ("shouldercamera0", "shouldercamera1", "robot0_eye_in_hand", "robot1_eye_in_hand"), 700,
-                          CameraBumpDefault("shouldercamera0", (0.10, 0.0, 0.0), 50), (("env_configuration", "opposed"),)),
-    "tool_hang": TaskSpec("ToolHang", ("Panda",), ("sideview", "robot0_eye_in_hand"), 700,
-                          CameraBumpDefault("sideview", (0.02, 0.0, 0.0), 50)),
+    "square": TaskSpec(
+        "NutAssemblySquare", ("Panda",), _AGENTVIEW, 400, CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 50)
+    ),
+    "transport": TaskSpec(
+        "TwoArmTransport",
+        ("Panda", "Panda"),
+        ("shouldercamera0", "shouldercamera1", "robot0_eye_in_hand", "robot1_eye_in_hand"),
+        700,
+        CameraBumpDefault("shouldercamera0", (0.10, 0.0, 0.0), 50),
+        (("env_configuration", "opposed"),),
+    ),
+    "tool_hang": TaskSpec(
+        "ToolHang",
+        ("Panda",),
+        ("sideview", "robot0_eye_in_hand"),
+        700,
+        CameraBumpDefault("sideview", (0.02, 0.0, 0.0), 50),
+    ),
     # Push-T: one top-down view; its bump shifts and turns the rendered view (pipeline/sim/pusht_env.py)
-    "pusht": TaskSpec("gym_pusht/PushT-v0", (), ("top",), 300, CameraBumpDefault("top", (6.0, 4.0, 2.0), 30),
-                      backend="pusht"),
+    "pusht": TaskSpec(
+        "gym_pusht/PushT-v0", (), ("top",), 300, CameraBumpDefault("top", (6.0, 4.0, 2.0), 30), backend="pusht"
+    ),
 }
 
 # The paper's wording ("10 cm") for every robosuite task, against the authors' code (0.02 m for tool_hang).

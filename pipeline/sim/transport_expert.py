@@ -19,13 +19,45 @@ CARRY_Z = 1.15  # clears the bins' walls (top at ~0.96)
 
 class TransportExpert(Expert):
     # robot0
-    LID_ABOVE, LID_DOWN, LID_GRASP, LID_UP, LID_AWAY, LID_LOWER, LID_OPEN, HAM_ABOVE, HAM_DOWN, HAM_GRASP, \
-        HAM_UP, HAM_HOLD, HAM_OPEN, HAM_BACK = range(14)
+    (
+        LID_ABOVE,
+        LID_DOWN,
+        LID_GRASP,
+        LID_UP,
+        LID_AWAY,
+        LID_LOWER,
+        LID_OPEN,
+        HAM_ABOVE,
+        HAM_DOWN,
+        HAM_GRASP,
+        HAM_UP,
+        HAM_HOLD,
+        HAM_OPEN,
+        HAM_BACK,
+    ) = range(14)
     # robot1
-    TR_ABOVE, TR_DOWN, TR_GRASP, TR_UP, TR_OVER, TR_OPEN, WAIT, TAKE_ABOVE, TAKE_DOWN, TAKE_GRASP, TAKE_HOLD, \
-        CARRY, PLACE, DROP, DONE = range(15)
+    (
+        TR_ABOVE,
+        TR_DOWN,
+        TR_GRASP,
+        TR_UP,
+        TR_OVER,
+        TR_OPEN,
+        WAIT,
+        TAKE_ABOVE,
+        TAKE_DOWN,
+        TAKE_GRASP,
+        TAKE_HOLD,
+        CARRY,
+        PLACE,
+        DROP,
+        DONE,
+    ) = range(15)
     handover = np.array([0.0, -0.02, 1.12])  # the handle's centre during the hand-over
-    near_head, handover_gap = 0.06, 0.09  # from the handle's centre towards the head (it starts at 0.10); the hands' gap
+    near_head, handover_gap = (
+        0.06,
+        0.09,
+    )  # from the handle's centre towards the head (it starts at 0.10); the hands' gap
     lid_drop = np.array([-0.17, -0.45])  # where the lid goes, on robot0's table beside the bin
     max_regrasps = 2
 
@@ -140,10 +172,14 @@ class TransportExpert(Expert):
                 self._go(0, p + 1)
         elif p == self.HAM_ABOVE:  # over the bin's walls first, turning the fingers across the handle
             a, err = self._cmd(env, 0, self._over(eef, grasp + [0, 0, 0.10]), OPEN, yaw=self._yaw_to(env, 0, flat))
-            if (np.linalg.norm(eef - grasp - [0, 0, 0.10]) < 0.012 and abs(self._yaw_to(env, 0, flat)) < 0.05) or t > 150:
+            if (
+                np.linalg.norm(eef - grasp - [0, 0, 0.10]) < 0.012 and abs(self._yaw_to(env, 0, flat)) < 0.05
+            ) or t > 150:
                 self._go(0, p + 1)
         elif p == self.HAM_DOWN:
-            a, err = self._cmd(env, 0, self._frozen(0, "grasp", grasp + [0, 0, -0.005]), OPEN, yaw=self._yaw_to(env, 0, flat))
+            a, err = self._cmd(
+                env, 0, self._frozen(0, "grasp", grasp + [0, 0, -0.005]), OPEN, yaw=self._yaw_to(env, 0, flat)
+            )
             if err < 0.008 or t > 60:
                 self._go(0, p + 1)
         elif p == self.HAM_GRASP:
@@ -216,8 +252,14 @@ class TransportExpert(Expert):
             if (err < 0.012 and abs(self._yaw_to(env, 1, flat)) < 0.05) or t > 120:
                 self._go(1, p + 1)
         elif p == self.TAKE_DOWN:
-            a, err = self._cmd(env, 1, self._frozen(1, "grasp", grasp + [0, 0, -0.003]), OPEN, yaw=self._yaw_to(env, 1, flat),
-                                    max_u=0.5)
+            a, err = self._cmd(
+                env,
+                1,
+                self._frozen(1, "grasp", grasp + [0, 0, -0.003]),
+                OPEN,
+                yaw=self._yaw_to(env, 1, flat),
+                max_u=0.5,
+            )
             if err < 0.006 or t > 60:
                 self._go(1, p + 1)
         elif p == self.TAKE_GRASP:

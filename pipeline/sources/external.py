@@ -41,16 +41,18 @@ def task_dir(task: str) -> Path:
     return paths.root() / EXTERNAL_DIR / task
 
 
-def _load_npz(path: Path, fields: dict[str, int], optional: dict[str, int] = {}) -> dict[str, np.ndarray]:
+def _load_npz(path: Path, fields: dict[str, int], optional: dict[str, int] | None = None) -> dict[str, np.ndarray]:
     """The arrays of `path`, each required field with its number of dims."""
     if not path.is_file():
-        raise PipelineError(f"{path}: missing (bring-your-own rollouts, see pipeline/sources/external.py or the README)")
+        raise PipelineError(
+            f"{path}: missing (bring-your-own rollouts, see pipeline/sources/external.py or the README)"
+        )
     try:
         z = np.load(path, allow_pickle=False)
     except Exception as exc:
         raise PipelineError(f"{path}: not a readable .npz file: {exc}") from None
     out = {}
-    for name, ndim in {**fields, **optional}.items():
+    for name, ndim in {**fields, **(optional or {})}.items():
         if name not in z.files:
             if name in fields:
                 raise PipelineError(f"{path}: no field {name!r} (fields: {', '.join(z.files) or 'none'})")
@@ -74,7 +76,9 @@ def policy_meta(task: str) -> dict:
         raise PipelineError(f"{path}: not JSON: {exc}") from None
     h = meta.get("action_horizon")
     if not isinstance(h, int) or h < 1:
-        raise PipelineError(f"{path}: action_horizon must be a positive integer (the executed steps per call), got {h!r}")
+        raise PipelineError(
+            f"{path}: action_horizon must be a positive integer (the executed steps per call), got {h!r}"
+        )
     low, high = meta.get("action_low"), meta.get("action_high")
     if (low is None) != (high is None):
         raise PipelineError(f"{path}: give both action_low and action_high, or neither")
@@ -94,7 +98,9 @@ def demo_features(task: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _check_ends(path: Path, ends: np.ndarray, n: int) -> None:
     if len(ends) == 0 or np.any(np.diff(ends) <= 0) or ends[0] <= 0 or ends[-1] != n:
-        raise PipelineError(f"{path}: episode_ends must be increasing cumulative counts ending at {n}, got {ends.tolist()[:8]}…")
+        raise PipelineError(
+            f"{path}: episode_ends must be increasing cumulative counts ending at {n}, got {ends.tolist()[:8]}…"
+        )
 
 
 def write_policy(task: str, out: Path, obs_dim: int, horizon: int, action_dim: int) -> None:
@@ -105,16 +111,28 @@ def write_policy(task: str, out: Path, obs_dim: int, horizon: int, action_dim: i
     low = meta["action_low"] if meta["action_low"] is not None else [-1.0] * action_dim
     high = meta["action_high"] if meta["action_high"] is not None else [1.0] * action_dim
     if len(low) != action_dim or len(high) != action_dim or any(h <= lo for lo, h in zip(low, high)):
-        raise PipelineError(f"{task_dir(task) / 'policy.json'}: action_low/high need {action_dim} values with low < high")
+        raise PipelineError(
+            f"{task_dir(task) / 'policy.json'}: action_low/high need {action_dim} values with low < high"
+        )
     if meta["action_horizon"] > horizon:
-        raise PipelineError(f"{task_dir(task) / 'policy.json'}: action_horizon {meta['action_horizon']} exceeds the "
-                            f"chunks' horizon {horizon}")
+        raise PipelineError(
+            f"{task_dir(task) / 'policy.json'}: action_horizon {meta['action_horizon']} exceeds the "
+            f"chunks' horizon {horizon}"
+        )
     out.mkdir(parents=True, exist_ok=True)
-    config = {"kind": KIND, "config": {"pred_horizon": horizon, "action_horizon": meta["action_horizon"], "obs_horizon": 1},
-              "cameras": [], "proprio_dim": 0, "action_dim": action_dim, "obs_dim": obs_dim}
+    config = {
+        "kind": KIND,
+        "config": {"pred_horizon": horizon, "action_horizon": meta["action_horizon"], "obs_horizon": 1},
+        "cameras": [],
+        "proprio_dim": 0,
+        "action_dim": action_dim,
+        "obs_dim": obs_dim,
+    }
     (out / "config.json").write_text(json.dumps(config, indent=2))
-    norm = {"action": {"low": [float(x) for x in low], "high": [float(x) for x in high]},
-            "proprio": {"low": [], "high": []}}
+    norm = {
+        "action": {"low": [float(x) for x in low], "high": [float(x) for x in high]},
+        "proprio": {"low": [], "high": []},
+    }
     (out / "normalizer.json").write_text(json.dumps(norm, indent=2))
     torch.save({}, out / "model.pt")  # no weights: the detector's weights digest is that of an empty policy
 
@@ -126,15 +144,20 @@ def rollouts(task: str, condition: str, policy_dir: Path, stac_units: str, ace_b
     from pipeline.chunks.mmd import stac_divergence
 
     path = task_dir(task) / f"rollouts-{condition}.npz"
-    z = _load_npz(path, {"obs": 2, "action": 3, "episode_ends": 1, "success": 1, "length": 1},
-                  {"t_env": 1, "success_step": 1, "samples": 4})
+    z = _load_npz(
+        path,
+        {"obs": 2, "action": 3, "episode_ends": 1, "success": 1, "length": 1},
+        {"t_env": 1, "success_step": 1, "samples": 4},
+    )
     meta = json.loads((policy_dir / "config.json").read_text())
     k = len(z["obs"])
     want = (meta["obs_dim"], meta["config"]["pred_horizon"], meta["action_dim"])
     got = (z["obs"].shape[1], z["action"].shape[1], z["action"].shape[2])
     if got != want or len(z["action"]) != k:
-        raise PipelineError(f"{path}: obs/action dims (d_O, H, Da) = {got} for {len(z['action'])} chunks and {k} calls; "
-                            f"the demos give {want}")
+        raise PipelineError(
+            f"{path}: obs/action dims (d_O, H, Da) = {got} for {len(z['action'])} chunks and {k} calls; "
+            f"the demos give {want}"
+        )
     ends = z["episode_ends"].astype(np.int64)
     _check_ends(path, ends, k)
     e = len(ends)
@@ -144,7 +167,9 @@ def rollouts(task: str, condition: str, policy_dir: Path, stac_units: str, ace_b
     if "t_env" in z and len(z["t_env"]) != k:
         raise PipelineError(f"{path}: t_env has {len(z['t_env'])} entries for {k} calls")
     samples = z.get("samples")
-    if samples is not None and (len(samples) != k or samples.shape[2:] != z["action"].shape[1:] or samples.shape[1] < 2):
+    if samples is not None and (
+        len(samples) != k or samples.shape[2:] != z["action"].shape[1:] or samples.shape[1] < 2
+    ):
         raise PipelineError(f"{path}: samples has shape {samples.shape}, expected [{k}, B >= 2, {want[1]}, {want[2]}]")
     norm = json.loads((policy_dir / "normalizer.json").read_text())["action"]
     low, high = np.asarray(norm["low"], np.float32), np.asarray(norm["high"], np.float32)
@@ -160,12 +185,25 @@ def rollouts(task: str, condition: str, policy_dir: Path, stac_units: str, ace_b
             batches = samples[a:b].astype(np.float32)
             env = batches * ((high - low) / 2) + (high + low) / 2
             compared = env if stac_units == "env" else batches
-            arrays["stac"] = np.array([stac_divergence(compared[j - 1] if j else None, compared[j], h_exec)
-                                       for j in range(b - a)], dtype=np.float32)
+            arrays["stac"] = np.array(
+                [stac_divergence(compared[j - 1] if j else None, compared[j], h_exec) for j in range(b - a)],
+                dtype=np.float32,
+            )
             arrays["ace"] = np.array([chunk_entropy(x, ace_bandwidth) for x in batches], dtype=np.float32)
         episodes.append(arrays)
         ok = bool(z["success"][i])
         step = int(z["success_step"][i]) if "success_step" in z else (int(z["length"][i]) if ok else -1)
-        rows.append({"episode_id": i, "seed": -1, "condition": condition, "length": int(z["length"][i]), "success": ok,
-                     "success_step": step, "bump_step": -1, "detected_call": None, "detected_step": None})
+        rows.append(
+            {
+                "episode_id": i,
+                "seed": -1,
+                "condition": condition,
+                "length": int(z["length"][i]),
+                "success": ok,
+                "success_step": step,
+                "bump_step": -1,
+                "detected_call": None,
+                "detected_step": None,
+            }
+        )
     return episodes, rows

@@ -34,13 +34,28 @@ class RobomimicDemo:
     obs: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def env_args(env_name: str, robot: str | list[str], control_freq: int, camera_names: list[str], image_size: int) -> dict:
+def env_args(
+    env_name: str, robot: str | list[str], control_freq: int, camera_names: list[str], image_size: int
+) -> dict:
     """The `env_args` a robosuite-made dataset records (robomimic's env metadata)."""
-    return {"env_name": env_name, "type": ENV_TYPE_ROBOSUITE,
-            "env_kwargs": {"robots": [robot] if isinstance(robot, str) else list(robot), "controller_configs": {"type": "OSC_POSE"}, "control_freq": control_freq,
-                           "camera_names": list(camera_names), "camera_heights": image_size, "camera_widths": image_size,
-                           "has_renderer": False, "has_offscreen_renderer": True, "use_object_obs": True,
-                           "use_camera_obs": True, "reward_shaping": False, "ignore_done": True}}
+    return {
+        "env_name": env_name,
+        "type": ENV_TYPE_ROBOSUITE,
+        "env_kwargs": {
+            "robots": [robot] if isinstance(robot, str) else list(robot),
+            "controller_configs": {"type": "OSC_POSE"},
+            "control_freq": control_freq,
+            "camera_names": list(camera_names),
+            "camera_heights": image_size,
+            "camera_widths": image_size,
+            "has_renderer": False,
+            "has_offscreen_renderer": True,
+            "use_object_obs": True,
+            "use_camera_obs": True,
+            "reward_shaping": False,
+            "ignore_done": True,
+        },
+    }
 
 
 def controller_type(controller_configs: dict) -> str | None:
@@ -61,8 +76,11 @@ def check_env(args: dict, env_name: str, robot: str | list[str], controller: str
     kwargs = args.get("env_kwargs", {})
     robots = kwargs.get("robots")
     robots = [robots] if isinstance(robots, str) else list(robots or [])
-    got = {"env": args.get("env_name"), "robot": robots[0] if len(robots) == 1 else robots,
-           "controller": controller_type(kwargs.get("controller_configs", {}))}
+    got = {
+        "env": args.get("env_name"),
+        "robot": robots[0] if len(robots) == 1 else robots,
+        "controller": controller_type(kwargs.get("controller_configs", {})),
+    }
     want = {"env": env_name, "robot": robot, "controller": controller}
     bad = {k: (got[k], want[k]) for k in want if got[k] != want[k]}
     if bad:
@@ -132,8 +150,10 @@ def read(path: Path | str, filter_key: str | None = None) -> tuple[dict, list[Ro
                 raise PipelineError(f"{path}: data/{n} has no 'model_file' attribute")
             states, actions = np.asarray(g["states"], np.float64), np.asarray(g["actions"], np.float64)
             if states.ndim != 2 or actions.ndim != 2 or len(states) != len(actions) or not len(actions):
-                raise PipelineError(f"{path}: data/{n}: states {states.shape} and actions {actions.shape} must be "
-                                    f"[T, D] and [T, Da] with the same T > 0")
+                raise PipelineError(
+                    f"{path}: data/{n}: states {states.shape} and actions {actions.shape} must be "
+                    f"[T, D] and [T, Da] with the same T > 0"
+                )
             obs = {k: np.asarray(v) for k, v in g["obs"].items()} if "obs" in g else {}
             demos.append(RobomimicDemo(n, states, actions, str(g.attrs["model_file"]), obs))
     return args, demos

@@ -15,21 +15,21 @@ import numpy as np
 import polars as pl
 
 from pipeline.core import paths
-from pipeline.stores.checkpoints import Checkpoints, fingerprint
-from pipeline.dag import spec
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path
 from pipeline.core.params import check_choice, load_params, validate
-from pipeline.core.schema import DemosConfig, SimConfig
 from pipeline.core.progress import console, progress
+from pipeline.core.schema import DemosConfig, SimConfig
+from pipeline.core.seeds import DEMO_SEED_BASE
+from pipeline.dag import spec
+from pipeline.parallel.workers import load_backend
 from pipeline.sim import TASKS
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
 from pipeline.sim.experts import make_expert
 from pipeline.sim.tasks import spec as task_spec
-from pipeline.core.seeds import DEMO_SEED_BASE
+from pipeline.stores.checkpoints import Checkpoints, fingerprint
 from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
-from pipeline.parallel.workers import load_backend
 
 SPEC = spec("collect-demos")
 CHUNK = 10  # attempts per checkpoint
@@ -41,7 +41,9 @@ def _write_chunk(path: Path, kept: list[dict], failed: int, first_id: int) -> No
     with atomic_path(path) as tmp:
         w = EpisodeStoreWriter(tmp, attrs={"failed_attempts": failed})
         for k, ep in enumerate(kept):
-            w.add(ep["arrays"], {"episode_id": first_id + k, "seed": ep["seed"], "length": ep["length"], "success": True})
+            w.add(
+                ep["arrays"], {"episode_id": first_id + k, "seed": ep["seed"], "length": ep["length"], "success": True}
+            )
         w.close(schema=EPISODE_SCHEMA)
 
 
@@ -62,21 +64,28 @@ def _merge(chunks: list[Path], out: Path, attrs: dict) -> tuple[int, int]:
 def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Path) -> None:
     """demos.n demos of a robomimic file, their states replayed in our env (pipeline/sim/replay.py),
     into the same store the scripted experts fill. Everything is checked before anything is written."""
-    from pipeline.sources import robomimic
     from pipeline.sim.env import ROBOSUITE_ENV, TaskEnv
     from pipeline.sim.replay import replay
+    from pipeline.sources import robomimic
 
     if task_spec(task).backend != "robosuite":
-        raise PipelineError(f"demos.source robomimic is for robosuite tasks; {task!r} has a scripted expert (demos.source: scripted)")
+        raise PipelineError(
+            f"demos.source robomimic is for robosuite tasks; {task!r} has a scripted expert (demos.source: scripted)"
+        )
     if task not in demos.robomimic:
         raise PipelineError(f"demos.source is robomimic but demos.robomimic has no entry for task {task!r}")
     src = demos.robomimic[task]
     args, file_demos = robomimic.read(paths.root() / src.path, src.filter_key)
     robots = task_spec(task).robots
-    robomimic.check_env(args, ROBOSUITE_ENV[task], robots[0] if len(robots) == 1 else list(robots), "OSC_POSE", src.path)
+    robomimic.check_env(
+        args, ROBOSUITE_ENV[task], robots[0] if len(robots) == 1 else list(robots), "OSC_POSE", src.path
+    )
     if len(file_demos) < demos.n:
-        raise PipelineError(f"{src.path} has {len(file_demos)} demos" + (f" under {src.filter_key!r}" if src.filter_key else "")
-                            + f", demos.n asks for {demos.n}")
+        raise PipelineError(
+            f"{src.path} has {len(file_demos)} demos"
+            + (f" under {src.filter_key!r}" if src.filter_key else "")
+            + f", demos.n asks for {demos.n}"
+        )
     env = TaskEnv(env_cfg)
     rows, drifts, episodes = [], [], []
     t0 = time.perf_counter()
@@ -94,17 +103,31 @@ def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Pat
     env.close()
     over = [(file_demos[i].name, x) for i, x in enumerate(drifts) if x > demos.replay_tolerance]
     with atomic_path(out) as tmp:
-        w = EpisodeStoreWriter(tmp, attrs={"task": task, "image_size": env_cfg.image_size, "kind": "demos",
-                                           "source": "robomimic", "path": src.path, "filter_key": src.filter_key,
-                                           "demo_names": [d.name for d in file_demos[: demos.n]], "replay_drift": drifts})
+        w = EpisodeStoreWriter(
+            tmp,
+            attrs={
+                "task": task,
+                "image_size": env_cfg.image_size,
+                "kind": "demos",
+                "source": "robomimic",
+                "path": src.path,
+                "filter_key": src.filter_key,
+                "demo_names": [d.name for d in file_demos[: demos.n]],
+                "replay_drift": drifts,
+            },
+        )
         for arrays, row in zip(episodes, rows):
             w.add(arrays, row)
         w.close(schema=EPISODE_SCHEMA)
-    console.print(f"[green]{task}: {demos.n} robomimic demos from {src.path} ({sum(r['success'] for r in rows)} end in "
-                  f"success) replayed in {time.perf_counter() - t0:.1f} s -> {out}")
-    console.print(f"replayed actions: max |qpos| drift per demo median {np.median(drifts):.3g}, max {max(drifts):.3g}; "
-                  f"{len(over)} of {demos.n} above demos.replay_tolerance {demos.replay_tolerance:g}"
-                  + (f" (first: {over[0][0]} {over[0][1]:.3g})" if over else ""))
+    console.print(
+        f"[green]{task}: {demos.n} robomimic demos from {src.path} ({sum(r['success'] for r in rows)} end in "
+        f"success) replayed in {time.perf_counter() - t0:.1f} s -> {out}"
+    )
+    console.print(
+        f"replayed actions: max |qpos| drift per demo median {np.median(drifts):.3g}, max {max(drifts):.3g}; "
+        f"{len(over)} of {demos.n} above demos.replay_tolerance {demos.replay_tolerance:g}"
+        + (f" (first: {over[0][0]} {over[0][1]:.3g})" if over else "")
+    )
 
 
 def run(task: str, params: Path = Path("params.yaml")) -> None:
@@ -124,8 +147,12 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
     max_attempts = int(demos.n * demos.max_attempts_factor)
     noise = demos.noise_for(task)
     out = paths.demos(task)
-    ck = Checkpoints(out, fingerprint(json.dumps({"env": repr(env_cfg), "noise": noise, "n": demos.n,
-                                                  "attempts": max_attempts}, sort_keys=True)))
+    ck = Checkpoints(
+        out,
+        fingerprint(
+            json.dumps({"env": repr(env_cfg), "noise": noise, "n": demos.n, "attempts": max_attempts}, sort_keys=True)
+        ),
+    )
     # the finished prefix of chunks
     done = kept = failed = 0
     while done * CHUNK < max_attempts and ck.done(done) and kept < demos.n:
@@ -148,7 +175,9 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
                     else:
                         chunk_failed += 1
                     rate = steps / (time.perf_counter() - t0)
-                    bar.update(job, completed=kept + len(chunk), info=f"failed {failed + chunk_failed} | {rate:.0f} steps/s")
+                    bar.update(
+                        job, completed=kept + len(chunk), info=f"failed {failed + chunk_failed} | {rate:.0f} steps/s"
+                    )
                     attempt = start + k
                     if (attempt + 1) % CHUNK == 0 or attempt + 1 == max_attempts or kept + len(chunk) == demos.n:
                         _write_chunk(ck.chunk(done), chunk, chunk_failed, kept)

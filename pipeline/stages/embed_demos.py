@@ -9,14 +9,14 @@ import numpy as np
 import torch
 
 from pipeline.core import paths
-from pipeline.dag import spec
 from pipeline.core.io import atomic_path
 from pipeline.core.params import check_choice, load_params, validate
-from pipeline.core.schema import ComputeConfig
-from pipeline.policy.dataset import window_indices
-from pipeline.policy import KINDS
-from pipeline.policy.model import Policy
 from pipeline.core.progress import console, progress
+from pipeline.core.schema import ComputeConfig
+from pipeline.dag import spec
+from pipeline.policy import KINDS
+from pipeline.policy.dataset import window_indices
+from pipeline.policy.model import Policy
 from pipeline.sim import TASKS
 from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
 
@@ -47,6 +47,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     check_choice("policy", policy, KINDS)
     if policy == "external":  # the logged policy's own embeddings of its training windows
         from pipeline.sources import external
+
         obs, act, ends = external.demo_features(task)
         return _write(task, policy, obs, act, np.r_[0, ends[:-1]], ends)
     device = validate(ComputeConfig, p["compute"], "compute").apply()

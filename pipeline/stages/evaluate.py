@@ -13,15 +13,15 @@ from pathlib import Path
 
 import polars as pl
 
-from pipeline.core import paths
 from pipeline.calibration.conformal import band_key, min_width_set
+from pipeline.core import paths
+from pipeline.core.io import atomic_path, write_text_atomic
+from pipeline.core.params import check_choice, load_params
+from pipeline.core.progress import console
 from pipeline.dag import spec
 from pipeline.detector.export import DETECTOR_BAND, build_detector, policy_record
 from pipeline.evaluation.table import evaluate_method, evaluation_params
-from pipeline.core.io import atomic_path, write_text_atomic
-from pipeline.core.params import check_choice, load_params
 from pipeline.policy import KINDS
-from pipeline.core.progress import console
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
@@ -32,12 +32,19 @@ SPEC = spec("evaluate")
 
 def uncalibrated_reason(df: pl.DataFrame, alpha: float, modulation: str) -> str:
     """Why no split seed gave an ID-only band: the calibration counts of each split seed."""
-    rows = df.filter((pl.col("band") == DETECTOR_BAND) & (pl.col("condition") == "id")
-                     & (pl.col("modulation") == modulation) & (pl.col("alpha") == alpha)).sort("split_seed")
-    counts = ", ".join(f"seed {r['split_seed']}: {r['n_mean']} mean-set / {r['n_width']} width-set"
-                       for r in rows.iter_rows(named=True))
-    return (f"too few calibration successes for alpha={alpha:g}: a band needs at least 1 mean-set and "
-            f"{min_width_set(alpha)} width-set successes; found {counts or 'no split seeds'}")
+    rows = df.filter(
+        (pl.col("band") == DETECTOR_BAND)
+        & (pl.col("condition") == "id")
+        & (pl.col("modulation") == modulation)
+        & (pl.col("alpha") == alpha)
+    ).sort("split_seed")
+    counts = ", ".join(
+        f"seed {r['split_seed']}: {r['n_mean']} mean-set / {r['n_width']} width-set" for r in rows.iter_rows(named=True)
+    )
+    return (
+        f"too few calibration successes for alpha={alpha:g}: a band needs at least 1 mean-set and "
+        f"{min_width_set(alpha)} width-set successes; found {counts or 'no split seeds'}"
+    )
 
 
 def run(task: str, policy: str, method: str, params: Path = Path("params.yaml")) -> None:
@@ -73,12 +80,22 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
         else:
             det.save(tmp)
     if det is not None:
-        console.print(f"[green]detector at alpha={cfg.alpha:g} (h={det.meta['calibration']['h']}) -> "
-                      f"{paths.detector(task, policy, method)}")
+        console.print(
+            f"[green]detector at alpha={cfg.alpha:g} (h={det.meta['calibration']['h']}) -> "
+            f"{paths.detector(task, policy, method)}"
+        )
         if not det.meta["finite"]:
-            console.print(f"[yellow]warning: the exported threshold is +inf somewhere (too few width-set successes "
-                          f"for alpha={cfg.alpha:g}: {uncalibrated_reason(df, cfg.alpha, modulation)})")
-    main = df.filter((pl.col("alpha") == cfg.alpha) & (pl.col("band") == "id_only") & (pl.col("modulation") == modulation))
-    summary = main.group_by("condition").agg(pl.col("tpr").mean(), pl.col("tnr").mean(), pl.col("detection_time").mean()).sort("condition")
+            console.print(
+                f"[yellow]warning: the exported threshold is +inf somewhere (too few width-set successes "
+                f"for alpha={cfg.alpha:g}: {uncalibrated_reason(df, cfg.alpha, modulation)})"
+            )
+    main = df.filter(
+        (pl.col("alpha") == cfg.alpha) & (pl.col("band") == "id_only") & (pl.col("modulation") == modulation)
+    )
+    summary = (
+        main.group_by("condition")
+        .agg(pl.col("tpr").mean(), pl.col("tnr").mean(), pl.col("detection_time").mean())
+        .sort("condition")
+    )
     console.print(f"[green]{task}-{policy}-{method} at alpha={cfg.alpha} (id_only, {modulation}):")
     console.print(summary)

@@ -11,18 +11,18 @@ from pathlib import Path
 
 import polars as pl
 
-from pipeline.core import paths
 from pipeline.calibration.conformal import band_from_dict, band_key
-from pipeline.dag import spec
-from pipeline.detector.export import DETECTOR_BAND, detector_meta, policy_record
-from pipeline.evaluation.table import evaluation_params
-from pipeline.detector.fused import FUSION_FILE, FusedDetector
 from pipeline.calibration.fusion import component_alpha, fusion_named, load_fusions
-from pipeline.evaluation.fusion import evaluate_fusion
+from pipeline.core import paths
 from pipeline.core.io import atomic_path, write_text_atomic
 from pipeline.core.params import check_choice, load_params
-from pipeline.policy import KINDS
 from pipeline.core.progress import console
+from pipeline.dag import spec
+from pipeline.detector.export import DETECTOR_BAND, detector_meta, policy_record
+from pipeline.detector.fused import FUSION_FILE, FusedDetector
+from pipeline.evaluation.fusion import evaluate_fusion
+from pipeline.evaluation.table import evaluation_params
+from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
@@ -54,8 +54,16 @@ def run(task: str, policy: str, fusion: str, params: Path = Path("params.yaml"))
     if all(key in bands[m] for m in f.of):
         metas = {m: detector_meta(task, policy, models[m], bands[m][key], alpha_c, modulation, prec) for m in f.of}
         meta = {k: metas[f.of[0]][k] for k in ("task", "policy_kind", "band_kind", "modulation", "split_seed")}
-        det = FusedDetector.from_bands(f.name, models, {m: band_from_dict(bands[m][key]) for m in f.of}, alpha_c,
-                                       f.rule, f.window, metas, {**meta, "alpha": cfg.alpha})
+        det = FusedDetector.from_bands(
+            f.name,
+            models,
+            {m: band_from_dict(bands[m][key]) for m in f.of},
+            alpha_c,
+            f.rule,
+            f.window,
+            metas,
+            {**meta, "alpha": cfg.alpha},
+        )
     with atomic_path(paths.evaluation(task, policy, f.name)) as tmp:
         df.write_parquet(tmp)
     write_text_atomic(paths.bands(task, policy, f.name), json.dumps(bands, indent=1))
@@ -65,15 +73,26 @@ def run(task: str, policy: str, fusion: str, params: Path = Path("params.yaml"))
         fused.write_parquet(tmp)
     with atomic_path(paths.detector(task, policy, f.name)) as tmp:
         if det is None:
-            reason = f"no split seed calibrated both {f.of[0]} and {f.of[1]} at alpha={alpha_c:g} (see their evaluate warnings)"
+            reason = (
+                f"no split seed calibrated both {f.of[0]} and {f.of[1]} at alpha={alpha_c:g} "
+                "(see their evaluate warnings)"
+            )
             tmp.mkdir(parents=True)
             (tmp / FUSION_FILE).write_text(json.dumps({"format_version": 1, "unavailable": reason}, indent=1))
             console.print(f"[yellow]warning: no detector exported for {task}-{policy}-{f.name}: {reason}")
         else:
             det.save(tmp)
-            console.print(f"[green]{f.name} ({f.of[0]} {f.rule} {f.of[1]}, window {f.window}; each at alpha={alpha_c:g}) "
-                          f"-> {paths.detector(task, policy, f.name)}")
-    main = df.filter((pl.col("alpha") == cfg.alpha) & (pl.col("band") == DETECTOR_BAND) & (pl.col("modulation") == modulation))
-    summary = main.group_by("condition").agg(pl.col("tpr").mean(), pl.col("tnr").mean(), pl.col("detection_time").mean()).sort("condition")
+            console.print(
+                f"[green]{f.name} ({f.of[0]} {f.rule} {f.of[1]}, window {f.window}; each at alpha={alpha_c:g}) "
+                f"-> {paths.detector(task, policy, f.name)}"
+            )
+    main = df.filter(
+        (pl.col("alpha") == cfg.alpha) & (pl.col("band") == DETECTOR_BAND) & (pl.col("modulation") == modulation)
+    )
+    summary = (
+        main.group_by("condition")
+        .agg(pl.col("tpr").mean(), pl.col("tnr").mean(), pl.col("detection_time").mean())
+        .sort("condition")
+    )
     console.print(f"[green]{task}-{policy}-{f.name} at alpha={cfg.alpha} ({DETECTOR_BAND}, {modulation}):")
     console.print(summary)

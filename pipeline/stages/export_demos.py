@@ -16,10 +16,10 @@ from pipeline.core import paths
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path
 from pipeline.core.params import check_choice, load_params, validate
-from pipeline.core.schema import SimConfig
 from pipeline.core.progress import console
-from pipeline.sources.robomimic import RobomimicDemo, env_args, write
+from pipeline.core.schema import SimConfig
 from pipeline.sim import TASKS
+from pipeline.sources.robomimic import RobomimicDemo, env_args, write
 from pipeline.stores.episodes import EpisodeStore
 
 FORMATS = ("robomimic",)
@@ -33,7 +33,9 @@ def run(task: str, fmt: str, out: Path, params: Path = Path("params.yaml")) -> N
     check_choice("task", task, TASKS)
     check_choice("format", fmt, FORMATS)
     if task_spec(task).backend != "robosuite":
-        raise PipelineError(f"export-demos writes robomimic HDF5, for robosuite tasks only; {task!r} is {task_spec(task).backend}")
+        raise PipelineError(
+            f"export-demos writes robomimic HDF5, for robosuite tasks only; {task!r} is {task_spec(task).backend}"
+        )
     if out.suffix not in (".hdf5", ".h5"):
         raise PipelineError(f"the output must be an .hdf5 file, got {out}")
     sim = validate(SimConfig, load_params(params, ["sim"])["sim"], "sim")
@@ -56,11 +58,20 @@ def run(task: str, fmt: str, out: Path, params: Path = Path("params.yaml")) -> N
             for key, n in ARM_PROPRIO_KEYS:
                 obs[f"robot{arm}_{key}"] = proprio[:, start : start + n].astype(np.float64)
                 start += n
-        demos.append(RobomimicDemo(f"demo_{i}", store.read("state", a, b), store.read("action", a, b),
-                                   env.sim.model.get_xml(), obs))
+        demos.append(
+            RobomimicDemo(
+                f"demo_{i}", store.read("state", a, b), store.read("action", a, b), env.sim.model.get_xml(), obs
+            )
+        )
     env.close()
     names = [d.name for d in demos]
     with atomic_path(out) as tmp:
-        write(tmp, env_args(ROBOSUITE_ENV[task], list(robots), 20, [k[: -len("_image")] for k in keys], size), demos,
-              {"train": names})
-    console.print(f"[green]{task}: {len(demos)} demos ({sum(len(d.actions) for d in demos)} steps) -> {out} (robomimic layout)")
+        write(
+            tmp,
+            env_args(ROBOSUITE_ENV[task], list(robots), 20, [k[: -len("_image")] for k in keys], size),
+            demos,
+            {"train": names},
+        )
+    console.print(
+        f"[green]{task}: {len(demos)} demos ({sum(len(d.actions) for d in demos)} steps) -> {out} (robomimic layout)"
+    )

@@ -9,14 +9,13 @@ import os
 import tempfile
 from pathlib import Path
 
-
+from pipeline.calibration.fusion import load_fusions
 from pipeline.core import paths
-from pipeline.dag import spec
 from pipeline.core.io import atomic_path, read_json, read_parquet, write_text_atomic
 from pipeline.core.params import load_params, validate
-from pipeline.core.schema import CalibrationConfig, ConformalConfig, ReportConfig
 from pipeline.core.progress import console
-from pipeline.calibration.fusion import load_fusions
+from pipeline.core.schema import CalibrationConfig, ConformalConfig, ReportConfig
+from pipeline.dag import spec
 from pipeline.report.build import ReportInputs, ScoreStudies, build
 from pipeline.scores import METHOD_NAMES
 from pipeline.sim.tasks import spec as task_spec
@@ -31,13 +30,36 @@ def gather(p: dict) -> ReportInputs:
     conf = validate(ConformalConfig, p["conformal"], "conformal")
     rep = validate(ReportConfig, p["report"], "report")
     tasks, policies, conditions, methods = p["tasks"], p["policies"], p["conditions"], p["methods"]
-    fusions = {f.name: {"of": list(f.of), "rule": f.rule, "window": f.window}
-               for f in load_fusions(p["fusions"], methods, METHOD_NAMES)}
+    fusions = {
+        f.name: {"of": list(f.of), "rule": f.rule, "window": f.window}
+        for f in load_fusions(p["fusions"], methods, METHOD_NAMES)
+    }
     cal = validate(CalibrationConfig, p["calibration"], "calibration")
-    sweep = ScoreStudies(conf, cal.mean_fraction, rep.sweep_sizes(), rep.calibration_draws,
-                      rep.recalibration_max_width, rep.recalibration_bin)
-    inp = ReportInputs(tasks, policies, conditions, [*methods, *fusions], conf.alpha, rep.main_modulation, {}, {}, {}, {}, {},
-                       physical_examples=rep.physical_examples, bar_metrics=rep.bar_metrics, sweep=sweep, fusions=fusions)
+    sweep = ScoreStudies(
+        conf,
+        cal.mean_fraction,
+        rep.sweep_sizes(),
+        rep.calibration_draws,
+        rep.recalibration_max_width,
+        rep.recalibration_bin,
+    )
+    inp = ReportInputs(
+        tasks,
+        policies,
+        conditions,
+        [*methods, *fusions],
+        conf.alpha,
+        rep.main_modulation,
+        {},
+        {},
+        {},
+        {},
+        {},
+        physical_examples=rep.physical_examples,
+        bar_metrics=rep.bar_metrics,
+        sweep=sweep,
+        fusions=fusions,
+    )
     for t in tasks:
         for pol in policies:
             inp.splits[(t, pol)] = load_splits(paths.splits(t, pol))
@@ -47,7 +69,11 @@ def gather(p: dict) -> ReportInputs:
                 fpath = store.path / "frames"
                 if (fpath / "zarr.json").exists():
                     f = EpisodeStore(fpath, "rollouts")
-                    inp.frames[(t, pol, c)] = (f.read(task_spec(t).figure_camera), f.episode_ends, f.episodes["episode_id"].to_list())
+                    inp.frames[(t, pol, c)] = (
+                        f.read(task_spec(t).figure_camera),
+                        f.episode_ends,
+                        f.episodes["episode_id"].to_list(),
+                    )
             for m in methods:
                 inp.eval[(t, pol, m)] = read_parquet(paths.evaluation(t, pol, m), "evaluate")
                 inp.bands[(t, pol, m)] = read_json(paths.bands(t, pol, m), "evaluate")

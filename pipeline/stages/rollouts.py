@@ -6,9 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from pipeline.core import paths
-from pipeline.dag import spec
 from pipeline.core.errors import PipelineError
 from pipeline.core.progress import console
+from pipeline.dag import spec
 from pipeline.rollout.collection import collect, load_inputs, make_spec
 
 SPEC = spec("rollouts")
@@ -16,17 +16,26 @@ SPEC = spec("rollouts")
 
 def logged(task: str, condition: str, recorded) -> None:
     """policy external: the logged calls of data/external/<task>/rollouts-<condition>.npz as our store."""
-    from pipeline.sources import external
     from pipeline.core.io import atomic_path
     from pipeline.rollout.collection import EPISODE_SCHEMA
+    from pipeline.sources import external
     from pipeline.stores.episodes import EpisodeStoreWriter
 
-    episodes, rows = external.rollouts(task, condition, paths.policy(task, external.KIND), recorded.stac_units,
-                                       recorded.ace_bandwidth)
+    episodes, rows = external.rollouts(
+        task, condition, paths.policy(task, external.KIND), recorded.stac_units, recorded.ace_bandwidth
+    )
     out = paths.rollouts(task, external.KIND, condition)
     with atomic_path(out) as tmp:
-        w = EpisodeStoreWriter(tmp, attrs={"task": task, "policy": external.KIND, "condition": condition, "kind": "rollouts",
-                                           "source": "external"})
+        w = EpisodeStoreWriter(
+            tmp,
+            attrs={
+                "task": task,
+                "policy": external.KIND,
+                "condition": condition,
+                "kind": "rollouts",
+                "source": "external",
+            },
+        )
         for arrays, row in zip(episodes, rows):
             w.add(arrays, row)
         w.close(schema=EPISODE_SCHEMA)
@@ -42,5 +51,13 @@ def run(task: str, policy: str, condition: str, params: Path = Path("params.yaml
     if not n:
         raise PipelineError(f"rollouts.n.{condition} must be set to a positive number of rollouts")
     run_spec = make_spec(task, policy, condition, sim, cfg, recorded, device=where.device)
-    collect(run_spec, cfg, condition, n, paths.rollouts(task, policy, condition), f"{task}-{policy}-{condition}",
-            {"task": task, "policy": policy, "condition": condition, "kind": "rollouts"}, backend=where.backend)
+    collect(
+        run_spec,
+        cfg,
+        condition,
+        n,
+        paths.rollouts(task, policy, condition),
+        f"{task}-{policy}-{condition}",
+        {"task": task, "policy": policy, "condition": condition, "kind": "rollouts"},
+        backend=where.backend,
+    )

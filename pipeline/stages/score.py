@@ -9,13 +9,13 @@ import numpy as np
 import polars as pl
 
 from pipeline.core import paths
-from pipeline.dag import spec
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path
 from pipeline.core.params import check_choice, load_params, validate
-from pipeline.core.schema import ComputeConfig
-from pipeline.policy import KINDS
 from pipeline.core.progress import console
+from pipeline.core.schema import ComputeConfig
+from pipeline.dag import spec
+from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES
 from pipeline.scores.base import ScoreMethod
 from pipeline.sim import TASKS
@@ -51,12 +51,21 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     p = load_params(params, SPEC.params_for())
     device = validate(ComputeConfig, p["compute"], "compute").apply()
     model = ScoreMethod.load(paths.score_model(task, policy, method)).to(device)
-    frames = [score_store(model, EpisodeStore(paths.rollouts(task, policy, c), f"rollouts --task {task} --policy {policy} --condition {c}"), c) for c in p["conditions"]]
+    frames = [
+        score_store(
+            model,
+            EpisodeStore(paths.rollouts(task, policy, c), f"rollouts --task {task} --policy {policy} --condition {c}"),
+            c,
+        )
+        for c in p["conditions"]
+    ]
     df = pl.concat(frames)
     bad = int((~np.isfinite(df["score"].to_numpy())).sum())
     if bad:
-        raise PipelineError(f"{method} gave {bad} NaN or infinite scores of {len(df)} on the {task}-{policy} rollouts; "
-                            f"its model is unusable: check scores.{method} and re-run train-score")
+        raise PipelineError(
+            f"{method} gave {bad} NaN or infinite scores of {len(df)} on the {task}-{policy} rollouts; "
+            f"its model is unusable: check scores.{method} and re-run train-score"
+        )
     out = paths.scores(task, policy, method)
     with atomic_path(out) as tmp:
         df.write_parquet(tmp)

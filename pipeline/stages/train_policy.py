@@ -10,15 +10,15 @@ import json
 from pathlib import Path
 
 from pipeline.core import paths
-from pipeline.dag import spec
-from pipeline.core.errors import PipelineError
 from pipeline.core.device import describe
+from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path, write_text_atomic
 from pipeline.core.params import check_choice, load_params, validate
+from pipeline.core.progress import console
 from pipeline.core.schema import ComputeConfig, PolicyConfig
+from pipeline.dag import spec
 from pipeline.policy import KINDS
 from pipeline.policy.train import train_policy
-from pipeline.core.progress import console
 from pipeline.sim import TASKS
 from pipeline.stores.episodes import EpisodeStore
 
@@ -35,14 +35,19 @@ def _write_curve(path: Path, curve: list[dict]) -> None:
 def stand_in(task: str) -> None:
     """policy external: nothing to train; the stand-in records the logged policy's dims."""
     from pipeline.sources import external
+
     obs, act, _ = external.demo_features(task)
     with atomic_path(paths.policy(task, external.KIND)) as tmp:
         external.write_policy(task, tmp, obs.shape[1], act.shape[1], act.shape[2])
     with atomic_path(paths.train_curve(task, external.KIND)) as tmp:
         _write_curve(tmp, [])
-    write_text_atomic(paths.train_timing(task, external.KIND), json.dumps({"train_seconds": 0.0, "external": True}, indent=2) + "\n")
-    console.print(f"[green]{task}-external: the logged policy's stand-in (d_O {obs.shape[1]}, H {act.shape[1]}, "
-                  f"Da {act.shape[2]}) -> {paths.policy(task, external.KIND)}")
+    write_text_atomic(
+        paths.train_timing(task, external.KIND), json.dumps({"train_seconds": 0.0, "external": True}, indent=2) + "\n"
+    )
+    console.print(
+        f"[green]{task}-external: the logged policy's stand-in (d_O {obs.shape[1]}, H {act.shape[1]}, "
+        f"Da {act.shape[2]}) -> {paths.policy(task, external.KIND)}"
+    )
 
 
 def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
@@ -60,8 +65,9 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     device = compute.apply()
     threads = compute.threads
     store = EpisodeStore(paths.demos(task), f"collect-demos --task {task}")
-    result = train_policy(store, policy, cfg, seed=int(p["seed"]), threads=threads, label=f"{task}-{policy}",
-                          device=device, task=task)
+    result = train_policy(
+        store, policy, cfg, seed=int(p["seed"]), threads=threads, label=f"{task}-{policy}", device=device, task=task
+    )
     result.policy.cpu()  # saved weights are CPU tensors whatever the device
     out = paths.policy(task, policy)
     summary = {

@@ -5,14 +5,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-
 from pipeline.core import paths
-from pipeline.dag import spec
 from pipeline.core.io import atomic_path, load_torch, read_json
 from pipeline.core.params import check_choice, load_params, validate
-from pipeline.core.schema import ComputeConfig
-from pipeline.policy import KINDS
 from pipeline.core.progress import console
+from pipeline.core.schema import ComputeConfig
+from pipeline.dag import spec
+from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES, make_method
 from pipeline.sim import TASKS
 from pipeline.stores.episodes import EpisodeStore
@@ -34,9 +33,14 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     norm = read_json(pdir / "normalizer.json", "train-policy")["action"]
     pol = None
     if model.needs_policy:  # read as files: this stage need not import the policy's model code
-        pol = {"meta": read_json(pdir / "config.json", "train-policy"), "weights": load_torch(pdir / "model.pt", "train-policy")}
+        pol = {
+            "meta": read_json(pdir / "config.json", "train-policy"),
+            "weights": load_torch(pdir / "model.pt", "train-policy"),
+        }
     model.fit(obs, act, action_norm=norm, policy=pol)
     out = paths.score_model(task, policy, method)
     with atomic_path(out) as tmp:
         model.save(tmp)
-    console.print(f"[green]{task}-{policy}-{method}: fitted on {len(obs)} demo calls in {time.perf_counter() - t0:.1f} s -> {out}")
+    console.print(
+        f"[green]{task}-{policy}-{method}: fitted on {len(obs)} demo calls in {time.perf_counter() - t0:.1f} s -> {out}"
+    )

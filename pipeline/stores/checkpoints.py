@@ -54,5 +54,7 @@ class Checkpoints:
         shutil.rmtree(self.dir, ignore_errors=True)
 
     def interrupted(self, what: str) -> Interrupted:
-        return Interrupted(f"interrupted: {what} checkpointed in {self.dir}; run the same command "
-                           f"(or dvc repro) again to resume from them")
+        return Interrupted(
+            f"interrupted: {what} checkpointed in {self.dir}; run the same command "
+            f"(or dvc repro) again to resume from them"
+        )

@@ -72,8 +72,13 @@ class EpisodeStoreWriter:
                 if start:
                     raise ValueError(f"array {key!r} appeared after the first episode")
                 chunks = (self.chunk_len, *value.shape[1:])
-                self.data.create_array(key, shape=(0, *value.shape[1:]), chunks=chunks, dtype=value.dtype,
-                                       compressors=[ZstdCodec(), Crc32cCodec()])
+                self.data.create_array(
+                    key,
+                    shape=(0, *value.shape[1:]),
+                    chunks=chunks,
+                    dtype=value.dtype,
+                    compressors=[ZstdCodec(), Crc32cCodec()],
+                )
             arr = self.data[key]
             if arr.shape[1:] != value.shape[1:]:
                 raise ValueError(f"{key}: shape {value.shape[1:]} != store {arr.shape[1:]}")
@@ -86,7 +91,7 @@ class EpisodeStoreWriter:
         self.ends.append(start + n)
         self.rows.append(row)
 
-    def extend(self, store: "EpisodeStore") -> None:
+    def extend(self, store: EpisodeStore) -> None:
         """Append every episode of another store (its arrays and table rows), in order."""
         arrays = {k: store.read(k) for k in store.keys}
         for i, row in enumerate(store.episodes.iter_rows(named=True)):
@@ -97,8 +102,13 @@ class EpisodeStoreWriter:
         ends = np.asarray(self.ends, dtype=np.int64)
         self.meta_group.create_array("episode_ends", data=ends, chunks=(max(len(ends), 1),))
         pl.DataFrame(self.rows, schema=schema).write_parquet(self.path / EPISODES_FILE)
-        manifest = {"version": MANIFEST_VERSION, "n_episodes": len(ends), "n_steps": self.n_steps,
-                    "arrays": sorted(self.data.array_keys()), "files": _files(self.path)}
+        manifest = {
+            "version": MANIFEST_VERSION,
+            "n_episodes": len(ends),
+            "n_steps": self.n_steps,
+            "arrays": sorted(self.data.array_keys()),
+            "files": _files(self.path),
+        }
         (self.path / MANIFEST_FILE).write_text(json.dumps(manifest, indent=1))
 
 
@@ -119,17 +129,27 @@ class EpisodeStore:
             raise damaged(self.path, producer, exc) from exc
         self.attrs = dict(self.root.attrs)
         ends = self.episode_ends
-        if (len(ends) != manifest["n_episodes"] or (len(ends) and int(ends[-1]) != manifest["n_steps"])
-                or len(self.episodes) != len(ends) or np.any(np.diff(np.r_[0, ends]) < 0)):
-            raise self._broken(f"episode_ends ({len(ends)}) and episodes.parquet ({len(self.episodes)} rows) "
-                               f"disagree with the manifest ({manifest['n_episodes']} episodes)")
+        if (
+            len(ends) != manifest["n_episodes"]
+            or (len(ends) and int(ends[-1]) != manifest["n_steps"])
+            or len(self.episodes) != len(ends)
+            or np.any(np.diff(np.r_[0, ends]) < 0)
+        ):
+            raise self._broken(
+                f"episode_ends ({len(ends)}) and episodes.parquet ({len(self.episodes)} rows) "
+                f"disagree with the manifest ({manifest['n_episodes']} episodes)"
+            )
         for key in manifest["arrays"]:
             if self.root["data"][key].shape[0] != manifest["n_steps"]:
-                raise self._broken(f"array {key!r} has {self.root['data'][key].shape[0]} rows, not {manifest['n_steps']}")
+                raise self._broken(
+                    f"array {key!r} has {self.root['data'][key].shape[0]} rows, not {manifest['n_steps']}"
+                )
 
     def _broken(self, what: str) -> PipelineError:
-        return PipelineError(f"episode store {self.path} is damaged or incomplete: {what}; "
-                             f"rebuild it ({self.producer}, or dvc repro --force that stage)")
+        return PipelineError(
+            f"episode store {self.path} is damaged or incomplete: {what}; "
+            f"rebuild it ({self.producer}, or dvc repro --force that stage)"
+        )
 
     def _verify(self) -> dict:
         """Check the manifest: every recorded file present with its recorded size, no unrecorded array."""

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from pipeline.calibration.splits import BANDS, ROLES, SPLIT_SCHEMA
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import read_parquet
-from pipeline.calibration.splits import BANDS, ROLES, SPLIT_SCHEMA
 
 SCORES_SCHEMA = {"episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64, "t_env": pl.Int64, "score": pl.Float64}
 
@@ -39,7 +39,9 @@ def load_scores(path: Path | str, producer: str = "score") -> pl.DataFrame:
     if bad:
         raise _bad(path, producer, f"{bad} scores are NaN or infinite")
     calls = df.group_by("condition", "episode_id").agg(
-        (pl.col("call").sort() == pl.int_range(pl.len())).all().alias("ok"), pl.col("t_env").sort_by("call").diff().min().alias("dt"))
+        (pl.col("call").sort() == pl.int_range(pl.len())).all().alias("ok"),
+        pl.col("t_env").sort_by("call").diff().min().alias("dt"),
+    )
     if not calls["ok"].all() or (calls["dt"].drop_nulls() <= 0).any():
         raise _bad(path, producer, "calls are not numbered 0..n-1 with increasing t_env in every episode")
     return df
@@ -66,11 +68,14 @@ def check_scored(scores: pl.DataFrame, splits: pl.DataFrame, scores_path: Path |
         first = missing.sort("condition", "episode_id").row(0, named=True)
         raise PipelineError(
             f"{scores_path}: {len(missing)} rollouts in the splits have no scores (first: {first['condition']} "
-            f"episode {first['episode_id']}); the scores are stale: re-run score (dvc repro)")
+            f"episode {first['episode_id']}); the scores are stale: re-run score (dvc repro)"
+        )
 
 
 def check_split_seeds(splits: pl.DataFrame, seeds: list[int]) -> None:
     """The split table holds exactly the split seeds params name."""
     in_file = sorted(splits["split_seed"].unique().to_list())
     if in_file != sorted(seeds):
-        raise PipelineError(f"data/splits has split seeds {in_file} but calibration.split_seeds is {seeds}: re-run split")
+        raise PipelineError(
+            f"data/splits has split seeds {in_file} but calibration.split_seeds is {seeds}: re-run split"
+        )

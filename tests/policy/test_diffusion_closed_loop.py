@@ -9,11 +9,11 @@ import pytest
 import yaml
 
 from pipeline.core import paths
-from pipeline.rollout.episode import run_rollouts
 from pipeline.core.params import validate
 from pipeline.core.schema import RolloutsConfig, SimConfig
-from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.rollout.collection import Recorded, make_spec
+from pipeline.rollout.episode import run_rollouts
 from pipeline.stages import collect_demos, train_policy
 from tests.conftest import ROOT
 
@@ -34,4 +34,6 @@ def test_short_diffusion_training_succeeds_on_lift(tmp_path):
         seeds = [ROLLOUT_SEED_BASE["id"] + i for i in range(EPISODES)]  # the rollouts stage's first ID seeds
         episodes = list(run_rollouts(spec, [(s, False) for s in seeds], workers=2))
     wins = [e["success"] for e in episodes]
-    assert sum(wins) >= EPISODES // 2, f"the short-trained diffusion policy lifted the cube in {sum(wins)} of {EPISODES} rollouts: {wins}"
+    assert (
+        sum(wins) >= EPISODES // 2
+    ), f"the short-trained diffusion policy lifted the cube in {sum(wins)} of {EPISODES} rollouts: {wins}"

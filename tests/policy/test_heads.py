@@ -35,9 +35,15 @@ def _fit(head, steps=300):
     return losses
 
 
-@pytest.mark.parametrize("make", [lambda: FlowHead(_net(), sample_steps=10), lambda: DiffusionHead(_net(), 50, 10, "ddim"),
-                                  lambda: DiffusionHead(_net(), 50, 10, "ddim", prediction="sample")],
-                         ids=["flow", "diffusion-epsilon", "diffusion-sample"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: FlowHead(_net(), sample_steps=10),
+        lambda: DiffusionHead(_net(), 50, 10, "ddim"),
+        lambda: DiffusionHead(_net(), 50, 10, "ddim", prediction="sample"),
+    ],
+    ids=["flow", "diffusion-epsilon", "diffusion-sample"],
+)
 def test_loss_decreases_and_samples_cover_both_modes(make):
     torch.set_num_threads(2)
     head = make()
@@ -83,10 +89,14 @@ def test_prediction_targets_and_clipping():
     assert exact.loss(a, torch.zeros(4, 4), gen).item() == 0.0
     x = exact.sample(torch.zeros(4, 4), (H, DA), gen)
     torch.testing.assert_close(x, a)
-    assert DiffusionHead(_Oracle(a[:1]), 20, 1, "ddim", prediction="epsilon").loss(a, torch.zeros(4, 4), gen).item() > 0.1
+    assert (
+        DiffusionHead(_Oracle(a[:1]), 20, 1, "ddim", prediction="epsilon").loss(a, torch.zeros(4, 4), gen).item() > 0.1
+    )
     far = torch.full((1, H, DA), 3.0)
     clipped = DiffusionHead(_Oracle(far), 20, 1, "ddim", prediction="sample").sample(torch.zeros(2, 4), (H, DA), gen)
-    free = DiffusionHead(_Oracle(far), 20, 1, "ddim", prediction="sample", clip_sample=False).sample(torch.zeros(2, 4), (H, DA), gen)
+    free = DiffusionHead(_Oracle(far), 20, 1, "ddim", prediction="sample", clip_sample=False).sample(
+        torch.zeros(2, 4), (H, DA), gen
+    )
     torch.testing.assert_close(clipped, torch.ones_like(clipped))
     torch.testing.assert_close(free, torch.full_like(free, 3.0))
 

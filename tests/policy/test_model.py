@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.core.schema import PolicyConfig
 from pipeline.core.errors import PipelineError
+from pipeline.core.schema import PolicyConfig
 from pipeline.policy.dataset import window_indices
 from pipeline.policy.model import Policy
 from pipeline.policy.normalizer import MinMaxNormalizer
@@ -12,13 +12,32 @@ CAMS = ["agentview", "robot0_eye_in_hand"]
 
 
 TINY = {
-    "cameras": CAMS, "camera_dropout": {}, "obs_horizon": 2, "pred_horizon": 16, "action_horizon": 8, "crop": 28,
+    "cameras": CAMS,
+    "camera_dropout": {},
+    "obs_horizon": 2,
+    "pred_horizon": 16,
+    "action_horizon": 8,
+    "crop": 28,
     "encoder": {"channels": [8, 8], "blocks": 1, "keypoints": 4, "feature_dim": 8},
     "unet": {"down_dims": [16, 32], "kernel_size": 3, "time_emb_dim": 16},
     "flow": {"sample_steps": 5, "train": {}},
-    "diffusion": {"train_steps": 100, "sample_steps": 10, "sampler": "ddim", "prediction": "epsilon", "clip_sample": True, "train": {}},
-    "train": {"epochs": 1, "batch_size": 8, "lr": 1e-3, "weight_decay": 1e-6, "warmup_steps": 100, "ema_decay": 0.995,
-              "max_steps": None},
+    "diffusion": {
+        "train_steps": 100,
+        "sample_steps": 10,
+        "sampler": "ddim",
+        "prediction": "epsilon",
+        "clip_sample": True,
+        "train": {},
+    },
+    "train": {
+        "epochs": 1,
+        "batch_size": 8,
+        "lr": 1e-3,
+        "weight_decay": 1e-6,
+        "warmup_steps": 100,
+        "ema_decay": 0.995,
+        "max_steps": None,
+    },
 }
 
 
@@ -28,7 +47,15 @@ def tiny_cfg(**kw):
 
 def tiny_policy(kind="flow"):
     rng = np.random.default_rng(0)
-    return Policy(kind, tiny_cfg(), CAMS, 9, 7, MinMaxNormalizer.fit(rng.normal(size=(50, 7))), MinMaxNormalizer.fit(rng.normal(size=(50, 9))))
+    return Policy(
+        kind,
+        tiny_cfg(),
+        CAMS,
+        9,
+        7,
+        MinMaxNormalizer.fit(rng.normal(size=(50, 7))),
+        MinMaxNormalizer.fit(rng.normal(size=(50, 9))),
+    )
 
 
 def obs(batch=None, size=32):

@@ -4,11 +4,11 @@ import numpy as np
 import polars as pl
 from PIL import Image
 
+from pipeline.calibration.splits import make_splits
 from pipeline.core.schema import ConformalConfig
 from pipeline.evaluation.table import evaluate_method
 from pipeline.report.build import ReportInputs, build
 from pipeline.report.ranking import rank_methods, top_colors
-from pipeline.calibration.splits import make_splits
 
 METHODS = ["logpZO", "STAC", "RND"]
 
@@ -19,8 +19,14 @@ def synthetic_inputs():
     for cond, n, p_fail in (("id", 40, 0.25), ("ood", 30, 0.6)):
         fail = rng.random(n) < p_fail
         lengths = np.where(fail, 30, rng.integers(15, 25, n))
-        episodes[cond] = pl.DataFrame({"episode_id": range(n), "success": ~fail, "length": lengths * 8,
-                                       "success_step": np.where(fail, -1, lengths * 8)})
+        episodes[cond] = pl.DataFrame(
+            {
+                "episode_id": range(n),
+                "success": ~fail,
+                "length": lengths * 8,
+                "success_step": np.where(fail, -1, lengths * 8),
+            }
+        )
         for e in range(n):
             k = np.arange(lengths[e])
             for m in METHODS:
@@ -28,13 +34,25 @@ def synthetic_inputs():
                 s = np.abs(rng.normal(size=len(k))) + drift
                 if m == "STAC":
                     s = np.cumsum(s)
-                scores[m].append(pl.DataFrame({"episode_id": e, "condition": cond, "call": k, "t_env": k * 8, "score": s}))
+                scores[m].append(
+                    pl.DataFrame({"episode_id": e, "condition": cond, "call": k, "t_env": k * 8, "score": s})
+                )
     scores = {m: pl.concat(v) for m, v in scores.items()}
     splits = make_splits(episodes, 25, 0.3, 0.5, [0, 1, 2])
-    cfg = ConformalConfig(alpha=0.1, alphas=[0.05, 0.1, 0.2], modulations=["tfunc", "const"], min_active=2,
-                          quantile="rank", legacy_sign=False,
-                      transform="none", smooth=1, robust_quantile=0.5)
-    inp = ReportInputs(["lift"], ["flow"], ["id", "ood"], METHODS, 0.1, "tfunc", {}, {}, {}, {("lift", "flow"): splits}, {})
+    cfg = ConformalConfig(
+        alpha=0.1,
+        alphas=[0.05, 0.1, 0.2],
+        modulations=["tfunc", "const"],
+        min_active=2,
+        quantile="rank",
+        legacy_sign=False,
+        transform="none",
+        smooth=1,
+        robust_quantile=0.5,
+    )
+    inp = ReportInputs(
+        ["lift"], ["flow"], ["id", "ood"], METHODS, 0.1, "tfunc", {}, {}, {}, {("lift", "flow"): splits}, {}
+    )
     for m in METHODS:
         df, bands, decisions = evaluate_method(m, scores[m], splits, cfg)
         inp.eval[("lift", "flow", m)], inp.bands[("lift", "flow", m)] = df, bands
@@ -61,8 +79,23 @@ def test_report_builds(tmp_path):
     inp = synthetic_inputs()
     metrics = build(inp, tmp_path)
     assert set(metrics["lift"]["flow"]) == {"id", "ood"}
-    assert set(metrics["lift"]["flow"]["id"]["logpZO"]) >= {"tpr", "tnr", "balanced_accuracy", "weighted_accuracy", "detection_time", "auroc", "fpr_test_successes"}
-    expected = ["bars-lift-flow-id", "bars-lift-flow-ood", "scores-lift-flow-id", "scores-lift-flow-ood", "alpha-lift-flow", "physical-lift-flow"]
+    assert set(metrics["lift"]["flow"]["id"]["logpZO"]) >= {
+        "tpr",
+        "tnr",
+        "balanced_accuracy",
+        "weighted_accuracy",
+        "detection_time",
+        "auroc",
+        "fpr_test_successes",
+    }
+    expected = [
+        "bars-lift-flow-id",
+        "bars-lift-flow-ood",
+        "scores-lift-flow-id",
+        "scores-lift-flow-ood",
+        "alpha-lift-flow",
+        "physical-lift-flow",
+    ]
     for name in expected:
         img = np.asarray(Image.open(tmp_path / "figures" / f"{name}.png").convert("L"), dtype=float)
         assert img.shape[0] > 100 and img.std() > 5, name  # non-trivial content
@@ -94,17 +127,22 @@ def test_significance_table_ranks_methods_and_lists_the_control_last():
     """Paired gaps: a method far above the next is marked, a tie is not; the duration control
     takes no rank and every method's margin over it has its own CI."""
     import numpy as np
+
     from pipeline.evaluation.bootstrap import bootstrap_setting
     from pipeline.report.build import significance_table
     from tests.test_bootstrap import seed_data
 
     rng = np.random.default_rng(5)
     failed = rng.random(80) < 0.4
-    data = {"strong": [seed_data(np.random.default_rng(10), n=80, skill=2.5, failed=failed, thr=2.5)],
-            "weak": [seed_data(np.random.default_rng(20), n=80, skill=0.0, failed=failed, thr=2.5)],
-            "duration": [seed_data(np.random.default_rng(30), n=80, skill=0.0, failed=failed, thr=99.0)]}
+    data = {
+        "strong": [seed_data(np.random.default_rng(10), n=80, skill=2.5, failed=failed, thr=2.5)],
+        "weak": [seed_data(np.random.default_rng(20), n=80, skill=0.0, failed=failed, thr=2.5)],
+        "duration": [seed_data(np.random.default_rng(30), n=80, skill=0.0, failed=failed, thr=99.0)],
+    }
     reps, ci = bootstrap_setting(data, n_boot=300)
-    summary = pl.DataFrame({"method": list(data), "balanced_accuracy": [float(np.mean(reps[m]["balanced_accuracy"])) for m in data]})
+    summary = pl.DataFrame(
+        {"method": list(data), "balanced_accuracy": [float(np.mean(reps[m]["balanced_accuracy"])) for m in data]}
+    )
     t = significance_table(summary, reps, ci)
     assert t["method"].to_list() == ["strong", "weak", "duration"] and t["rank"].to_list() == ["1", "2", "control"]
     assert t["beats_next"].to_list() == [True, False, False]
@@ -114,12 +152,21 @@ def test_significance_table_ranks_methods_and_lists_the_control_last():
 def test_a_fusion_is_reported_like_a_method(tmp_path):
     """A fusion's rows sit in the tables, bars, alpha ablation and metrics.json with CIs, and
     its fused score has a panel of the score-curve figure; score-level sections skip it."""
-    from pipeline.evaluation.fusion import evaluate_fusion
     from pipeline.core.schema import FusionConfig
+    from pipeline.evaluation.fusion import evaluate_fusion
 
     inp = synthetic_inputs()
-    cfg = ConformalConfig(alpha=0.1, alphas=[0.05, 0.1, 0.2], modulations=["tfunc", "const"], min_active=2,
-                          quantile="rank", legacy_sign=False, transform="none", smooth=1, robust_quantile=0.5)
+    cfg = ConformalConfig(
+        alpha=0.1,
+        alphas=[0.05, 0.1, 0.2],
+        modulations=["tfunc", "const"],
+        min_active=2,
+        quantile="rank",
+        legacy_sign=False,
+        transform="none",
+        smooth=1,
+        robust_quantile=0.5,
+    )
     f = FusionConfig(name="pair", of=["logpZO", "RND"], rule="and", window=2)
     scores = {m: inp.scores[("lift", "flow", m)] for m in f.of}
     df, bands, decisions, fused = evaluate_fusion(f, scores, inp.splits[("lift", "flow")], cfg, "tfunc")
@@ -130,7 +177,10 @@ def test_a_fusion_is_reported_like_a_method(tmp_path):
     assert inp.score_methods == METHODS
     metrics = build(inp, tmp_path)
     entry = metrics["lift"]["flow"]["ood"]["pair"]
-    assert entry["tpr"] is not None and entry["balanced_accuracy_ci"][0] <= entry["balanced_accuracy"] <= entry["balanced_accuracy_ci"][1]
+    assert (
+        entry["tpr"] is not None
+        and entry["balanced_accuracy_ci"][0] <= entry["balanced_accuracy"] <= entry["balanced_accuracy_ci"][1]
+    )
     assert "balanced_accuracy_minus_control_ci" not in entry  # no length-only control in these inputs
     assert "pair" in (tmp_path / "plots" / "alpha_ablation.csv").read_text()
     assert "pair" in (tmp_path / "index.html").read_text()

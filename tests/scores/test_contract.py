@@ -19,12 +19,29 @@ from tests.conftest import method_hparams
 D, H, DA = 64, 16, 7
 FAST = {"epochs": 10, "hidden": 128, "batch_size": 128}
 HPARAMS = {
-    "logpZO": FAST, "logpO": FAST, "CFM": {**FAST, "epochs": 25}, "RND": FAST, "DER": FAST,
-    "NatPN": {**FAST, "clusters": 16, "transforms": 2}, "SPARC": {}, "PCA_kmeans": {"clusters": 16}, "kNN": {},
+    "logpZO": FAST,
+    "logpO": FAST,
+    "CFM": {**FAST, "epochs": 25},
+    "RND": FAST,
+    "DER": FAST,
+    "NatPN": {**FAST, "clusters": 16, "transforms": 2},
+    "SPARC": {},
+    "PCA_kmeans": {"clusters": 16},
+    "kNN": {},
 }
 # density (logpZO, logpO) and one-class (RND, CFM) methods need 0.9; second-order (DER, NatPN)
 # and post-hoc (SPARC, PCA_kmeans, kNN) methods 0.7
-THRESHOLD = {"logpZO": 0.9, "logpO": 0.9, "CFM": 0.9, "RND": 0.9, "NatPN": 0.7, "PCA_kmeans": 0.7, "DER": 0.7, "SPARC": 0.7, "kNN": 0.7}
+THRESHOLD = {
+    "logpZO": 0.9,
+    "logpO": 0.9,
+    "CFM": 0.9,
+    "RND": 0.9,
+    "NatPN": 0.7,
+    "PCA_kmeans": 0.7,
+    "DER": 0.7,
+    "SPARC": 0.7,
+    "kNN": 0.7,
+}
 
 
 IDENTITY = {"low": [-1.0] * DA, "high": [1.0] * DA}  # a policy normalizer that changes nothing
@@ -103,11 +120,20 @@ def test_configs_refuse_unknown_keys_and_need_every_field(name):
             make_method(name, **partial)
 
 
-@pytest.mark.parametrize("name, key, value", [
-    ("RND", "epochs", 0), ("RND", "lr", -1.0), ("RND", "hidden", "abc"), ("PCA_kmeans", "variance", 1.5),
-    ("logpO", "mode", "exact"), ("DER", "activation", "relu"), ("SPARC", "dims", [0, 0]),
-    ("DER", "epistemic", "sigma"), ("STAC", "units", "cm"),
-])
+@pytest.mark.parametrize(
+    "name, key, value",
+    [
+        ("RND", "epochs", 0),
+        ("RND", "lr", -1.0),
+        ("RND", "hidden", "abc"),
+        ("PCA_kmeans", "variance", 1.5),
+        ("logpO", "mode", "exact"),
+        ("DER", "activation", "relu"),
+        ("SPARC", "dims", [0, 0]),
+        ("DER", "epistemic", "sigma"),
+        ("STAC", "units", "cm"),
+    ],
+)
 def test_configs_refuse_bad_values(name, key, value):
     with pytest.raises(PipelineError, match=rf"scores\.{name}\.{key}"):
         make_method(name, **method_hparams(name, **{key: value}))
@@ -115,7 +141,9 @@ def test_configs_refuse_bad_values(name, key, value):
 
 def test_sparc_dims_past_the_action_dimension_are_refused():
     m = make_method("SPARC", **method_hparams("SPARC", dims=[0, 1, 99]))
-    with pytest.raises(PipelineError, match=r"scores.SPARC.dims: \[0, 1, 99\] has an index past the action dimension 7"):
+    with pytest.raises(
+        PipelineError, match=r"scores.SPARC.dims: \[0, 1, 99\] has an index past the action dimension 7"
+    ):
         m.fit(np.zeros((4, 3)), np.zeros((4, 16, 7)), action_norm={"low": [-1.0] * 7, "high": [1.0] * 7})
 
 

@@ -5,10 +5,10 @@ import numpy as np
 import polars as pl
 import pytest
 
+from pipeline.calibration.splits import SPLIT_SCHEMA
 from pipeline.core.errors import PipelineError
 from pipeline.evaluation.table import evaluate_method
 from pipeline.scores import make_method
-from pipeline.calibration.splits import SPLIT_SCHEMA
 from tests.test_detector import CFG
 
 
@@ -33,11 +33,30 @@ def test_band_flags_only_rollouts_longer_than_the_calibration_successes():
     lengths = {10: 3, 11: 5, 12: 4, 13: 5, 14: 3, 15: 4, 16: 5, 17: 4, 0: 7, 1: 4, 2: 4}
     roles = {10: "cal_mean", 11: "cal_mean", **{e: "cal_width" for e in range(12, 18)}, 0: "test", 1: "test", 2: "test"}
     success = {e: e != 0 for e in lengths}
-    scores = pl.DataFrame([{"episode_id": e, "condition": "id", "call": k, "t_env": 8 * k, "score": float(8 * k)}
-                           for e, n in lengths.items() for k in range(n)])
-    splits = pl.DataFrame([{"episode_id": e, "condition": "id", "role": roles[e], "split_seed": 0, "band": b,
-                            "success": success[e], "length": 8 * n, "success_step": 8 * n if success[e] else -1}
-                           for b in ("id_only", "setting_dependent") for e, n in lengths.items()], schema=SPLIT_SCHEMA)
+    scores = pl.DataFrame(
+        [
+            {"episode_id": e, "condition": "id", "call": k, "t_env": 8 * k, "score": float(8 * k)}
+            for e, n in lengths.items()
+            for k in range(n)
+        ]
+    )
+    splits = pl.DataFrame(
+        [
+            {
+                "episode_id": e,
+                "condition": "id",
+                "role": roles[e],
+                "split_seed": 0,
+                "band": b,
+                "success": success[e],
+                "length": 8 * n,
+                "success_step": 8 * n if success[e] else -1,
+            }
+            for b in ("id_only", "setting_dependent")
+            for e, n in lengths.items()
+        ],
+        schema=SPLIT_SCHEMA,
+    )
     df, _, decisions = evaluate_method("duration", scores, splits, CFG)
     row = df.filter((pl.col("band") == "id_only") & (pl.col("alpha") == 0.2)).row(0, named=True)
     assert (row["tpr"], row["tnr"], row["detection_time"]) == (1.0, 1.0, 40.0)

@@ -28,7 +28,9 @@ def emb():
 
 def auroc(name, emb, **overrides):
     torch.set_num_threads(1)
-    m = make_method(name, seed=0, **method_hparams(name, epochs=10, **overrides)).fit(emb["demo_obs"], emb["demo_action"])
+    m = make_method(name, seed=0, **method_hparams(name, epochs=10, **overrides)).fit(
+        emb["demo_obs"], emb["demo_action"]
+    )
     s_id, s_ood = m.score(emb["id_obs"], emb["id_action"]), m.score(emb["ood_obs"], emb["ood_action"])
     return roc_auc_score(np.r_[np.zeros(len(s_id)), np.ones(len(s_ood))], np.r_[s_id, s_ood])
 

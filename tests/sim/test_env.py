@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from pipeline.core.errors import PipelineError
-from pipeline.sim.env import EnvConfig, PROPRIO_DIM
+from pipeline.sim.env import PROPRIO_DIM, EnvConfig
 
 
 def test_same_seed_same_initial_state(lift_env):

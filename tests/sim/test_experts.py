@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
-
 import yaml
 
-from pipeline.core.schema import DemosConfig
 from pipeline.core.errors import PipelineError
+from pipeline.core.schema import DemosConfig
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import make_env
 from pipeline.sim.experts import make_expert

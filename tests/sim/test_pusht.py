@@ -61,7 +61,9 @@ def test_camera_bump_shifts_the_view_and_reset_undoes_it(env):
     assert (default.camera, default.offset, default.trigger_step) == ("top", (6.0, 4.0, 2.0), 30)
     env.add_perturbation(default)
     small = env.render()["top"]
-    assert (np.abs(before.astype(int) - small).max(axis=2) > 30).mean() > 0.005  # under a pixel, yet visible at the edges
+    assert (
+        np.abs(before.astype(int) - small).max(axis=2) > 30
+    ).mean() > 0.005  # under a pixel, yet visible at the edges
     env.add_perturbation(make_perturbation("camera_bump", "pusht", offset=[64.0, 0.0, 0.0]))
     after = env.render()["top"]
     assert (np.abs(before.astype(int) - after).max(axis=2) > 30).mean() > 0.05

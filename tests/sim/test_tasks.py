@@ -90,7 +90,9 @@ def test_tool_hang_env_and_its_missing_expert():
 
 
 def test_policy_cameras_per_task():
-    cfg = PolicyConfig.model_validate({**CFG, "cameras": {"can": ["agentview"], "transport": ["shouldercamera0", "robot1_eye_in_hand"]}})
+    cfg = PolicyConfig.model_validate(
+        {**CFG, "cameras": {"can": ["agentview"], "transport": ["shouldercamera0", "robot1_eye_in_hand"]}}
+    )
     assert cfg.cameras_for("transport") == ["shouldercamera0", "robot1_eye_in_hand"]
     with pytest.raises(ValueError, match="policy.cameras has no entry for task 'square'"):
         cfg.cameras_for("square")

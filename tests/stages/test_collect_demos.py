@@ -15,7 +15,15 @@ def test_collect_demos_deterministic_store(tmp_path):
         yaml.safe_dump(
             {
                 "sim": {"image_size": 32, "max_steps": {"lift": 100}},
-                "demos": {"n": 2, "workers": 1, "noise": {"lift": 0.07}, "max_attempts_factor": 2.0, "source": "scripted", "robomimic": {}, "replay_tolerance": 0.05},
+                "demos": {
+                    "n": 2,
+                    "workers": 1,
+                    "noise": {"lift": 0.07},
+                    "max_attempts_factor": 2.0,
+                    "source": "scripted",
+                    "robomimic": {},
+                    "replay_tolerance": 0.05,
+                },
                 **WORKERS,
             }
         )
@@ -47,11 +55,23 @@ def test_interrupted_collection_resumes_to_the_same_store(tmp_path, monkeypatch)
     from pipeline.sim import collect
 
     params = tmp_path / "params.yaml"
-    params.write_text(yaml.safe_dump({
-        "sim": {"image_size": 32, "max_steps": {"lift": 100}},
-        "demos": {"n": 3, "workers": 1, "noise": {"lift": 0.07}, "max_attempts_factor": 10.0, "source": "scripted", "robomimic": {}, "replay_tolerance": 0.05},
-        **WORKERS,
-    }))
+    params.write_text(
+        yaml.safe_dump(
+            {
+                "sim": {"image_size": 32, "max_steps": {"lift": 100}},
+                "demos": {
+                    "n": 3,
+                    "workers": 1,
+                    "noise": {"lift": 0.07},
+                    "max_attempts_factor": 10.0,
+                    "source": "scripted",
+                    "robomimic": {},
+                    "replay_tolerance": 0.05,
+                },
+                **WORKERS,
+            }
+        )
+    )
     monkeypatch.setattr(collect_demos, "CHUNK", 2)
     with paths.use_root(tmp_path / "ref"):
         collect_demos.run("lift", params)
@@ -68,7 +88,9 @@ def test_interrupted_collection_resumes_to_the_same_store(tmp_path, monkeypatch)
 
     monkeypatch.setattr(collect, "expert_episode", interrupting)
     with paths.use_root(tmp_path / "run"):
-        with pytest.raises(Interrupted, match=r"demos \(1 chunks of 2 attempts\) checkpointed in .*\.lift\.zarr\.partial"):
+        with pytest.raises(
+            Interrupted, match=r"demos \(1 chunks of 2 attempts\) checkpointed in .*\.lift\.zarr\.partial"
+        ):
             collect_demos.run("lift", params)
         assert not (tmp_path / "run/data/demos/lift.zarr").exists()
         calls.clear()

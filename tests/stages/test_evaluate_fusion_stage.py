@@ -11,14 +11,17 @@ from pipeline.core.errors import PipelineError
 from pipeline.detector.fused import FusedDetector, load_detector
 from pipeline.scores import make_method
 from pipeline.stages import evaluate_fusion
-from tests.stages.test_evaluate_stage import GOOD, tree_hashes
+from tests.stages.test_evaluate_stage import (
+    GOOD,
+    root,  # noqa: F401  (the fixture: policy, logpZO model, scores, splits)
+    tree_hashes,
+)
 from tests.test_fusion import golden_scores
-from tests.stages.test_evaluate_stage import root  # noqa: F401  (the fixture: policy, logpZO model, scores, splits)
 
 FUSION = {"name": "both", "of": ["logpZO", "STAC"], "rule": "and", "window": 1}
 
 
-def run(root, fusions=None, methods=("logpZO", "STAC"), name="both"):
+def run(root, fusions=None, methods=("logpZO", "STAC"), name="both"):  # noqa: F811  (the imported fixture, by name)
     p = yaml.safe_load(yaml.safe_dump(GOOD))
     p.update(methods=list(methods), fusions=[FUSION] if fusions is None else fusions)
     (root / "params.yaml").write_text(yaml.safe_dump(p))
@@ -29,8 +32,9 @@ def run(root, fusions=None, methods=("logpZO", "STAC"), name="both"):
 def both(root):  # noqa: F811
     policy_norm = {"low": [-1.0] * 7, "high": [1.0] * 7}
     rng = np.random.default_rng(0)
-    make_method("STAC", units="env").fit(rng.normal(size=(4, 8)), rng.normal(size=(4, 16, 7)),
-                                        action_norm=policy_norm).save(root / "models/scores/lift-flow-STAC")
+    make_method("STAC", units="env").fit(
+        rng.normal(size=(4, 8)), rng.normal(size=(4, 16, 7)), action_norm=policy_norm
+    ).save(root / "models/scores/lift-flow-STAC")
     golden_scores()["STAC"].write_parquet(root / "data/scores/lift-flow-STAC.parquet")
     return root
 
@@ -46,11 +50,14 @@ def test_a_good_run_writes_the_fusion_like_a_method(both):
     assert det.meta["component_alpha"] == 0.25 and det.detectors["logpZO"].meta["calibration"]["h"] == 2.0
 
 
-@pytest.mark.parametrize("fusions, methods, name, message", [
-    ([FUSION], ("logpZO",), "both", "'STAC', which is not in methods"),
-    ([{**FUSION, "rule": "xor"}], ("logpZO", "STAC"), "both", "fusions[0].rule"),
-    ([FUSION], ("logpZO", "STAC"), "other", "no fusion named 'other'"),
-])
+@pytest.mark.parametrize(
+    "fusions, methods, name, message",
+    [
+        ([FUSION], ("logpZO",), "both", "'STAC', which is not in methods"),
+        ([{**FUSION, "rule": "xor"}], ("logpZO", "STAC"), "both", "fusions[0].rule"),
+        ([FUSION], ("logpZO", "STAC"), "other", "no fusion named 'other'"),
+    ],
+)
 def test_bad_fusions_leave_every_output_in_place(both, fusions, methods, name, message):
     run(both)
     before = tree_hashes(both)

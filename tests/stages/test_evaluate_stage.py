@@ -10,8 +10,8 @@ import pytest
 import yaml
 
 from pipeline.core import paths
-from pipeline.detector.single import FailureDetector
 from pipeline.core.errors import PipelineError
+from pipeline.detector.single import FailureDetector
 from pipeline.scores import make_method
 from pipeline.stages import evaluate
 from tests.conftest import method_hparams
@@ -19,8 +19,17 @@ from tests.policy.test_model import tiny_policy
 from tests.test_evaluate import CAL_MEAN, CAL_WIDTH, TEST, scores_table, splits_table
 
 GOOD = {
-    "conformal": {"alpha": 0.25, "alphas": [0.25], "modulations": ["tfunc", "const"], "min_active": 1,
-                  "quantile": "rank", "legacy_sign": False, "transform": "none", "smooth": 1, "robust_quantile": 0.5},
+    "conformal": {
+        "alpha": 0.25,
+        "alphas": [0.25],
+        "modulations": ["tfunc", "const"],
+        "min_active": 1,
+        "quantile": "rank",
+        "legacy_sign": False,
+        "transform": "none",
+        "smooth": 1,
+        "robust_quantile": 0.5,
+    },
     "calibration": {"split_seeds": [0]},
     "report": {"main_modulation": "tfunc"},
 }
@@ -53,8 +62,11 @@ def run(root, **changes):
 
 
 def tree_hashes(root) -> dict:
-    return {str(f.relative_to(root)): hashlib.sha256(f.read_bytes()).hexdigest()
-            for f in sorted(root.rglob("*")) if f.is_file() and f.name != "params.yaml"}
+    return {
+        str(f.relative_to(root)): hashlib.sha256(f.read_bytes()).hexdigest()
+        for f in sorted(root.rglob("*"))
+        if f.is_file() and f.name != "params.yaml"
+    }
 
 
 def test_a_good_run_exports_a_calibrated_detector(root):
@@ -64,13 +76,16 @@ def test_a_good_run_exports_a_calibrated_detector(root):
     assert len(det.meta["policy"]["weights_digest"]) == 64
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"report__main_modulation": "wide"}, "report.main_modulation 'wide' is not in conformal.modulations"),
-    ({"calibration__split_seeds": [0, 0]}, "distinct seeds"),
-    ({"calibration__split_seeds": []}, "non-empty list"),
-    ({"calibration__split_seeds": [1]}, "re-run split"),
-    ({"conformal__alpha": 1.5}, "conformal.alpha"),
-])
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"report__main_modulation": "wide"}, "report.main_modulation 'wide' is not in conformal.modulations"),
+        ({"calibration__split_seeds": [0, 0]}, "distinct seeds"),
+        ({"calibration__split_seeds": []}, "non-empty list"),
+        ({"calibration__split_seeds": [1]}, "re-run split"),
+        ({"conformal__alpha": 1.5}, "conformal.alpha"),
+    ],
+)
 def test_bad_params_leave_every_output_in_place(root, changes, message):
     run(root)
     before = tree_hashes(root)
@@ -79,11 +94,14 @@ def test_bad_params_leave_every_output_in_place(root, changes, message):
     assert tree_hashes(root) == before
 
 
-@pytest.mark.parametrize("missing, message", [
-    ("models/scores/lift-flow-logpZO", "no trained score model"),
-    ("models/policy/lift-flow", "no trained policy"),
-    ("data/scores/lift-flow-logpZO.parquet", "run the score stage"),
-])
+@pytest.mark.parametrize(
+    "missing, message",
+    [
+        ("models/scores/lift-flow-logpZO", "no trained score model"),
+        ("models/policy/lift-flow", "no trained policy"),
+        ("data/scores/lift-flow-logpZO.parquet", "run the score stage"),
+    ],
+)
 def test_missing_inputs_leave_the_previous_detector(root, missing, message):
     import shutil
 
@@ -99,9 +117,13 @@ def test_missing_inputs_leave_the_previous_detector(root, missing, message):
 
 def test_too_few_successes_is_the_one_unavailable_case(root):
     splits = pl.read_parquet(root / "data/splits/lift-flow.parquet")
-    splits.with_columns(pl.when(pl.col("role") == "cal_mean").then(pl.lit("cal_unused")).otherwise(pl.col("role"))
-                        .alias("role")).write_parquet(root / "data/splits/lift-flow.parquet")
+    splits.with_columns(
+        pl.when(pl.col("role") == "cal_mean").then(pl.lit("cal_unused")).otherwise(pl.col("role")).alias("role")
+    ).write_parquet(root / "data/splits/lift-flow.parquet")
     run(root)
-    with pytest.raises(PipelineError, match=r"too few calibration successes for alpha=0.25: a band needs at least "
-                                            r"1 mean-set and 3 width-set successes; found seed 0: 0 mean-set / 3 width-set"):
+    with pytest.raises(
+        PipelineError,
+        match=r"too few calibration successes for alpha=0.25: a band needs at least "
+        r"1 mean-set and 3 width-set successes; found seed 0: 0 mean-set / 3 width-set",
+    ):
         FailureDetector.load(root / "models/detectors/lift-flow-logpZO")

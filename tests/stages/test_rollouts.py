@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.core.errors import PipelineError
 from pipeline.core import paths
+from pipeline.core.errors import PipelineError
 from pipeline.rollout import collection
 from pipeline.stages import rollouts
 from pipeline.stores.episodes import EpisodeStore
@@ -19,8 +19,15 @@ PARAMS = {
     "scores": {"STAC": {"units": "env"}, "ACE": {"bandwidth": 0.1}},
     "sim": {"image_size": 32, "max_steps": {"lift": 40}},
     "rollouts": {
-        "n": {"id": 3, "ood": 2}, "workers": 1, "backend": "processes", "stop_on_success": True, "stac_samples": 4,
-        "frames_for": 2, "checkpoint_every": 1, "max_steps": {}, "success_coverage": 0.95,
+        "n": {"id": 3, "ood": 2},
+        "workers": 1,
+        "backend": "processes",
+        "stop_on_success": True,
+        "stac_samples": 4,
+        "frames_for": 2,
+        "checkpoint_every": 1,
+        "max_steps": {},
+        "success_coverage": 0.95,
         "perturbations": {"ood": {"name": "camera_bump", "offset": [0.0, 0.0, 0.1], "trigger_step": 16}},
     },
 }
@@ -70,8 +77,11 @@ def test_rollout_store_bump_and_resume(workdir, monkeypatch):
     monkeypatch.setattr(collection, "_merge", merge)
     calls = []
     orig = collection.run_rollouts
-    monkeypatch.setattr(collection, "run_rollouts",
-                        lambda spec, jobs, w, init, backend: calls.append(jobs) or orig(spec, jobs, w, init, backend))
+    monkeypatch.setattr(
+        collection,
+        "run_rollouts",
+        lambda spec, jobs, w, init, backend: calls.append(jobs) or orig(spec, jobs, w, init, backend),
+    )
     rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
     assert [s for s, _ in calls[0]] == [200001]  # only the missing episode ran again
     again = arrays(EpisodeStore(workdir / "data/rollouts/lift-flow-ood.zarr"))

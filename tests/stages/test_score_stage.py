@@ -21,12 +21,27 @@ NORM = {"low": [-1.0] * DA, "high": [1.0] * DA}
 def write_store(path, rng, keys=("obs", "action", "stac", "ace", "t_env")):
     w = EpisodeStoreWriter(path)
     for e, n in enumerate((3, 5)):
-        arrays = {"obs": rng.normal(size=(n, D)).astype(np.float32), "action": rng.normal(size=(n, H, DA)).astype(np.float32),
-                  "stac": rng.random(n).astype(np.float32), "ace": rng.random(n).astype(np.float32),
-                  "t_env": 8 * np.arange(n, dtype=np.int64)}
-        w.add({k: v for k, v in arrays.items() if k in keys},
-              {"episode_id": e, "seed": e, "condition": "id", "length": 8 * n, "success": True, "success_step": 8 * n,
-               "bump_step": -1, "detected_call": None, "detected_step": None})
+        arrays = {
+            "obs": rng.normal(size=(n, D)).astype(np.float32),
+            "action": rng.normal(size=(n, H, DA)).astype(np.float32),
+            "stac": rng.random(n).astype(np.float32),
+            "ace": rng.random(n).astype(np.float32),
+            "t_env": 8 * np.arange(n, dtype=np.int64),
+        }
+        w.add(
+            {k: v for k, v in arrays.items() if k in keys},
+            {
+                "episode_id": e,
+                "seed": e,
+                "condition": "id",
+                "length": 8 * n,
+                "success": True,
+                "success_step": 8 * n,
+                "bump_step": -1,
+                "detected_call": None,
+                "detected_step": None,
+            },
+        )
     w.close(schema=EPISODE_SCHEMA)
 
 
@@ -37,9 +52,11 @@ def root(tmp_path):
         write_store(tmp_path / f"data/rollouts/lift-flow-{c}.zarr", rng)
     for m, hp in (("ACE", {"bandwidth": 0.1}), ("STAC", {"units": "env"})):
         make_method(m, **hp).fit(rng.normal(size=(4, D)), rng.normal(size=(4, H, DA)), action_norm=NORM).save(
-            tmp_path / f"models/scores/lift-flow-{m}")
-    (tmp_path / "params.yaml").write_text(yaml.safe_dump({"compute": {"threads": 1, "device": "cpu"},
-                                                          "conditions": ["id", "ood"]}))
+            tmp_path / f"models/scores/lift-flow-{m}"
+        )
+    (tmp_path / "params.yaml").write_text(
+        yaml.safe_dump({"compute": {"threads": 1, "device": "cpu"}, "conditions": ["id", "ood"]})
+    )
     with paths.use_root(tmp_path):
         yield tmp_path
 
@@ -50,12 +67,16 @@ def test_recorded_scores_come_through(root):
     score.run("lift", "flow", "ACE", root / "params.yaml")
     score.run("lift", "flow", "STAC", root / "params.yaml")
     ace = pl.read_parquet(paths.scores("lift", "flow", "ACE")).filter(pl.col("condition") == "id")
-    np.testing.assert_array_equal(ace["score"].to_numpy(), EpisodeStore(root / "data/rollouts/lift-flow-id.zarr").read("ace"))
+    np.testing.assert_array_equal(
+        ace["score"].to_numpy(), EpisodeStore(root / "data/rollouts/lift-flow-id.zarr").read("ace")
+    )
     stac = pl.read_parquet(paths.scores("lift", "flow", "STAC")).filter(pl.col("condition") == "id")
     assert stac.height == 8 and (stac.filter(pl.col("episode_id") == 1)["call"].to_list() == list(range(5)))
 
 
 def test_a_store_without_ace_says_re_run_rollouts(root):
-    write_store(root / "data/rollouts/lift-flow-id.zarr", np.random.default_rng(1), keys=("obs", "action", "stac", "t_env"))
+    write_store(
+        root / "data/rollouts/lift-flow-id.zarr", np.random.default_rng(1), keys=("obs", "action", "stac", "t_env")
+    )
     with pytest.raises(PipelineError, match="re-run rollouts"):
         score.run("lift", "flow", "ACE", root / "params.yaml")

@@ -47,7 +47,13 @@ def test_train_policy_outputs_and_determinism(tmp_path):
         with paths.use_root(d):
             train_policy.run("lift", "flow", d / "params.yaml")
         out = d / "models/policy/lift-flow"
-        assert {p.name for p in out.iterdir()} >= {"model.pt", "config.json", "normalizer.json", "train_curve.csv", "summary.json"}
+        assert {p.name for p in out.iterdir()} >= {
+            "model.pt",
+            "config.json",
+            "normalizer.json",
+            "train_curve.csv",
+            "summary.json",
+        }
         rows = list(csv.DictReader(open(d / "reports/train/lift-flow.csv")))
         assert [int(r["epoch"]) for r in rows] == [1, 2]
         summary = json.loads((out / "summary.json").read_text())
@@ -69,5 +75,8 @@ def test_per_policy_training_overrides(tmp_path):
     with paths.use_root(tmp_path):
         train_policy.run("lift", "diffusion", tmp_path / "params.yaml")
         train_policy.run("lift", "flow", tmp_path / "params.yaml")
-    epochs = {k: [int(r["epoch"]) for r in csv.DictReader(open(tmp_path / f"reports/train/lift-{k}.csv"))] for k in ("flow", "diffusion")}
+    epochs = {
+        k: [int(r["epoch"]) for r in csv.DictReader(open(tmp_path / f"reports/train/lift-{k}.csv"))]
+        for k in ("flow", "diffusion")
+    }
     assert epochs == {"flow": [1, 2], "diffusion": [1]}

@@ -16,6 +16,7 @@ stages:
         - pipeline/sim/__init__.py
         - pipeline/sim/collect.py
         - pipeline/sim/env.py
+        - pipeline/sim/env_base.py
         - pipeline/sim/expert_base.py
         - pipeline/sim/experts.py
         - pipeline/sim/pusht_env.py
@@ -30,6 +31,7 @@ stages:
         - pipeline/stores/__init__.py
         - pipeline/stores/checkpoints.py
         - pipeline/stores/episodes.py
+        - pipeline/stores/schema.py
       params:
         - sim
         - demos
@@ -47,7 +49,6 @@ stages:
       - data/demos/${item.task}.zarr
       - data/external
       - pipeline/__init__.py
-      - pipeline/chunks
       - pipeline/core
       - pipeline/dag.py
       - pipeline/policy
@@ -59,6 +60,7 @@ stages:
       - pipeline/stages/train_policy.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/schema.py
     params:
       - seed
       - compute
@@ -97,16 +99,19 @@ stages:
       - pipeline/rollout/episode.py
       - pipeline/sim/__init__.py
       - pipeline/sim/env.py
+      - pipeline/sim/env_base.py
       - pipeline/sim/perturbations.py
       - pipeline/sim/pusht_env.py
       - pipeline/sim/tasks.py
       - pipeline/sources/__init__.py
       - pipeline/sources/external.py
+      - pipeline/sources/external_rollouts.py
       - pipeline/stages/__init__.py
       - pipeline/stages/rollouts.py
       - pipeline/stores/__init__.py
       - pipeline/stores/checkpoints.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/schema.py
     params:
       - sim
       - compute.device
@@ -136,7 +141,6 @@ stages:
       - models/policy/${item.task}-${item.policy}
       - data/external
       - pipeline/__init__.py
-      - pipeline/chunks
       - pipeline/core
       - pipeline/dag.py
       - pipeline/policy/__init__.py
@@ -154,6 +158,7 @@ stages:
       - pipeline/stages/embed_demos.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/schema.py
     params:
       - compute
     outs:
@@ -169,7 +174,9 @@ stages:
       - models/policy/${item.task}-${item.policy}
       - data/features/${item.task}-${item.policy}.zarr
       - pipeline/__init__.py
-      - pipeline/chunks
+      - pipeline/chunks/__init__.py
+      - pipeline/chunks/entropy.py
+      - pipeline/chunks/mmd.py
       - pipeline/core
       - pipeline/dag.py
       - pipeline/policy/__init__.py
@@ -185,6 +192,7 @@ stages:
       - pipeline/stages/train_score.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/schema.py
     params:
       - seed
       - compute
@@ -204,7 +212,9 @@ stages:
       - pipeline/__init__.py
       - pipeline/calibration/__init__.py
       - pipeline/calibration/splits.py
-      - pipeline/chunks
+      - pipeline/chunks/__init__.py
+      - pipeline/chunks/entropy.py
+      - pipeline/chunks/mmd.py
       - pipeline/core
       - pipeline/dag.py
       - pipeline/policy/__init__.py
@@ -220,6 +230,7 @@ stages:
       - pipeline/stages/score.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/schema.py
       - pipeline/stores/tables.py
     params:
       - compute
@@ -246,6 +257,7 @@ stages:
       - pipeline/stages/split.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/schema.py
     params:
       - conditions
       - calibration
@@ -265,12 +277,15 @@ stages:
       - models/policy/${item.task}-${item.policy}
       - pipeline/__init__.py
       - pipeline/calibration
-      - pipeline/chunks
+      - pipeline/chunks/__init__.py
+      - pipeline/chunks/entropy.py
+      - pipeline/chunks/mmd.py
       - pipeline/core
       - pipeline/dag.py
       - pipeline/detector
       - pipeline/evaluation/__init__.py
       - pipeline/evaluation/metrics.py
+      - pipeline/evaluation/outputs.py
       - pipeline/evaluation/table.py
       - pipeline/policy/__init__.py
       - pipeline/policy/encoder.py
@@ -313,13 +328,16 @@ stages:
       - models/policy/${item.task}-${item.policy}
       - pipeline/__init__.py
       - pipeline/calibration
-      - pipeline/chunks
+      - pipeline/chunks/__init__.py
+      - pipeline/chunks/entropy.py
+      - pipeline/chunks/mmd.py
       - pipeline/core
       - pipeline/dag.py
       - pipeline/detector
       - pipeline/evaluation/__init__.py
       - pipeline/evaluation/fusion.py
       - pipeline/evaluation/metrics.py
+      - pipeline/evaluation/outputs.py
       - pipeline/evaluation/table.py
       - pipeline/policy/__init__.py
       - pipeline/policy/encoder.py
@@ -359,7 +377,9 @@ stages:
       - data/rollouts
       - pipeline/__init__.py
       - pipeline/calibration
-      - pipeline/chunks
+      - pipeline/chunks/__init__.py
+      - pipeline/chunks/entropy.py
+      - pipeline/chunks/mmd.py
       - pipeline/core
       - pipeline/dag.py
       - pipeline/evaluation/__init__.py
@@ -379,6 +399,7 @@ stages:
       - pipeline/stages/report.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/schema.py
       - pipeline/stores/tables.py
     params:
       - tasks

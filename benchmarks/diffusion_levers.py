@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import json
 import tempfile
 import time
@@ -29,8 +30,8 @@ from pipeline.core.params import load_params, validate
 from pipeline.core.schema import PolicyConfig, RolloutsConfig, SimConfig
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.policy.train import train_policy
-from pipeline.rollout.episode import RolloutSpec, run_rollouts
-from pipeline.sim.env import EnvConfig
+from pipeline.rollout.collection import Recorded, make_spec
+from pipeline.rollout.episode import run_rollouts
 from pipeline.stores.episodes import EpisodeStore
 
 # name -> overrides of the params' `policy` section (nested dicts merge key by key). Each
@@ -79,12 +80,6 @@ def main() -> None:
     p = load_params("params.yaml", ["seed", "compute", "sim", "policy", "rollouts"])
     sim, rcfg = validate(SimConfig, p["sim"], "sim"), validate(RolloutsConfig, p["rollouts"], "rollouts")
     store = EpisodeStore(paths.demos(args.task), f"collect-demos --task {args.task}")
-    env = EnvConfig(
-        task=args.task,
-        image_size=sim.image_size,
-        max_steps=rcfg.max_steps.get(args.task, sim.steps_for(args.task)),
-        cameras=tuple(dict.fromkeys(["agentview", *p["policy"]["cameras"]])),
-    )
     seeds = [ROLLOUT_SEED_BASE["id"] + i for i in range(args.episodes)]
     trained: dict[str, tuple[Path, float, float]] = {}
     rows = []
@@ -108,7 +103,8 @@ def main() -> None:
             meta = json.loads((wdir / "config.json").read_text())
             meta["config"] = cfg.model_dump()
             (vdir / "config.json").write_text(json.dumps(meta))
-            spec = RolloutSpec(args.task, str(vdir), env, rcfg.stop_on_success, args.samples, "env", None)
+            spec = make_spec(args.task, "diffusion", "id", sim, rcfg, Recorded(), policy_dir=vdir)
+            spec = dataclasses.replace(spec, stac_samples=args.samples)
             t0 = time.perf_counter()
             eps = list(run_rollouts(spec, [(s, False) for s in seeds], args.workers))
             roll_s = time.perf_counter() - t0

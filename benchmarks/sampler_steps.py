@@ -21,8 +21,9 @@ from pipeline.core.params import load_params, validate
 from pipeline.core.schema import RolloutsConfig, SimConfig
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.policy.model import Policy
-from pipeline.rollout.episode import RolloutSpec, run_episode, trace_for_inference
-from pipeline.sim.env import EnvConfig, open_env
+from pipeline.rollout.collection import Recorded, make_spec
+from pipeline.rollout.episode import run_episode, trace_for_inference
+from pipeline.sim.env import open_env
 
 
 def main() -> None:
@@ -37,15 +38,8 @@ def main() -> None:
     pdir = paths.policy(args.task, "flow")
     policy = Policy.load(pdir)
     trace_for_inference(policy)
-    env = open_env(
-        EnvConfig(
-            task=args.task,
-            image_size=sim.image_size,
-            max_steps=cfg.max_steps.get(args.task, sim.steps_for(args.task)),
-            cameras=tuple(dict.fromkeys(["agentview", *policy.cameras])),
-        )
-    )
-    spec = RolloutSpec(args.task, str(pdir), env.cfg, cfg.stop_on_success, cfg.stac_samples, "env", None)
+    spec = make_spec(args.task, "flow", "id", sim, cfg, Recorded(), policy_dir=pdir)
+    env = open_env(spec.env)
     obs = {c: np.zeros((policy.cfg.obs_horizon, sim.image_size, sim.image_size, 3), np.uint8) for c in policy.cameras}
     obs["proprio"] = np.zeros((policy.cfg.obs_horizon, 9), np.float32)
     print(

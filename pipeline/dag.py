@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 from pipeline.core import paths
 
-AXES = ("task", "policy", "condition", "method", "fusion")
 PathFn = Callable[..., object]
 
 

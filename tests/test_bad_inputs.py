@@ -118,7 +118,7 @@ CASES = [
     ),
     ("train-policy", "policy.diffusion.prediction", "v", "policy.diffusion.prediction"),
     ("train-policy", "policy.diffusion.clip_sample", "maybe", "policy.diffusion.clip_sample"),
-    ("train-policy", "policy.diffusion.train", {"epoch": 40}, "unknown key in policy.diffusion.train 'epoch'"),
+    ("train-policy", "policy.diffusion.train", {"epoch": 40}, "params policy.diffusion.train: unknown key 'epoch'"),
     (
         "train-policy",
         "policy.diffusion.train",

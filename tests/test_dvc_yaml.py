@@ -115,10 +115,24 @@ def test_every_table_stage_has_a_cli_command_with_its_axes():
         assert opts == {f"--{a}" for a in spec.axes} | {"--params"}, spec.name
 
 
-def test_no_comment_cites_a_file_outside_the_repository():
-    for f in sorted(PKG.rglob("*.py")):
-        for ref in re.findall(r"\b(DESIGN\.md|ARCHITECTURE\.md)\b", f.read_text()):
-            assert (ROOT / "docs" / ref).exists(), f"{f}: cites {ref}, which is not in docs/"
+CITED = re.compile(
+    r"(?<![\w./])((?:\.\./)+\w\S*|(?:docs|pipeline|tests|benchmarks|tools|examples)/[\w./-]+\.(?:py|md|yaml))"
+)
+
+
+@pytest.mark.parametrize("folder", ["pipeline", "tests", "benchmarks", "tools", "examples"])
+def test_no_comment_cites_a_file_outside_the_repository(folder):
+    """Every file the code cites (docs/DESIGN.md, pipeline/sim/env.py, ...) exists in the
+    repository, and nothing cites a parent-relative path, outside it."""
+    for f in sorted((ROOT / folder).rglob("*.py")):
+        for ref in CITED.findall(f.read_text()):
+            assert not ref.startswith("../"), f"{f.relative_to(ROOT)}: cites {ref}, outside the repository"
+            assert (ROOT / ref.rstrip(".")).exists(), f"{f.relative_to(ROOT)}: cites {ref}, which does not exist"
+
+
+def test_the_citation_check_catches_a_bad_path(tmp_path):
+    above, missing = "../" + "shared/DESIGN.md", "docs/" + "NOPE.md"  # split: this file cites neither
+    assert CITED.findall(f"see {above} and {missing}, not x/docs/a.py") == [above, missing]
 
 
 def test_code_deps_are_the_computed_minimal_set():

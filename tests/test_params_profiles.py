@@ -51,7 +51,7 @@ def test_profile_is_valid(name):
     if ro.monitor:
         assert ro.monitor in p["methods"] and set(ro.monitor_n) <= set(p["conditions"])
     conf = C.ConformalConfig.model_validate(p["conformal"])
-    assert conf.alpha in conf.all_alphas()
+    assert conf.alpha in conf.alphas  # the alpha ablation sweeps through the main alpha
 
 
 def test_paper_profile_is_the_paper_scale():

@@ -20,7 +20,7 @@ METHOD_DEP = "pipeline/scores/${item.method}.py"
 
 
 def module_file(name: str) -> Path | None:
-    """pipeline.a.b -> pipeline/a/b.py or pipeline/a/b/__init__.py (None outside the package)."""
+    """A dotted module name -> its file, a module or a package's __init__ (None outside the package)."""
     parts = name.split(".")
     if parts[0] != "pipeline":
         return None

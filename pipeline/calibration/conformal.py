@@ -139,7 +139,7 @@ class Band:
     def upper_curves(self, length: int | None = None) -> np.ndarray:
         """[n_alpha, length] upper bounds, held at the last value past the band's end."""
         k = len(self.mu) if length is None else length
-        mu, s = _hold(self.mu, k), np.stack([_hold(row, k) for row in self.s])
+        mu, s = hold(self.mu, k), np.stack([hold(row, k) for row in self.s])
         with np.errstate(invalid="ignore"):
             return mu[None] + self.h[:, None] * s
 
@@ -157,8 +157,8 @@ class Band:
         k = len(curve)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            dev = self.sign * (curve - _hold(self.mu, k))
-            return np.array([np.nanmax(dev / _hold(row, k)) if k else np.nan for row in self.s])
+            dev = self.sign * (curve - hold(self.mu, k))
+            return np.array([np.nanmax(dev / hold(row, k)) if k else np.nan for row in self.s])
 
     def add_successes(self, curves: list[np.ndarray], max_width: int | None = None) -> Band:
         """The band recalibrated with more successes in its width set (mu and s, fitted on the
@@ -295,7 +295,8 @@ def band_from_dict(d: dict) -> Band | ConstantBand:
     return BAND_KINDS[kind].from_dict(d)
 
 
-def _hold(x: np.ndarray, k: int) -> np.ndarray:
+def hold(x: np.ndarray, k: int) -> np.ndarray:
+    """The first k values of a curve, its last value held past its end."""
     if k <= len(x):
         return x[:k]
     return np.concatenate([x, np.full(k - len(x), x[-1])])
@@ -392,7 +393,7 @@ def functional_band(
     else:
         s = np.ones((len(alphas), kmax))
     k2 = width_set.shape[1]
-    mu2 = _hold(mu, k2)
+    mu2 = hold(mu, k2)
     dev = (mu2 - width_set) if legacy_sign else (width_set - mu2)
     h = np.empty(len(alphas))
     n_width = 0
@@ -400,7 +401,7 @@ def functional_band(
     for i, a in enumerate(alphas):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            scores = np.nanmax(dev / _hold(s[i], k2), axis=1)
+            scores = np.nanmax(dev / hold(s[i], k2), axis=1)
         scores = scores[np.isfinite(scores)]
         h[i] = conformal_quantile(scores, np.array([a]), quantile)[0]
         n_width = len(scores)

@@ -25,7 +25,7 @@ import warnings
 
 import numpy as np
 
-from pipeline.calibration.conformal import Band, ConstantBand
+from pipeline.calibration.conformal import Band, ConstantBand, hold
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import validate
 from pipeline.core.schema import FusionConfig
@@ -94,8 +94,7 @@ def conformal_level(curves: np.ndarray, band: Band | ConstantBand, alpha: float)
             raise PipelineError("the band was stored without its width-set scores; re-run evaluate")
         i = int(np.argmin(np.abs(band.alphas - alpha)))
         k = curves.shape[1]
-        mu = np.concatenate([band.mu, np.full(max(k - len(band.mu), 0), band.mu[-1])])[:k]
-        s = np.concatenate([band.s[i], np.full(max(k - band.s.shape[1], 0), band.s[i, -1])])[:k]
+        mu, s = hold(band.mu, k), hold(band.s[i], k)
         with np.errstate(invalid="ignore", divide="ignore"):
             z = band.sign * (curves - mu) / s
         ref = np.asarray(band.width_scores[i], dtype=np.float64)

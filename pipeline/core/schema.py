@@ -7,10 +7,20 @@ method's `Config` (pipeline/scores)."""
 
 from __future__ import annotations
 
+import copy
 from pathlib import PurePosixPath
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PositiveInt,
+    ValidationError,
+    create_model,
+    field_serializer,
+    field_validator,
+)
 
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.sim import TASKS
@@ -154,12 +164,36 @@ class TrainConfig(Strict):
     max_steps: int | None = Field(ge=1, description="cap on optimizer steps (smoke runs); null for none")
 
 
-class FlowConfig(Strict):
+def overrides_of(model: type[BaseModel], name: str) -> type[BaseModel]:
+    """A model with `model`'s fields and checks, every one optional: the keys a section sets
+    override the base section's (merged with `model_dump(exclude_unset=True)`)."""
+    fields = {}
+    for key, info in model.model_fields.items():
+        optional = copy.copy(info)
+        optional.default = None
+        fields[key] = (info.annotation | None, optional)
+    return create_model(name, __base__=Strict, __doc__=f"Overrides of {model.__name__}'s keys.", **fields)
+
+
+TrainOverrides = overrides_of(TrainConfig, "TrainOverrides")
+
+
+class HeadConfig(Strict):
+    """What both policy heads have: their overrides of policy.train (a `train` field each
+    declares last, where its key order in the saved config.json has always been)."""
+
+    @field_serializer("train", check_fields=False)
+    def _only_the_set_keys(self, train: BaseModel) -> dict:
+        """Saved as given (the policy's config.json), so an unset key stays unset on reload."""
+        return train.model_dump(exclude_unset=True)
+
+
+class FlowConfig(HeadConfig):
     sample_steps: int = Field(ge=1, le=100, description="Euler steps from noise (s=1) to the chunk (s=0)")
-    train: dict = Field(description="overrides of policy.train for this policy ({} for none)")
+    train: TrainOverrides = Field(description="overrides of policy.train for this policy ({} for none)")
 
 
-class DiffusionConfig(Strict):
+class DiffusionConfig(HeadConfig):
     train_steps: int = Field(ge=2)
     sample_steps: int = Field(ge=1)
     sampler: str = Field(pattern="^(ddim|ddpm)$")
@@ -167,7 +201,7 @@ class DiffusionConfig(Strict):
         description="what the net regresses: the noise, or the clean chunk"
     )
     clip_sample: bool = Field(description="clip each step's predicted clean chunk to the normalized range [-1, 1]")
-    train: dict = Field(description="overrides of policy.train for this policy ({} for none)")
+    train: TrainOverrides = Field(description="overrides of policy.train for this policy ({} for none)")
 
 
 class PolicyConfig(Strict):
@@ -192,9 +226,8 @@ class PolicyConfig(Strict):
     def train_for(self, kind: str) -> TrainConfig:
         """policy.train with the head's own overrides (policy.<kind>.train) on top."""
         head = self.flow if kind == "flow" else self.diffusion
-        _known_keys(f"key in policy.{kind}.train", head.train, TrainConfig.model_fields)
         try:
-            return TrainConfig.model_validate({**self.train.model_dump(), **head.train})
+            return TrainConfig.model_validate({**self.train.model_dump(), **head.train.model_dump(exclude_unset=True)})
         except ValidationError as exc:
             err = exc.errors()[0]
             raise ValueError(f"policy.{kind}.train.{err['loc'][0]}: {err['msg']} (got {err.get('input')!r})") from None

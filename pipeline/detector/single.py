@@ -223,7 +223,7 @@ class FailureDetector:
     def step(self, obs_features, action_chunk, samples=None) -> Decision:
         """obs_features: O_t [d_O] as `Policy.encode` returns it; action_chunk: the executed
         normalized chunk [H, Da]; samples: the B chunks sampled at this call [B, H, Da]
-        (normalized), needed by streaming methods (`self.model.streams`, e.g. STAC)."""
+        in env units, needed by streaming methods (`self.model.streams`, e.g. STAC)."""
         k = self.call_index
         thr = self.threshold_at(k)
         invalid = not _finite(obs_features, action_chunk, samples)

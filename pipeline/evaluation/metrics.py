@@ -86,17 +86,6 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def mean_se(values) -> tuple[float, float]:
-    """Mean and standard error over split seeds, ignoring NaN; SE is NaN with < 2 values."""
-    v = np.asarray(values, dtype=np.float64)
-    v = v[np.isfinite(v)]
-    if len(v) == 0:
-        return float("nan"), float("nan")
-    if len(v) == 1:
-        return float(v[0]), float("nan")
-    return float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v)))
-
-
 def _auroc_ties(pos: np.ndarray, neg: np.ndarray) -> float:
     """P(pos > neg) + P(pos = neg) / 2 over all pairs (the Mann-Whitney AUROC)."""
     diff = pos[:, None] - neg[None, :]

@@ -209,6 +209,11 @@ def metric_rows(
     return rows
 
 
+def matched_metrics(curves: list[np.ndarray], cell: Cell) -> dict:
+    """The metrics of a cell that need no threshold: time-matched AUROC, the reference step."""
+    return {"time_matched_auroc": time_matched_auroc(curves, cell.failed), "reference_step": cell.reference_step}
+
+
 def no_band_rows(
     base: dict, alphas: np.ndarray, cell: Cell, max_score: np.ndarray, matched: dict, exc: Exception
 ) -> list[dict]:
@@ -220,32 +225,58 @@ def no_band_rows(
     return [{**base, "alpha": float(a), "h": float("nan"), **m, "note": f"no band: {exc}"} for a in alphas]
 
 
-def evaluate_method(
-    method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg: ConformalConfig
-) -> tuple[pl.DataFrame, dict, pl.DataFrame]:
+@dataclass
+class Decided:
+    """What a detector decided on one cell at one modulation: the first flagged call per test
+    rollout per alpha ([n_alpha, N], -1: never), the threshold's h per alpha (NaN where it has
+    none), each test rollout's max score, the time-matched metrics, where the threshold cannot
+    flag (None: where h is +inf), and the bands to keep ({name: band})."""
+
+    first: np.ndarray
+    h: np.ndarray
+    max_score: np.ndarray
+    matched: dict
+    never: np.ndarray | None
+    bands: dict
+
+
+class Evaluand:
+    """One detector under evaluation: a method, or a fusion of two. `evaluate` runs every cell
+    of a split table through it and writes the same tables for both."""
+
+    name: str
+
+    def prepare(self, cell: Cell) -> list[np.ndarray]:
+        """Check the cell's test rollouts are scored; their t_env per call."""
+        raise NotImplementedError
+
+    def no_band(self, cell: Cell) -> tuple[np.ndarray, dict]:
+        """(max score per test rollout, time-matched metrics) where no band can be calibrated."""
+        raise NotImplementedError
+
+    def decide(self, cell: Cell, modulation: str, alphas: np.ndarray, cfg: ConformalConfig) -> Decided:
+        """Calibrate on the cell's calibration successes and decide its test rollouts; raises
+        PipelineError where no band can be calibrated."""
+        raise NotImplementedError
+
+    def after(self, cell: Cell, modulation: str, decided: Decided) -> None:
+        """A hook after each decided cell (a fusion keeps its fused scores)."""
+
+
+def evaluate(evaluand: Evaluand, splits: pl.DataFrame, cfg: ConformalConfig) -> tuple[pl.DataFrame, dict, pl.DataFrame]:
     """One row per condition x band kind x modulation x alpha x split seed; the bands of the
-    first split seed that calibrates each (band kind, condition, modulation), keyed by `band_key`;
-    and the per-test-rollout decisions at the main alpha (`cfg.alpha`), which the report
-    resamples for bootstrap CIs (flagged is False where no band could be calibrated)."""
-    threshold_kind = get_method(method).threshold
+    first split seed that calibrates each (band kind, condition, modulation), keyed by `band_key`
+    ({name: {key: band}}); and the per-test-rollout decisions at the main alpha (`cfg.alpha`),
+    which the report resamples for bootstrap CIs (flagged is False where no band could be
+    calibrated)."""
     alphas = np.asarray(cfg.all_alphas())
-    conditions = splits["condition"].unique(maintain_order=True).to_list()
-    seen, times = seen_curves(method, scores, conditions, cfg)  # what the band sees
-    raw = {c: curves_by_episode(scores, c) for c in conditions}
-    rows, bands, decisions = [], {}, []
     main = int(np.argmin(np.abs(alphas - cfg.alpha)))
+    rows, bands, decisions = [], {}, []
     for cell in cells(splits):
-        check_tested(method, cell, seen)
-        test_t = [times[cell.cond][e] for e in cell.test_ids]
-        test_curves = [raw[cell.cond][e][0] for e in cell.test_ids]
-        max_score = np.array([np.max(c) if len(c) else np.nan for c in test_curves])
-        matched = {
-            "time_matched_auroc": time_matched_auroc(test_curves, cell.failed),
-            "reference_step": cell.reference_step,
-        }
+        test_t = evaluand.prepare(cell)
         for modulation in cfg.modulations:
             base = {
-                "method": method,
+                "method": evaluand.name,
                 "condition": cell.cond,
                 "band": cell.band_kind,
                 "modulation": modulation,
@@ -256,26 +287,66 @@ def evaluate_method(
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    first, band = decide(
-                        threshold_kind,
-                        [seen[cell.cal_cond][e] for e in cell.mean_ids],
-                        [seen[cell.cal_cond][e] for e in cell.width_ids],
-                        [seen[cell.cond][e] for e in cell.test_ids],
-                        alphas,
-                        modulation,
-                        cfg,
-                    )
+                    d = evaluand.decide(cell, modulation, alphas, cfg)
             except PipelineError as exc:
+                max_score, matched = evaluand.no_band(cell)
                 rows += no_band_rows(base, alphas, cell, max_score, matched, exc)
                 decisions += decision_rows(base, cell, np.full(len(cell.test_ids), -1), test_t, max_score)
                 continue
             key = band_key(cell.band_kind, cell.cond, modulation)
-            if key not in bands and cell.cond == cell.cal_cond:  # the first split seed with a band: figures, detector
-                band.split_seed = int(cell.seed)
-                bands[key] = band.to_dict()
-            decisions += decision_rows(base, cell, first[main], test_t, max_score)
-            rows += metric_rows(base, alphas, band.h, first, cell, test_t, max_score, matched)
+            for name, band in d.bands.items():  # the first split seed with a band: figures, detector
+                if key not in bands.get(name, {}) and cell.cond == cell.cal_cond:
+                    band.split_seed = int(cell.seed)
+                    bands.setdefault(name, {})[key] = band.to_dict()
+            decisions += decision_rows(base, cell, d.first[main], test_t, d.max_score)
+            rows += metric_rows(base, alphas, d.h, d.first, cell, test_t, d.max_score, d.matched, d.never)
+            evaluand.after(cell, modulation, d)
     return pl.DataFrame(rows), bands, pl.DataFrame(decisions, schema=DECISION_SCHEMA)
+
+
+class MethodEvaluand(Evaluand):
+    """A score method: its curves through its transform, its own threshold kind."""
+
+    def __init__(self, method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg: ConformalConfig):
+        self.name = method
+        self.kind = get_method(method).threshold
+        conditions = splits["condition"].unique(maintain_order=True).to_list()
+        self.seen, self.times = seen_curves(method, scores, conditions, cfg)  # what the band sees
+        self.raw = {c: curves_by_episode(scores, c) for c in conditions}
+
+    def prepare(self, cell: Cell) -> list[np.ndarray]:
+        check_tested(self.name, cell, self.seen)
+        curves = [self.raw[cell.cond][e][0] for e in cell.test_ids]
+        self.max_score = np.array([np.max(c) if len(c) else np.nan for c in curves])
+        self.matched = {
+            "time_matched_auroc": time_matched_auroc(curves, cell.failed),
+            "reference_step": cell.reference_step,
+        }
+        return [self.times[cell.cond][e] for e in cell.test_ids]
+
+    def no_band(self, cell: Cell) -> tuple[np.ndarray, dict]:
+        return self.max_score, self.matched
+
+    def decide(self, cell: Cell, modulation: str, alphas: np.ndarray, cfg: ConformalConfig) -> Decided:
+        seen = self.seen
+        first, band = decide(
+            self.kind,
+            [seen[cell.cal_cond][e] for e in cell.mean_ids],
+            [seen[cell.cal_cond][e] for e in cell.width_ids],
+            [seen[cell.cond][e] for e in cell.test_ids],
+            alphas,
+            modulation,
+            cfg,
+        )
+        return Decided(first, band.h, self.max_score, self.matched, None, {self.name: band})
+
+
+def evaluate_method(
+    method: str, scores: pl.DataFrame, splits: pl.DataFrame, cfg: ConformalConfig
+) -> tuple[pl.DataFrame, dict, pl.DataFrame]:
+    """`evaluate` of one method; its bands as {band_key: band}."""
+    df, bands, decisions = evaluate(MethodEvaluand(method, scores, splits, cfg), splits, cfg)
+    return df, bands.get(method, {}), decisions
 
 
 def decision_rows(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import html
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -561,4 +560,4 @@ def _page(inp: ReportInputs, tables: list[str], sections: list[str]) -> str:
     )
 
 
-__all__ = ["ReportInputs", "build", "summarize", "metrics_json", "json"]
+__all__ = ["ReportInputs", "build", "summarize", "metrics_json"]

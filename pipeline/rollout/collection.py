@@ -16,13 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import polars as pl
-
 from pipeline.chunks.mmd import STAC_UNITS
 from pipeline.core import paths
 from pipeline.core.device import resolve
 from pipeline.core.errors import PipelineError
-from pipeline.core.io import atomic_path
 from pipeline.core.params import check_choice, load_params, validate
 from pipeline.core.progress import console, progress
 from pipeline.core.schema import RolloutsConfig, SimConfig
@@ -36,20 +33,8 @@ from pipeline.sim.env import EnvConfig
 from pipeline.sim.perturbations import make_perturbation
 from pipeline.sim.tasks import spec as task_spec
 from pipeline.stores.checkpoints import Checkpoints, fingerprint
-from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
-
-EPISODE_SCHEMA = {
-    "episode_id": pl.Int64,
-    "seed": pl.Int64,
-    "condition": pl.Utf8,
-    "length": pl.Int64,
-    "success": pl.Boolean,
-    "success_step": pl.Int64,
-    "bump_step": pl.Int64,
-    "detected_call": pl.Int64,  # first flagged call of the online monitor (null: none / not monitored)
-    "detected_step": pl.Int64,
-}
-FRAME_SCHEMA = {"episode_id": pl.Int64}
+from pipeline.stores.episodes import EpisodeStore, merge_stores, write_store
+from pipeline.stores.schema import ROLLOUT_EPISODES, rollout_row
 
 
 def _fingerprint(spec: RolloutSpec, cfg: RolloutsConfig, n: int) -> str:
@@ -63,48 +48,19 @@ def _fingerprint(spec: RolloutSpec, cfg: RolloutsConfig, n: int) -> str:
 
 
 def _row(ep: dict, episode_id: int, condition: str) -> dict:
-    return {
-        "episode_id": episode_id,
-        "seed": ep["seed"],
-        "condition": condition,
-        "length": ep["length"],
-        "success": ep["success"],
-        "success_step": ep["success_step"] if ep["success_step"] >= 0 else None,
-        "bump_step": ep["bump_step"] if ep["bump_step"] >= 0 else None,
-        "detected_call": ep["detected_call"] if ep["detected_call"] >= 0 else None,
-        "detected_step": ep["detected_step"] if ep["detected_step"] >= 0 else None,
-    }
+    keys = ("length", "success", "success_step", "bump_step", "detected_call", "detected_step")
+    return rollout_row(episode_id, ep["seed"], condition, **{k: ep[k] for k in keys})
 
 
 def _write_chunk(path: Path, episodes: list[tuple[int, dict]], condition: str, attrs: dict, camera: str) -> None:
     """One checkpoint chunk; the kept frames (of `camera`, the figure camera) go to frames/."""
-    with atomic_path(path) as tmp:
-        w = EpisodeStoreWriter(tmp, attrs=attrs)
-        frames = None
-        for eid, ep in episodes:
-            w.add(ep["arrays"], _row(ep, eid, condition))
-        w.close(schema=EPISODE_SCHEMA)
-        for eid, ep in episodes:
-            if ep["frames"] is not None:
-                frames = frames or EpisodeStoreWriter(tmp / "frames")
-                frames.add({camera: ep["frames"]}, {"episode_id": eid})
-        if frames is not None:
-            frames.close(schema=FRAME_SCHEMA)
+    rows = [(ep["arrays"], _row(ep, eid, condition)) for eid, ep in episodes]
+    frames = [({camera: ep["frames"]}, {"episode_id": eid}) for eid, ep in episodes if ep["frames"] is not None]
+    write_store(path, rows, ROLLOUT_EPISODES, attrs, frames)
 
 
 def _merge(chunks: list[Path], out: Path, attrs: dict) -> EpisodeStore:
-    with atomic_path(out) as tmp:
-        w = EpisodeStoreWriter(tmp, attrs=attrs)
-        fw = None
-        for chunk in chunks:
-            w.extend(EpisodeStore(chunk, "rollouts"))
-            if (chunk / "frames" / "zarr.json").exists():
-                fw = fw or EpisodeStoreWriter(tmp / "frames")
-                fw.extend(EpisodeStore(chunk / "frames", "rollouts"))
-        w.close(schema=EPISODE_SCHEMA)
-        if fw is not None:
-            fw.close(schema=FRAME_SCHEMA)
-    return EpisodeStore(out)
+    return merge_stores(chunks, out, ROLLOUT_EPISODES, attrs, "rollouts")
 
 
 def check_condition(cfg: RolloutsConfig, condition: str) -> None:
@@ -134,6 +90,18 @@ class Execution:
     backend: Backend = PROCESSES
 
 
+def env_config(task: str, sim: SimConfig, cfg: RolloutsConfig, policy_cameras: list[str]) -> EnvConfig:
+    """The rollouts' env: it renders only what the policy observes, plus the task's figure
+    camera (first) for the figures' frames."""
+    return EnvConfig(
+        task=task,
+        image_size=sim.image_size,
+        max_steps=cfg.max_steps.get(task, sim.steps_for(task)),
+        cameras=tuple(dict.fromkeys([task_spec(task).figure_camera, *policy_cameras])),
+        success_coverage=cfg.success_coverage,
+    )
+
+
 def make_spec(
     task: str,
     policy: str,
@@ -144,28 +112,23 @@ def make_spec(
     monitor_dir: Path | None = None,
     device: str = "cpu",
     recalibrate: bool = False,
+    policy_dir: Path | None = None,
 ) -> RolloutSpec:
+    """The run spec of one condition's rollouts; `policy_dir` points at a policy outside the
+    artifact tree (the benchmarks' variants), else models/policy/<task>-<policy>."""
     pert = cfg.perturbations[condition].model_dump() if condition != "id" else None
     if pert is not None:  # build it once here, so bad options fail before any worker starts
         make_perturbation(pert["name"], task, **{k: v for k, v in pert.items() if k != "name"})
-    pdir = paths.policy(task, policy)
+    pdir = Path(policy_dir) if policy_dir is not None else paths.policy(task, policy)
     if not (pdir / "model.pt").exists():
         raise PipelineError(f"no trained policy in {pdir} (run train-policy --task {task} --policy {policy})")
     # load it once here: a damaged policy failing in a worker's initializer would make the
     # pool respawn workers forever
-    Policy.load(pdir)
-    # render only what the policy observes, plus the task's figure camera for the figures' frames
-    cameras = tuple(dict.fromkeys([task_spec(task).figure_camera, *Policy.read_meta(pdir)["cameras"]]))
+    loaded = Policy.load(pdir)
     return RolloutSpec(
         task=task,
         policy_dir=str(pdir),
-        env=EnvConfig(
-            task=task,
-            image_size=sim.image_size,
-            max_steps=cfg.max_steps.get(task, sim.steps_for(task)),
-            cameras=cameras,
-            success_coverage=cfg.success_coverage,
-        ),
+        env=env_config(task, sim, cfg, loaded.cameras),
         stop_on_success=cfg.stop_on_success,
         stac_samples=cfg.stac_samples,
         stac_units=recorded.stac_units,

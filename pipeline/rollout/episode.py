@@ -14,8 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from pipeline.chunks.entropy import chunk_entropy
-from pipeline.chunks.mmd import stac_divergence
+from pipeline.chunks.record import ChunkStats
 from pipeline.parallel.workers import PROCESSES, Backend, ordered_map
 from pipeline.sim.env import EnvConfig, TaskEnv, open_env
 from pipeline.sim.perturbations import make_perturbation
@@ -37,110 +36,142 @@ class RolloutSpec:
     ace_bandwidth: float = 0.1  # scores.ACE.bandwidth: the kernel ACE is recorded with (pipeline/chunks/entropy.py)
 
 
+@dataclass
+class _Outcome:
+    """What the episode table records of one rollout (-1: none)."""
+
+    success: bool = False
+    success_step: int = -1
+    bump_step: int = -1
+    detected_call: int = -1
+    detected_step: int = -1
+
+
+class _Observer:
+    """The rendered frames and proprio of the env steps the next call observes (T_O of them),
+    so frames are rendered only where the policy looks."""
+
+    def __init__(self, env: TaskEnv, obs_horizon: int, action_horizon: int):
+        self.env, self.t_o, self.h_exec = env, obs_horizon, action_horizon
+        self.history: dict[int, tuple[dict, np.ndarray]] = {}
+
+    def observe(self) -> None:
+        self.history[self.env.t] = (self.env.render(), self.env.proprio())
+
+    def wants(self, t: int) -> bool:
+        """Whether the call after step t observes step t."""
+        return (t % self.h_exec) == 0 or (self.h_exec - (t % self.h_exec)) < self.t_o
+
+    def window(self, t: int, cameras: list[str]) -> dict[str, np.ndarray]:
+        """The T_O-step observation at call step t (steps before the first repeat the first)."""
+        if t not in self.history:
+            self.observe()
+        steps = [max(t - i, min(self.history)) for i in range(self.t_o - 1, -1, -1)]
+        steps = [s if s in self.history else t for s in steps]
+        obs = {c: np.stack([self.history[s][0][c] for s in steps]) for c in cameras}
+        obs["proprio"] = np.stack([self.history[s][1] for s in steps])
+        return obs
+
+    def forget_before(self, t: int) -> None:
+        for s in [s for s in self.history if s < t]:
+            del self.history[s]
+
+
+class _Record:
+    """Per-call arrays of one episode."""
+
+    KEYS = ("obs", "action", "stac", "ace", "t_env", "frame", "det_score", "det_threshold", "det_flag")
+
+    def __init__(self) -> None:
+        self.lists: dict[str, list] = {k: [] for k in self.KEYS}
+
+    def add(self, **values) -> None:
+        for k, v in values.items():
+            self.lists[k].append(v)
+
+    def arrays(self, monitored: bool) -> dict[str, np.ndarray]:
+        r = self.lists
+        out = {
+            "obs": np.stack(r["obs"]),
+            "action": np.stack(r["action"]),
+            "stac": np.asarray(r["stac"], dtype=np.float32),
+            "ace": np.asarray(r["ace"], dtype=np.float32),
+            "t_env": np.asarray(r["t_env"], dtype=np.int64),
+        }
+        if monitored:
+            out["det_score"] = np.asarray(r["det_score"], dtype=np.float64)
+            out["det_threshold"] = np.asarray(r["det_threshold"], dtype=np.float64)
+            out["det_flag"] = np.asarray(r["det_flag"], dtype=bool)
+        return out
+
+
+def _execute(env: TaskEnv, actions: np.ndarray, spec: RolloutSpec, out: _Outcome, observer: _Observer) -> None:
+    """Run one chunk's executed actions, noting the first success and rendering only the
+    frames the next call observes."""
+    for a in actions:
+        env.step(a)
+        if out.success_step < 0 and env.success():
+            out.success, out.success_step = True, env.t
+            if spec.stop_on_success:
+                return
+        if env.t >= spec.env.max_steps:
+            return
+        if observer.wants(env.t):
+            observer.observe()
+
+
+def _monitor(detector, rec: _Record, env_batch: np.ndarray, t: int, out: _Outcome) -> bool:
+    """The online detector's step at this call; True on its first flag."""
+    d = detector.step(rec.lists["obs"][-1], rec.lists["action"][-1], samples=env_batch)
+    rec.add(det_score=d.score, det_threshold=d.threshold, det_flag=d.flagged)
+    if d.flagged and out.detected_call < 0:
+        out.detected_call, out.detected_step = d.call_index, t
+        return True
+    return False
+
+
 def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames: bool, detector=None) -> dict:
-    cfg = policy.cfg
-    t_o, h_exec = cfg.obs_horizon, cfg.action_horizon
+    h_exec = policy.cfg.action_horizon
     gen = torch.Generator().manual_seed(seed)
     env.reset(seed)
     pert = None
     if spec.perturbation:
         opts = {k: v for k, v in spec.perturbation.items() if k != "name"}
         pert = make_perturbation(spec.perturbation["name"], spec.task, **opts)
-    history: dict[int, tuple[dict, np.ndarray]] = {}
-
-    def observe() -> None:
-        history[env.t] = (env.render(), env.proprio())
-
-    rec = {
-        "obs": [],
-        "action": [],
-        "stac": [],
-        "ace": [],
-        "t_env": [],
-        "frame": [],
-        "det_score": [],
-        "det_threshold": [],
-        "det_flag": [],
-    }
-    detected_call = detected_step = -1
+    observer, rec, out = _Observer(env, policy.cfg.obs_horizon, h_exec), _Record(), _Outcome()
+    norm = policy.action_norm
+    stats = ChunkStats(spec.stac_units, h_exec, spec.ace_bandwidth, norm.low, norm.high)
     if detector is not None:
         detector.reset()
-    prev_batch = None
-    success_step = -1
-    bump_step = -1
-    success = False
     while env.t < spec.env.max_steps:
         t = env.t
-        if pert is not None and bump_step < 0 and t >= pert.trigger_step:
+        if pert is not None and out.bump_step < 0 and t >= pert.trigger_step:
             env.add_perturbation(pert)
-            bump_step = t
-            history.pop(t, None)
-        if t not in history:
-            observe()
-        steps = [max(t - i, min(history)) for i in range(t_o - 1, -1, -1)]
-        steps = [s if s in history else t for s in steps]
-        obs = {c: np.stack([history[s][0][c] for s in steps]) for c in policy.cameras}
-        obs["proprio"] = np.stack([history[s][1] for s in steps])
-        feats, batch = policy.sample(obs, spec.stac_samples, generator=gen)
+            out.bump_step = t
+            observer.history.pop(t, None)
+        feats, batch = policy.sample(observer.window(t, policy.cameras), spec.stac_samples, generator=gen)
         batch = batch.numpy()
-        env_batch = policy.action_norm.unnormalize(batch)  # [B, H, Da] in env units
-        compared = env_batch if spec.stac_units == "env" else batch
-        rec["obs"].append(feats.numpy().astype(np.float32))
-        rec["action"].append(batch[0].astype(np.float32))
-        rec["stac"].append(np.float32(stac_divergence(prev_batch, compared, h_exec)))
-        # from the env-unit chunks, as the online detector is given them (scores/ACE.py)
-        rec["ace"].append(np.float32(chunk_entropy(policy.action_norm.normalize(env_batch), spec.ace_bandwidth)))
-        rec["t_env"].append(t)
-        if keep_frames:
-            rec["frame"].append(history[t][0][spec.env.cameras[0]])  # the figure camera (make_spec puts it first)
-        prev_batch = compared
-        if detector is not None:
-            d = detector.step(rec["obs"][-1], rec["action"][-1], samples=env_batch)
-            rec["det_score"].append(d.score)
-            rec["det_threshold"].append(d.threshold)
-            rec["det_flag"].append(d.flagged)
-            if d.flagged and detected_call < 0:
-                detected_call, detected_step = d.call_index, t
-                if spec.stop_on_detection:
-                    break  # a deployment stops here: the flagged chunk is not executed
-        for s in list(history):
-            if s < t:
-                del history[s]
-        actions = env_batch[0, :h_exec]
-        for a in actions:
-            env.step(a)
-            if success_step < 0 and env.success():
-                success, success_step = True, env.t
-                if spec.stop_on_success:
-                    break
-            if env.t >= spec.env.max_steps:
-                break
-            # render only the frames the next call will observe
-            if (env.t % h_exec) == 0 or (h_exec - (env.t % h_exec)) < t_o:
-                observe()
-        if success and spec.stop_on_success:
+        env_batch = norm.unnormalize(batch)  # [B, H, Da] in env units
+        stac, ace = stats.step(env_batch)
+        rec.add(obs=feats.numpy().astype(np.float32), action=batch[0].astype(np.float32), stac=stac, ace=ace, t_env=t)
+        if keep_frames:  # the figure camera (make_spec puts it first)
+            rec.add(frame=observer.history[t][0][spec.env.cameras[0]])
+        if detector is not None and _monitor(detector, rec, env_batch, t, out) and spec.stop_on_detection:
+            break  # a deployment stops here: the flagged chunk is not executed
+        observer.forget_before(t)
+        _execute(env, env_batch[0, :h_exec], spec, out, observer)
+        if out.success and spec.stop_on_success:
             break
-    arrays = {
-        "obs": np.stack(rec["obs"]),
-        "action": np.stack(rec["action"]),
-        "stac": np.asarray(rec["stac"], dtype=np.float32),
-        "ace": np.asarray(rec["ace"], dtype=np.float32),
-        "t_env": np.asarray(rec["t_env"], dtype=np.int64),
-    }
-    if detector is not None:
-        arrays["det_score"] = np.asarray(rec["det_score"], dtype=np.float64)
-        arrays["det_threshold"] = np.asarray(rec["det_threshold"], dtype=np.float64)
-        arrays["det_flag"] = np.asarray(rec["det_flag"], dtype=bool)
     return {
         "seed": seed,
-        "arrays": arrays,
-        "frames": np.stack(rec["frame"]) if keep_frames else None,
+        "arrays": rec.arrays(detector is not None),
+        "frames": np.stack(rec.lists["frame"]) if keep_frames else None,
         "length": env.t,
-        "success": success,
-        "success_step": success_step,
-        "bump_step": bump_step,
-        "detected_call": detected_call,
-        "detected_step": detected_step,
+        "success": out.success,
+        "success_step": out.success_step,
+        "bump_step": out.bump_step,
+        "detected_call": out.detected_call,
+        "detected_step": out.detected_step,
     }
 
 

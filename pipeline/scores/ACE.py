@@ -43,10 +43,6 @@ class ACE(ScoreMethod):
         return np.asarray(ace, dtype=np.float64)
 
     def stream_step(self, state, obs, action, samples, executed):
-        if samples is None:
-            raise PipelineError("ACE needs the B sampled chunks of every call: step(obs, action, samples=batch)")
-        samples = np.asarray(samples, dtype=np.float32)
-        if samples.ndim != 3:
-            raise PipelineError(f"ACE: samples must be [B, H, Da] in env units, got shape {samples.shape}")
+        samples = self._samples(samples)
         # float32 as the rollouts record it, so online scores equal the offline ones
         return float(np.float32(chunk_entropy(self.normalized(samples), self.cfg.bandwidth))), state

@@ -60,11 +60,7 @@ class STAC(ScoreMethod):
         return (None, 0.0)  # (previous batch of sampled chunks, running sum)
 
     def stream_step(self, state, obs, action, samples, executed):
-        if samples is None:
-            raise PipelineError("STAC needs the B sampled chunks of every call: step(obs, action, samples=batch)")
-        samples = np.asarray(samples, dtype=np.float32)
-        if samples.ndim != 3:
-            raise PipelineError(f"STAC: samples must be [B, H, Da] in env units, got shape {samples.shape}")
+        samples = self._samples(samples)
         prev, total = state
         compared = self._compared(samples)
         # float32 as the rollouts record it, so online sums equal the offline ones

@@ -132,6 +132,17 @@ class ScoreMethod:
         low, high = np.asarray(norm["low"], np.float32), np.asarray(norm["high"], np.float32)
         return ((env_chunks - (high + low) / 2) / ((high - low) / 2)).astype(np.float32)
 
+    def _samples(self, samples: np.ndarray | None) -> np.ndarray:
+        """A streaming method's B sampled chunks of a call, checked: [B, H, Da] in env units."""
+        if samples is None:
+            raise PipelineError(
+                f"{self.name} needs the B sampled chunks of every call: step(obs, action, samples=batch)"
+            )
+        samples = np.asarray(samples, dtype=np.float32)
+        if samples.ndim != 3:
+            raise PipelineError(f"{self.name}: samples must be [B, H, Da] in env units, got shape {samples.shape}")
+        return samples
+
     # -- protocol ----------------------------------------------------------------------
     def fit(
         self, obs: np.ndarray, actions: np.ndarray, action_norm: dict | None = None, policy: dict | None = None

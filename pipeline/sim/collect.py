@@ -7,7 +7,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from pipeline.parallel.workers import PROCESSES, Backend, ordered_map
-from pipeline.sim.env import CAMERAS, EnvConfig, TaskEnv, open_env
+from pipeline.sim.env import EnvConfig, TaskEnv, open_env
 from pipeline.sim.experts import make_expert
 
 _ENV: TaskEnv | None = None
@@ -58,4 +58,4 @@ def run_episodes(
     yield from ordered_map(_work, [(s, noise) for s in seeds], workers, _init, (cfg,), backend)
 
 
-__all__ = ["CAMERAS", "expert_episode", "run_episodes"]
+__all__ = ["expert_episode", "run_episodes"]

@@ -21,12 +21,9 @@ import numpy as np
 
 from pipeline.core.errors import PipelineError
 from pipeline.sim import TASKS
-from pipeline.sim.tasks import ARM_ACTION_DIM, ARM_PROPRIO_DIM, TASK_SPECS, spec
+from pipeline.sim.env_base import BaseTaskEnv
+from pipeline.sim.tasks import spec
 
-ROBOSUITE_ENV = {t: s.env_name for t, s in TASK_SPECS.items()}
-CAMERAS = TASK_SPECS["can"].cameras  # the one-arm tasks' cameras
-PROPRIO_DIM = ARM_PROPRIO_DIM  # per arm: eef pos (3) + eef quat (4) + gripper qpos (2)
-ACTION_DIM = ARM_ACTION_DIM  # per arm
 DEFAULT_MAX_STEPS = 400  # robomimic horizon of the one-arm tasks
 
 
@@ -77,7 +74,7 @@ def _quiet_robosuite() -> None:
             pass
 
 
-class TaskEnv:
+class TaskEnv(BaseTaskEnv):
     """One robosuite task with seeded resets, on-demand frames and privileged state."""
 
     def __init__(self, cfg: EnvConfig):
@@ -89,9 +86,7 @@ class TaskEnv:
         from robosuite import load_composite_controller_config
 
         logging.getLogger("robosuite").setLevel(logging.ERROR)
-        self.cfg = cfg
-        self.task = cfg.task
-        self.spec = spec(cfg.task)
+        super().__init__(cfg)
         controller = load_composite_controller_config(robot="Panda")  # OSC_POSE arm, delta
         robots = self.spec.robots
         self.env = suite.make(
@@ -113,8 +108,6 @@ class TaskEnv:
         self.sim = self.env.sim
         self._mujoco = mujoco
         self.obs: dict[str, np.ndarray] = {}
-        self.t = 0
-        self.perturbations: list = []
         self._fast_render()
         self._closed = False
 
@@ -131,29 +124,16 @@ class TaskEnv:
             ctx._set_mujoco_context_and_buffers()
 
     # -- episode control -------------------------------------------------------------
-    def reset(self, seed: int) -> dict[str, np.ndarray]:
-        """Reset to the initial state drawn from `seed`; undoes every perturbation first."""
-        for p in reversed(self.perturbations):
-            p.undo(self)
-        self.perturbations = []
+    def _reset(self, seed: int) -> dict[str, np.ndarray]:
         # robosuite's placement samplers hold a reference to env.rng: reseed it in place.
         self.env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
         self.obs = self.env.reset()
         self._fast_render()
-        self.t = 0
         return self.obs
 
-    def step(self, action: np.ndarray) -> dict[str, np.ndarray]:
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (self.action_dim,):
-            raise PipelineError(f"{self.task} actions must have shape ({self.action_dim},), got {action.shape}")
-        self.obs, _, _, _ = self.env.step(np.clip(action, -1.0, 1.0))
-        self.t += 1
+    def _step(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        self.obs, _, _, _ = self.env.step(action)
         return self.obs
-
-    def add_perturbation(self, perturbation) -> None:
-        perturbation.apply(self)
-        self.perturbations.append(perturbation)
 
     def shift_camera(self, camera: str, offset) -> None:
         """Camera bump: move `camera` by `offset` metres in its parent body's frame (`cam_pos`)."""
@@ -190,10 +170,6 @@ class TaskEnv:
         finally:
             if enabled:
                 gc.enable()
-
-    @property
-    def action_dim(self) -> int:
-        return self.spec.action_dim
 
     def proprio(self) -> np.ndarray:
         """Per arm, in robot order: eef pos, eef quat (sign fixed), gripper qpos."""

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.core.errors import PipelineError
-from pipeline.sim.tasks import PAPER_BUMP_METRES, spec
+from pipeline.sim.tasks import spec
 
 BUMP_VARIANTS = ("authors", "paper")
 
@@ -85,16 +85,14 @@ def _bump_defaults(task: str, kwargs: dict) -> dict:
     """camera_bump's options with the task's defaults (pipeline/sim/tasks.py) filled in.
     `variant: authors` (default) is the authors' code: shouldercamera0 +0.10 m and sideview
     +0.02 m along x; `variant: paper` is the paper's "10 cm" for every robosuite task, along the
-    default offset's direction (Push-T's bump is in pixels and degrees: it has one variant)."""
+    default offset's direction (a task whose bump has no paper size, such as Push-T's in pixels
+    and degrees, has one variant)."""
     variant = kwargs.pop("variant", "authors")
     if variant not in BUMP_VARIANTS:
         raise PipelineError(f"camera_bump variant must be one of {', '.join(BUMP_VARIANTS)}, got {variant!r}")
     bump = spec(task).bump
-    offset = np.asarray(bump.offset, dtype=float)
-    if variant == "paper" and spec(task).backend == "robosuite":
-        offset = offset / np.linalg.norm(offset) * PAPER_BUMP_METRES
     kwargs.setdefault("camera", bump.camera)
-    kwargs.setdefault("offset", tuple(float(x) for x in offset))
+    kwargs.setdefault("offset", bump.offset_for(variant))
     kwargs.setdefault("trigger_step", bump.trigger_step)
     if kwargs["camera"] not in spec(task).cameras:
         raise PipelineError(
@@ -103,7 +101,7 @@ def _bump_defaults(task: str, kwargs: dict) -> dict:
         )
     kwargs["offset"] = tuple(float(x) for x in kwargs["offset"])
     if len(kwargs["offset"]) != 3:
-        raise PipelineError(f"camera_bump offset needs 3 values (metres), got {list(kwargs['offset'])}")
+        raise PipelineError(f"camera_bump offset needs 3 values (the task's units), got {list(kwargs['offset'])}")
     return kwargs
 
 

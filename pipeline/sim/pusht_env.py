@@ -16,7 +16,7 @@ import os
 import numpy as np
 
 from pipeline.core.errors import PipelineError
-from pipeline.sim.tasks import spec
+from pipeline.sim.env_base import BaseTaskEnv
 
 TABLE_PX = 512.0
 
@@ -31,47 +31,31 @@ def to_px(unit: np.ndarray) -> np.ndarray:
     return (np.asarray(unit, dtype=np.float64) + 1.0) * (TABLE_PX / 2)
 
 
-class PushTTaskEnv:
+class PushTTaskEnv(BaseTaskEnv):
     """One Push-T env with seeded resets, on-demand frames and privileged state."""
 
     def __init__(self, cfg):
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         from gym_pusht.envs.pusht import PushTEnv
 
-        self.cfg = cfg
-        self.task = cfg.task
-        self.spec = spec(cfg.task)
+        super().__init__(cfg)
         self.env = PushTEnv(obs_type="state", render_mode="rgb_array")
         self.env.reset(seed=0)
         self.view = np.zeros(3)  # (x px, y px, degrees) of the rendered view
-        self.t = 0
-        self.perturbations: list = []
         self.coverage = 0.0
         self._success = False
 
     # -- episode control -------------------------------------------------------------
-    def reset(self, seed: int) -> None:
-        """Reset to the initial state drawn from `seed`; undoes every perturbation first."""
-        for p in reversed(self.perturbations):
-            p.undo(self)
-        self.perturbations = []
-        self.env.reset(seed=int(seed))
-        self.t = 0
+    def _reset(self, seed: int) -> None:
+        self.view = np.zeros(3)  # the undone camera bumps leave it at 0; set, not summed back
+        self.env.reset(seed=seed)
         self.coverage = float(self.env._get_coverage())
         self._success = False
 
-    def step(self, action: np.ndarray) -> None:
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (self.action_dim,):
-            raise PipelineError(f"{self.task} actions must have shape ({self.action_dim},), got {action.shape}")
-        _, _, _, _, info = self.env.step(to_px(np.clip(action, -1.0, 1.0)))
+    def _step(self, action: np.ndarray) -> None:
+        _, _, _, _, info = self.env.step(to_px(action))
         self.coverage = float(info["coverage"])
         self._success = self.coverage > self.cfg.success_coverage
-        self.t += 1
-
-    def add_perturbation(self, perturbation) -> None:
-        perturbation.apply(self)
-        self.perturbations.append(perturbation)
 
     def shift_camera(self, camera: str, offset) -> None:
         """Camera bump: move the rendered view by (x px, y px) and turn it by degrees."""
@@ -123,10 +107,6 @@ class PushTTaskEnv:
             )
         s = self.cfg.image_size
         return {self.cfg.cameras[0]: cv2.resize(img, (s, s), interpolation=cv2.INTER_AREA)}
-
-    @property
-    def action_dim(self) -> int:
-        return self.spec.action_dim
 
     def proprio(self) -> np.ndarray:
         """The pusher's position in [-1, 1]."""

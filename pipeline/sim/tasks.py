@@ -12,10 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 ARM_ACTION_DIM = 7  # OSC_POSE delta (6) + gripper (1) per Panda
 ARM_PROPRIO_DIM = 9  # eef pos (3) + eef quat (4) + gripper qpos (2) per Panda
 PUSHT_DIM = 2  # Push-T: the pusher's target (action) and position (proprio), both in [-1, 1]
-BACKENDS = ("robosuite", "pusht")
+PAPER_BUMP_METRES = 0.10  # the paper's "10 cm" camera bump
 
 
 @dataclass(frozen=True)
@@ -23,6 +25,15 @@ class CameraBumpDefault:
     camera: str
     offset: tuple[float, float, float]  # robosuite: metres in the camera's parent frame; pusht: (x px, y px, degrees)
     trigger_step: int
+    paper_size: float | None = PAPER_BUMP_METRES  # the `paper` variant's length; None: one variant only
+
+    def offset_for(self, variant: str) -> tuple[float, ...]:
+        """`authors`: the authors' offset; `paper`: the paper's size along the same direction
+        (a task whose bump has one variant gives its offset for both)."""
+        offset = np.asarray(self.offset, dtype=float)
+        if variant == "paper" and self.paper_size is not None:
+            offset = offset / np.linalg.norm(offset) * self.paper_size
+        return tuple(float(x) for x in offset)
 
 
 @dataclass(frozen=True)
@@ -74,12 +85,16 @@ TASK_SPECS: dict[str, TaskSpec] = {
     ),
     # Push-T: one top-down view; its bump shifts and turns the rendered view (pipeline/sim/pusht_env.py)
     "pusht": TaskSpec(
-        "gym_pusht/PushT-v0", (), ("top",), 300, CameraBumpDefault("top", (6.0, 4.0, 2.0), 30), backend="pusht"
+        "gym_pusht/PushT-v0",
+        (),
+        ("top",),
+        300,
+        CameraBumpDefault("top", (6.0, 4.0, 2.0), 30, paper_size=None),
+        backend="pusht",
     ),
 }
 
 # The paper's wording ("10 cm") for every robosuite task, against the authors' code (0.02 m for tool_hang).
-PAPER_BUMP_METRES = 0.10
 
 
 def spec(task: str) -> TaskSpec:

@@ -41,7 +41,7 @@ def task_dir(task: str) -> Path:
     return paths.root() / EXTERNAL_DIR / task
 
 
-def _load_npz(path: Path, fields: dict[str, int], optional: dict[str, int] | None = None) -> dict[str, np.ndarray]:
+def load_npz(path: Path, fields: dict[str, int], optional: dict[str, int] | None = None) -> dict[str, np.ndarray]:
     """The arrays of `path`, each required field with its number of dims."""
     if not path.is_file():
         raise PipelineError(
@@ -87,16 +87,16 @@ def policy_meta(task: str) -> dict:
 
 def demo_features(task: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     path = task_dir(task) / "demos.npz"
-    z = _load_npz(path, {"obs": 2, "action": 3}, {"episode_ends": 1})
+    z = load_npz(path, {"obs": 2, "action": 3}, {"episode_ends": 1})
     obs, act = z["obs"].astype(np.float32), z["action"].astype(np.float32)
     if len(obs) != len(act) or len(obs) < 2:
         raise PipelineError(f"{path}: obs has {len(obs)} rows and action {len(act)}; they must match, with at least 2")
     ends = z.get("episode_ends", np.array([len(obs)]))
-    _check_ends(path, ends, len(obs))
+    check_ends(path, ends, len(obs))
     return obs, act, ends.astype(np.int64)
 
 
-def _check_ends(path: Path, ends: np.ndarray, n: int) -> None:
+def check_ends(path: Path, ends: np.ndarray, n: int) -> None:
     if len(ends) == 0 or np.any(np.diff(ends) <= 0) or ends[0] <= 0 or ends[-1] != n:
         raise PipelineError(
             f"{path}: episode_ends must be increasing cumulative counts ending at {n}, got {ends.tolist()[:8]}…"
@@ -135,75 +135,3 @@ def write_policy(task: str, out: Path, obs_dim: int, horizon: int, action_dim: i
     }
     (out / "normalizer.json").write_text(json.dumps(norm, indent=2))
     torch.save({}, out / "model.pt")  # no weights: the detector's weights digest is that of an empty policy
-
-
-def rollouts(task: str, condition: str, policy_dir: Path, stac_units: str, ace_bandwidth: float) -> tuple[list, list]:
-    """(per-episode arrays, per-episode rows) of one condition's file, checked against the
-    policy stand-in's dims, with STAC's and ACE's per-call values when samples are given."""
-    from pipeline.chunks.entropy import chunk_entropy
-    from pipeline.chunks.mmd import stac_divergence
-
-    path = task_dir(task) / f"rollouts-{condition}.npz"
-    z = _load_npz(
-        path,
-        {"obs": 2, "action": 3, "episode_ends": 1, "success": 1, "length": 1},
-        {"t_env": 1, "success_step": 1, "samples": 4},
-    )
-    meta = json.loads((policy_dir / "config.json").read_text())
-    k = len(z["obs"])
-    want = (meta["obs_dim"], meta["config"]["pred_horizon"], meta["action_dim"])
-    got = (z["obs"].shape[1], z["action"].shape[1], z["action"].shape[2])
-    if got != want or len(z["action"]) != k:
-        raise PipelineError(
-            f"{path}: obs/action dims (d_O, H, Da) = {got} for {len(z['action'])} chunks and {k} calls; "
-            f"the demos give {want}"
-        )
-    ends = z["episode_ends"].astype(np.int64)
-    _check_ends(path, ends, k)
-    e = len(ends)
-    for name in ("success", "length", "success_step"):
-        if name in z and len(z[name]) != e:
-            raise PipelineError(f"{path}: {name} has {len(z[name])} entries for {e} episodes")
-    if "t_env" in z and len(z["t_env"]) != k:
-        raise PipelineError(f"{path}: t_env has {len(z['t_env'])} entries for {k} calls")
-    samples = z.get("samples")
-    if samples is not None and (
-        len(samples) != k or samples.shape[2:] != z["action"].shape[1:] or samples.shape[1] < 2
-    ):
-        raise PipelineError(f"{path}: samples has shape {samples.shape}, expected [{k}, B >= 2, {want[1]}, {want[2]}]")
-    norm = json.loads((policy_dir / "normalizer.json").read_text())["action"]
-    low, high = np.asarray(norm["low"], np.float32), np.asarray(norm["high"], np.float32)
-    starts = np.r_[0, ends[:-1]]
-    episodes, rows = [], []
-    h_exec = meta["config"]["action_horizon"]
-    for i, (a, b) in enumerate(zip(starts, ends)):
-        t = z["t_env"][a:b].astype(np.int64) if "t_env" in z else h_exec * np.arange(b - a, dtype=np.int64)
-        if np.any(np.diff(t) <= 0):
-            raise PipelineError(f"{path}: t_env must increase within each episode (episode {i})")
-        arrays = {"obs": z["obs"][a:b].astype(np.float32), "action": z["action"][a:b].astype(np.float32), "t_env": t}
-        if samples is not None:
-            batches = samples[a:b].astype(np.float32)
-            env = batches * ((high - low) / 2) + (high + low) / 2
-            compared = env if stac_units == "env" else batches
-            arrays["stac"] = np.array(
-                [stac_divergence(compared[j - 1] if j else None, compared[j], h_exec) for j in range(b - a)],
-                dtype=np.float32,
-            )
-            arrays["ace"] = np.array([chunk_entropy(x, ace_bandwidth) for x in batches], dtype=np.float32)
-        episodes.append(arrays)
-        ok = bool(z["success"][i])
-        step = int(z["success_step"][i]) if "success_step" in z else (int(z["length"][i]) if ok else -1)
-        rows.append(
-            {
-                "episode_id": i,
-                "seed": -1,
-                "condition": condition,
-                "length": int(z["length"][i]),
-                "success": ok,
-                "success_step": step,
-                "bump_step": -1,
-                "detected_call": None,
-                "detected_step": None,
-            }
-        )
-    return episodes, rows

@@ -12,11 +12,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import polars as pl
 
 from pipeline.core import paths
 from pipeline.core.errors import PipelineError
-from pipeline.core.io import atomic_path
 from pipeline.core.params import check_choice, load_params, validate
 from pipeline.core.progress import console, progress
 from pipeline.core.schema import DemosConfig, SimConfig
@@ -29,42 +27,36 @@ from pipeline.sim.env import EnvConfig
 from pipeline.sim.experts import make_expert
 from pipeline.sim.tasks import spec as task_spec
 from pipeline.stores.checkpoints import Checkpoints, fingerprint
-from pipeline.stores.episodes import EpisodeStore, EpisodeStoreWriter
+from pipeline.stores.episodes import EpisodeStore, merge_stores, write_store
+from pipeline.stores.schema import DEMO_EPISODES
 
 SPEC = spec("collect-demos")
 CHUNK = 10  # attempts per checkpoint
 
-EPISODE_SCHEMA = {"episode_id": pl.Int64, "seed": pl.Int64, "length": pl.Int64, "success": pl.Boolean}
-
 
 def _write_chunk(path: Path, kept: list[dict], failed: int, first_id: int) -> None:
-    with atomic_path(path) as tmp:
-        w = EpisodeStoreWriter(tmp, attrs={"failed_attempts": failed})
-        for k, ep in enumerate(kept):
-            w.add(
-                ep["arrays"], {"episode_id": first_id + k, "seed": ep["seed"], "length": ep["length"], "success": True}
-            )
-        w.close(schema=EPISODE_SCHEMA)
+    rows = [
+        {"episode_id": first_id + k, "seed": ep["seed"], "length": ep["length"], "success": True}
+        for k, ep in enumerate(kept)
+    ]
+    write_store(path, zip([ep["arrays"] for ep in kept], rows), DEMO_EPISODES, {"failed_attempts": failed})
+
+
+def _attempts(stores: list[EpisodeStore]) -> dict:
+    kept = sum(s.n_episodes for s in stores)
+    failed = sum(int(s.attrs["failed_attempts"]) for s in stores)
+    return {"failed_attempts": failed, "attempts": kept + failed}
 
 
 def _merge(chunks: list[Path], out: Path, attrs: dict) -> tuple[int, int]:
-    kept = failed = 0
-    with atomic_path(out) as tmp:
-        w = EpisodeStoreWriter(tmp, attrs=attrs)
-        for chunk in chunks:
-            s = EpisodeStore(chunk, "collect-demos")
-            w.extend(s)
-            kept += s.n_episodes
-            failed += int(s.attrs["failed_attempts"])
-        w.root.attrs.update({"failed_attempts": failed, "attempts": kept + failed})
-        w.close(schema=EPISODE_SCHEMA)
-    return kept, failed
+    merged = merge_stores(chunks, out, DEMO_EPISODES, attrs, "collect-demos", totals=_attempts)
+    return merged.n_episodes, int(merged.attrs["failed_attempts"])
 
 
 def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Path) -> None:
     """demos.n demos of a robomimic file, their states replayed in our env (pipeline/sim/replay.py),
     into the same store the scripted experts fill. Everything is checked before anything is written."""
-    from pipeline.sim.env import ROBOSUITE_ENV, TaskEnv
+    from pipeline.sim.env import TaskEnv
     from pipeline.sim.replay import replay
     from pipeline.sources import robomimic
 
@@ -78,7 +70,7 @@ def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Pat
     args, file_demos = robomimic.read(paths.root() / src.path, src.filter_key)
     robots = task_spec(task).robots
     robomimic.check_env(
-        args, ROBOSUITE_ENV[task], robots[0] if len(robots) == 1 else list(robots), "OSC_POSE", src.path
+        args, task_spec(task).env_name, robots[0] if len(robots) == 1 else list(robots), "OSC_POSE", src.path
     )
     if len(file_demos) < demos.n:
         raise PipelineError(
@@ -102,23 +94,17 @@ def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Pat
             bar.update(job, completed=i + 1, info=f"drift {drifts[-1]:.3g}")
     env.close()
     over = [(file_demos[i].name, x) for i, x in enumerate(drifts) if x > demos.replay_tolerance]
-    with atomic_path(out) as tmp:
-        w = EpisodeStoreWriter(
-            tmp,
-            attrs={
-                "task": task,
-                "image_size": env_cfg.image_size,
-                "kind": "demos",
-                "source": "robomimic",
-                "path": src.path,
-                "filter_key": src.filter_key,
-                "demo_names": [d.name for d in file_demos[: demos.n]],
-                "replay_drift": drifts,
-            },
-        )
-        for arrays, row in zip(episodes, rows):
-            w.add(arrays, row)
-        w.close(schema=EPISODE_SCHEMA)
+    attrs = {
+        "task": task,
+        "image_size": env_cfg.image_size,
+        "kind": "demos",
+        "source": "robomimic",
+        "path": src.path,
+        "filter_key": src.filter_key,
+        "demo_names": [d.name for d in file_demos[: demos.n]],
+        "replay_drift": drifts,
+    }
+    write_store(out, zip(episodes, rows), DEMO_EPISODES, attrs)
     console.print(
         f"[green]{task}: {demos.n} robomimic demos from {src.path} ({sum(r['success'] for r in rows)} end in "
         f"success) replayed in {time.perf_counter() - t0:.1f} s -> {out}"

@@ -8,18 +8,18 @@ report.main_modulation, so its decisions are exactly the evaluated ones (tests/t
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import polars as pl
 
 from pipeline.calibration.conformal import band_key, min_width_set
 from pipeline.core import paths
-from pipeline.core.io import atomic_path, write_text_atomic
 from pipeline.core.params import check_choice, load_params
 from pipeline.core.progress import console
 from pipeline.dag import spec
 from pipeline.detector.export import DETECTOR_BAND, build_detector, policy_record
+from pipeline.detector.single import META_FILE
+from pipeline.evaluation.outputs import print_summary, write_detector, write_evaluation
 from pipeline.evaluation.table import evaluate_method, evaluation_params
 from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES
@@ -66,19 +66,9 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     df = df.with_columns(pl.lit(task).alias("task"), pl.lit(policy).alias("policy"))
     key = band_key(DETECTOR_BAND, "id", modulation)
     det = build_detector(task, policy, model, bands[key], cfg.alpha, modulation, prec) if key in bands else None
-    with atomic_path(paths.evaluation(task, policy, method)) as tmp:
-        df.write_parquet(tmp)
-    write_text_atomic(paths.bands(task, policy, method), json.dumps(bands, indent=1))
-    with atomic_path(paths.decisions(task, policy, method)) as tmp:
-        decisions.write_parquet(tmp)
-    with atomic_path(paths.detector(task, policy, method)) as tmp:
-        if det is None:
-            reason = uncalibrated_reason(df, cfg.alpha, modulation)
-            tmp.mkdir(parents=True)
-            (tmp / "detector.json").write_text(json.dumps({"format_version": 1, "unavailable": reason}, indent=1))
-            console.print(f"[yellow]warning: no detector exported for {task}-{policy}-{method}: {reason}")
-        else:
-            det.save(tmp)
+    write_evaluation(task, policy, method, df, bands, decisions)
+    reason = uncalibrated_reason(df, cfg.alpha, modulation) if det is None else ""
+    write_detector(task, policy, method, det, META_FILE, reason)
     if det is not None:
         console.print(
             f"[green]detector at alpha={cfg.alpha:g} (h={det.meta['calibration']['h']}) -> "
@@ -89,13 +79,4 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
                 f"[yellow]warning: the exported threshold is +inf somewhere (too few width-set successes "
                 f"for alpha={cfg.alpha:g}: {uncalibrated_reason(df, cfg.alpha, modulation)})"
             )
-    main = df.filter(
-        (pl.col("alpha") == cfg.alpha) & (pl.col("band") == "id_only") & (pl.col("modulation") == modulation)
-    )
-    summary = (
-        main.group_by("condition")
-        .agg(pl.col("tpr").mean(), pl.col("tnr").mean(), pl.col("detection_time").mean())
-        .sort("condition")
-    )
-    console.print(f"[green]{task}-{policy}-{method} at alpha={cfg.alpha} (id_only, {modulation}):")
-    console.print(summary)
+    print_summary(df, f"{task}-{policy}-{method}", cfg.alpha, modulation)

@@ -6,7 +6,6 @@ fusion's name (reports/eval, reports/bands, reports/decisions), its fused per-ca
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import polars as pl
@@ -14,13 +13,13 @@ import polars as pl
 from pipeline.calibration.conformal import band_from_dict, band_key
 from pipeline.calibration.fusion import component_alpha, fusion_named, load_fusions
 from pipeline.core import paths
-from pipeline.core.io import atomic_path, write_text_atomic
 from pipeline.core.params import check_choice, load_params
 from pipeline.core.progress import console
 from pipeline.dag import spec
 from pipeline.detector.export import DETECTOR_BAND, detector_meta, policy_record
 from pipeline.detector.fused import FUSION_FILE, FusedDetector
 from pipeline.evaluation.fusion import evaluate_fusion
+from pipeline.evaluation.outputs import print_summary, write_detector, write_evaluation
 from pipeline.evaluation.table import evaluation_params
 from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES
@@ -64,35 +63,12 @@ def run(task: str, policy: str, fusion: str, params: Path = Path("params.yaml"))
             metas,
             {**meta, "alpha": cfg.alpha},
         )
-    with atomic_path(paths.evaluation(task, policy, f.name)) as tmp:
-        df.write_parquet(tmp)
-    write_text_atomic(paths.bands(task, policy, f.name), json.dumps(bands, indent=1))
-    with atomic_path(paths.decisions(task, policy, f.name)) as tmp:
-        decisions.write_parquet(tmp)
-    with atomic_path(paths.fused_scores(task, policy, f.name)) as tmp:
-        fused.write_parquet(tmp)
-    with atomic_path(paths.detector(task, policy, f.name)) as tmp:
-        if det is None:
-            reason = (
-                f"no split seed calibrated both {f.of[0]} and {f.of[1]} at alpha={alpha_c:g} "
-                "(see their evaluate warnings)"
-            )
-            tmp.mkdir(parents=True)
-            (tmp / FUSION_FILE).write_text(json.dumps({"format_version": 1, "unavailable": reason}, indent=1))
-            console.print(f"[yellow]warning: no detector exported for {task}-{policy}-{f.name}: {reason}")
-        else:
-            det.save(tmp)
-            console.print(
-                f"[green]{f.name} ({f.of[0]} {f.rule} {f.of[1]}, window {f.window}; each at alpha={alpha_c:g}) "
-                f"-> {paths.detector(task, policy, f.name)}"
-            )
-    main = df.filter(
-        (pl.col("alpha") == cfg.alpha) & (pl.col("band") == DETECTOR_BAND) & (pl.col("modulation") == modulation)
-    )
-    summary = (
-        main.group_by("condition")
-        .agg(pl.col("tpr").mean(), pl.col("tnr").mean(), pl.col("detection_time").mean())
-        .sort("condition")
-    )
-    console.print(f"[green]{task}-{policy}-{f.name} at alpha={cfg.alpha} ({DETECTOR_BAND}, {modulation}):")
-    console.print(summary)
+    write_evaluation(task, policy, f.name, df, bands, decisions, {paths.fused_scores(task, policy, f.name): fused})
+    reason = f"no split seed calibrated both {f.of[0]} and {f.of[1]} at alpha={alpha_c:g} (see their evaluate warnings)"
+    write_detector(task, policy, f.name, det, FUSION_FILE, reason)
+    if det is not None:
+        console.print(
+            f"[green]{f.name} ({f.of[0]} {f.rule} {f.of[1]}, window {f.window}; each at alpha={alpha_c:g}) "
+            f"-> {paths.detector(task, policy, f.name)}"
+        )
+    print_summary(df, f"{task}-{policy}-{f.name}", cfg.alpha, modulation)

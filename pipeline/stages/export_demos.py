@@ -27,7 +27,7 @@ ARM_PROPRIO_KEYS = (("eef_pos", 3), ("eef_quat", 4), ("gripper_qpos", 2))  # per
 
 
 def run(task: str, fmt: str, out: Path, params: Path = Path("params.yaml")) -> None:
-    from pipeline.sim.env import ROBOSUITE_ENV, EnvConfig, TaskEnv
+    from pipeline.sim.env import EnvConfig, TaskEnv
     from pipeline.sim.tasks import spec as task_spec
 
     check_choice("task", task, TASKS)
@@ -68,7 +68,7 @@ def run(task: str, fmt: str, out: Path, params: Path = Path("params.yaml")) -> N
     with atomic_path(out) as tmp:
         write(
             tmp,
-            env_args(ROBOSUITE_ENV[task], list(robots), 20, [k[: -len("_image")] for k in keys], size),
+            env_args(task_spec(task).env_name, list(robots), 20, [k[: -len("_image")] for k in keys], size),
             demos,
             {"train": names},
         )

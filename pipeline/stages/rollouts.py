@@ -16,29 +16,17 @@ SPEC = spec("rollouts")
 
 def logged(task: str, condition: str, recorded) -> None:
     """policy external: the logged calls of data/external/<task>/rollouts-<condition>.npz as our store."""
-    from pipeline.core.io import atomic_path
-    from pipeline.rollout.collection import EPISODE_SCHEMA
     from pipeline.sources import external
-    from pipeline.stores.episodes import EpisodeStoreWriter
+    from pipeline.sources.external_rollouts import rollouts as logged_rollouts
+    from pipeline.stores.episodes import write_store
+    from pipeline.stores.schema import ROLLOUT_EPISODES
 
-    episodes, rows = external.rollouts(
+    episodes, rows = logged_rollouts(
         task, condition, paths.policy(task, external.KIND), recorded.stac_units, recorded.ace_bandwidth
     )
     out = paths.rollouts(task, external.KIND, condition)
-    with atomic_path(out) as tmp:
-        w = EpisodeStoreWriter(
-            tmp,
-            attrs={
-                "task": task,
-                "policy": external.KIND,
-                "condition": condition,
-                "kind": "rollouts",
-                "source": "external",
-            },
-        )
-        for arrays, row in zip(episodes, rows):
-            w.add(arrays, row)
-        w.close(schema=EPISODE_SCHEMA)
+    attrs = {"task": task, "policy": external.KIND, "condition": condition, "kind": "rollouts", "source": "external"}
+    write_store(out, zip(episodes, rows), ROLLOUT_EPISODES, attrs)
     ok = sum(r["success"] for r in rows)
     console.print(f"[green]{task}-external-{condition}: {len(rows)} logged episodes ({ok} successes) -> {out}")
 

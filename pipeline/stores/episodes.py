@@ -14,6 +14,7 @@ Layout of `<name>.zarr/`:
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +24,8 @@ import zarr
 from zarr.codecs import Crc32cCodec, ZstdCodec
 
 from pipeline.core.errors import PipelineError
-from pipeline.core.io import damaged
+from pipeline.core.io import atomic_path, damaged
+from pipeline.stores.schema import FRAME_EPISODES
 
 EPISODES_FILE = "episodes.parquet"
 MANIFEST_FILE = "manifest.json"
@@ -207,3 +209,53 @@ class EpisodeStore:
     def episode_index(self) -> np.ndarray:
         """Episode position of every flat row."""
         return np.repeat(np.arange(self.n_episodes), self.lengths())
+
+
+def write_store(
+    path: Path,
+    episodes: Iterable[tuple[dict[str, np.ndarray], dict[str, Any]]],
+    schema: dict[str, Any],
+    attrs: dict[str, Any],
+    frames: Iterable[tuple[dict[str, np.ndarray], dict[str, Any]]] = (),
+) -> None:
+    """The one way a store is written: (arrays, row) per episode, atomically, with an optional
+    nested `frames/` store (rows of `FRAME_EPISODES`)."""
+    with atomic_path(path) as tmp:
+        w = EpisodeStoreWriter(tmp, attrs=attrs)
+        for arrays, row in episodes:
+            w.add(arrays, row)
+        w.close(schema=schema)
+        fw = None
+        for arrays, row in frames:
+            fw = fw or EpisodeStoreWriter(tmp / "frames")
+            fw.add(arrays, row)
+        if fw is not None:
+            fw.close(schema=FRAME_EPISODES)
+
+
+def merge_stores(
+    chunks: list[Path],
+    out: Path,
+    schema: dict[str, Any],
+    attrs: dict[str, Any],
+    producer: str,
+    totals: Callable[[list[EpisodeStore]], dict[str, Any]] | None = None,
+) -> EpisodeStore:
+    """Checkpoint chunk stores concatenated in order into `out`, atomically, their frames/
+    too; `totals(chunk stores)` gives attrs computed from the chunks (e.g. attempt counts)."""
+    with atomic_path(out) as tmp:
+        w = EpisodeStoreWriter(tmp, attrs=attrs)
+        fw = None
+        stores = []
+        for chunk in chunks:
+            stores.append(EpisodeStore(chunk, producer))
+            w.extend(stores[-1])
+            if (chunk / "frames" / "zarr.json").exists():
+                fw = fw or EpisodeStoreWriter(tmp / "frames")
+                fw.extend(EpisodeStore(chunk / "frames", producer))
+        if totals is not None:
+            w.root.attrs.update(totals(stores))
+        w.close(schema=schema)
+        if fw is not None:
+            fw.close(schema=FRAME_EPISODES)
+    return EpisodeStore(out, producer)

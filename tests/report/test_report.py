@@ -194,4 +194,4 @@ def test_method_order_does_not_depend_on_the_input_order():
     names = ["pair", "logpZO", "FIPER", "STAC", "duration", "ACE", "VFD", "logpZO_or_STAC"]
     want = ordered_methods(names)
     assert all(ordered_methods(list(p)) == want for p in (reversed(names), sorted(names), names[3:] + names[:3]))
-    assert want[:2] == ["STAC", "ACE"] and want[-3:] == ["FIPER", "logpZO_or_STAC", "pair"]
+    assert want[:2] == ["ACE", "STAC"] and want[-3:] == ["FIPER", "logpZO_or_STAC", "pair"]

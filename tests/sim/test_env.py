@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from pipeline.core.errors import PipelineError
-from pipeline.sim.env import PROPRIO_DIM, EnvConfig
+from pipeline.sim.env import EnvConfig
+from pipeline.sim.tasks import ARM_PROPRIO_DIM
 
 
 def test_same_seed_same_initial_state(lift_env):
@@ -28,7 +29,7 @@ def test_frames_on_demand_upright_uint8(lift_env):
     # the dark background the top ones
     img = frames["agentview"].astype(float).mean(axis=2)
     assert img[-10:].mean() > img[:5].mean()
-    assert lift_env.proprio().shape == (PROPRIO_DIM,)
+    assert lift_env.proprio().shape == (ARM_PROPRIO_DIM,)
 
 
 def test_bad_config_errors():

@@ -9,10 +9,10 @@ import yaml
 
 from pipeline.core import paths
 from pipeline.core.errors import PipelineError
-from pipeline.rollout.collection import EPISODE_SCHEMA
 from pipeline.scores import make_method
 from pipeline.stages import score
 from pipeline.stores.episodes import EpisodeStoreWriter
+from pipeline.stores.schema import ROLLOUT_EPISODES
 
 D, H, DA = 6, 16, 7
 NORM = {"low": [-1.0] * DA, "high": [1.0] * DA}
@@ -42,7 +42,7 @@ def write_store(path, rng, keys=("obs", "action", "stac", "ace", "t_env")):
                 "detected_step": None,
             },
         )
-    w.close(schema=EPISODE_SCHEMA)
+    w.close(schema=ROLLOUT_EPISODES)
 
 
 @pytest.fixture

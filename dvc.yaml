@@ -177,7 +177,14 @@ stages:
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
       - pipeline/dag.py
       - pipeline/policy/__init__.py
       - pipeline/policy/heads.py
@@ -210,12 +217,17 @@ stages:
       - models/scores/${item.task}-${item.policy}-${item.method}
       - data/rollouts
       - pipeline/__init__.py
-      - pipeline/calibration/__init__.py
-      - pipeline/calibration/splits.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
       - pipeline/dag.py
       - pipeline/policy/__init__.py
       - pipeline/policy/heads.py
@@ -248,7 +260,14 @@ stages:
       - pipeline/__init__.py
       - pipeline/calibration/__init__.py
       - pipeline/calibration/splits.py
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
       - pipeline/dag.py
       - pipeline/policy/__init__.py
       - pipeline/sim/__init__.py
@@ -276,7 +295,9 @@ stages:
       - models/scores/${item.task}-${item.policy}-${item.method}
       - models/policy/${item.task}-${item.policy}
       - pipeline/__init__.py
-      - pipeline/calibration
+      - pipeline/calibration/__init__.py
+      - pipeline/calibration/conformal.py
+      - pipeline/calibration/fusion.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
@@ -302,6 +323,7 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/evaluate.py
       - pipeline/stores/__init__.py
+      - pipeline/stores/schema.py
       - pipeline/stores/tables.py
     params:
       - conformal
@@ -327,7 +349,9 @@ stages:
       - models/scores/${item.task}-${item.policy}-${item.fusion.of[1]}
       - models/policy/${item.task}-${item.policy}
       - pipeline/__init__.py
-      - pipeline/calibration
+      - pipeline/calibration/__init__.py
+      - pipeline/calibration/conformal.py
+      - pipeline/calibration/fusion.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
@@ -351,6 +375,7 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/evaluate_fusion.py
       - pipeline/stores/__init__.py
+      - pipeline/stores/schema.py
       - pipeline/stores/tables.py
     params:
       - conformal
@@ -376,11 +401,20 @@ stages:
       - data/splits
       - data/rollouts
       - pipeline/__init__.py
-      - pipeline/calibration
+      - pipeline/calibration/__init__.py
+      - pipeline/calibration/conformal.py
+      - pipeline/calibration/fusion.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
       - pipeline/dag.py
       - pipeline/evaluation/__init__.py
       - pipeline/evaluation/bootstrap.py

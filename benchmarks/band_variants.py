@@ -1,4 +1,4 @@
-"""Band variants on the current scores and splits: for each (modulation, transform, smoothing
+"""FunctionalBand variants on the current scores and splits: for each (modulation, transform, smoothing
 window), every method's balanced accuracy (with its 95 % paired bootstrap CI), TPR, TNR,
 earliness, TWA and time-matched AUROC at the main alpha, ID-only band, and the mean over the
 methods (the duration control excluded). This is how the default band was chosen

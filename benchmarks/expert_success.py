@@ -10,8 +10,8 @@ import argparse
 import time
 
 from pipeline.core.params import load_params, validate
-from pipeline.core.schema import DemosConfig, SimConfig
 from pipeline.core.seeds import DEMO_SEED_BASE
+from pipeline.core.task_schema import DemosConfig, SimConfig
 from pipeline.sim.collect import run_episodes
 from pipeline.sim.env import EnvConfig
 

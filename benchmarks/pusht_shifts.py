@@ -19,8 +19,8 @@ import numpy as np
 from stats import wilson
 
 from pipeline.core.params import load_params, validate
-from pipeline.core.schema import RolloutsConfig, SimConfig
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.core.task_schema import RolloutsConfig, SimConfig
 from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.rollout.episode import run_rollouts
 

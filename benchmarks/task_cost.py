@@ -15,8 +15,8 @@ import time
 import numpy as np
 
 from pipeline.core.params import load_params, validate
-from pipeline.core.schema import DemosConfig, SimConfig
 from pipeline.core.seeds import DEMO_SEED_BASE
+from pipeline.core.task_schema import DemosConfig, SimConfig
 from pipeline.sim import TASKS
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import EnvConfig, open_env

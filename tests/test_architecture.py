@@ -3,6 +3,7 @@ scores dispatches on a method's declared attributes (never on its name), and the
 finds exactly the method files under pipeline/scores/."""
 
 import ast
+import re
 
 import pytest
 
@@ -81,3 +82,49 @@ def test_a_new_file_is_a_new_method(tmp_path, monkeypatch):
         assert scores.registry() == {"Toy": "Toy"}
     finally:
         scores.registry.cache_clear()
+
+
+def _allowed(init) -> set[str] | None:
+    """The packages a subpackage's docstring says it may import (None: no rule stated)."""
+    doc = ast.get_docstring(ast.parse(init.read_text())) or ""
+    if "May import:" not in doc:
+        return None
+    rule = doc.split("May import:", 1)[1]
+    if "every package" in rule:
+        return {"*"}
+    return {m.split(".")[1] for m in re.findall(r"`(pipeline\.\w+)", rule)}
+
+
+def _imported_packages(folder) -> dict[str, set[str]]:
+    """Top-level project packages each module of `folder` imports (function-level included)."""
+    out = {}
+    for f in sorted(folder.rglob("*.py")):
+        used = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names = [node.module]
+            used |= {n.split(".")[1] for n in names if n.startswith("pipeline.")}
+        out[str(f.relative_to(folder.parent))] = used - {folder.name}
+    return out
+
+
+SUBPACKAGES = sorted(p.parent for p in PKG.glob("*/__init__.py"))
+
+
+@pytest.mark.parametrize("folder", SUBPACKAGES, ids=lambda p: p.name)
+def test_each_subpackage_imports_only_what_its_docstring_allows(folder):
+    allowed = _allowed(folder / "__init__.py")
+    assert allowed is not None, f"{folder.name}/__init__.py states no 'May import:' rule"
+    if "*" in allowed:
+        bad = {f: used & {"stages"} for f, used in _imported_packages(folder).items() if used & {"stages"}}
+    else:
+        bad = {f: used - allowed for f, used in _imported_packages(folder).items() if used - allowed}
+    assert not bad, f"imports its docstring does not allow: {bad}"
+
+
+def test_the_import_rule_sees_function_level_imports(tmp_path):
+    pkg = tmp_path / "calibration"
+    pkg.mkdir()
+    (pkg / "x.py").write_text("def f():\n    from pipeline.stages import score\n    import pipeline.calibration.y\n")
+    assert _imported_packages(pkg) == {"calibration/x.py": {"stages"}}

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from pipeline.calibration.conformal import (
-    Band,
     ConstantBand,
     CurveTransform,
+    FunctionalBand,
     band_from_dict,
     band_key,
     conformal_quantile,
@@ -111,7 +111,7 @@ def test_band_round_trip():
         np.random.default_rng(1).normal(size=(4, 6)), np.random.default_rng(2).normal(size=(3, 6)), [0.3, 0.01]
     )
     c = band_from_dict(b.to_dict())
-    assert isinstance(c, Band)
+    assert isinstance(c, FunctionalBand)
     np.testing.assert_array_equal(c.upper_curves(), b.upper_curves())
     np.testing.assert_array_equal(c.upper(0.3), b.upper_curves()[0])
     assert math.isinf(c.h[1]) and not np.isfinite(c.upper(0.01)).any()

@@ -7,7 +7,7 @@ import pytest
 import torch
 import yaml
 
-from pipeline.calibration.conformal import Band, ConstantBand, CurveTransform, pad_curves
+from pipeline.calibration.conformal import ConstantBand, CurveTransform, FunctionalBand, pad_curves
 from pipeline.chunks.mmd import stac_divergence
 from pipeline.core import paths
 from pipeline.core.errors import PipelineError
@@ -158,7 +158,9 @@ def test_stac_in_normalized_units_converts_env_chunks_with_the_policy_normalizer
 def test_mismatched_encoder_is_refused(tmp_path):
     policy = tiny_policy()
     model = fitted("logpZO", policy.obs_dim)
-    band = Band(np.array([1.0, 1.0]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19)
+    band = FunctionalBand(
+        np.array([1.0, 1.0]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19
+    )
     wrong = meta(policy)
     wrong["policy"]["obs_dim"] = policy.obs_dim + 4
     FailureDetector.from_band(model, band, 0.05, wrong).save(tmp_path / "det")
@@ -228,7 +230,9 @@ def check_monitor(tmp_path, policy, params):
 def test_invalid_input_fails_closed(tmp_path):
     policy = tiny_policy()
     model = fitted("logpZO", policy.obs_dim)
-    band = Band(np.array([1e9, 1e9]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19)
+    band = FunctionalBand(
+        np.array([1e9, 1e9]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19
+    )
     FailureDetector.from_band(model, band, 0.05, meta(policy)).save(tmp_path / "det")
     det = FailureDetector.load(tmp_path / "det")
     obs, act = np.zeros(policy.obs_dim, np.float32), np.zeros((16, 7), np.float32)
@@ -274,7 +278,9 @@ def test_a_policy_with_other_weights_is_refused(tmp_path):
 
     policy = tiny_policy()
     model = fitted("logpZO", policy.obs_dim)
-    band = Band(np.array([1.0, 1.0]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19)
+    band = FunctionalBand(
+        np.array([1.0, 1.0]), np.array([1.0, 1.0]), np.array([2.0]), np.array([0.05]), np.array([3, 3]), 3, 19
+    )
     m = meta(policy)
     m["policy"]["weights_digest"] = weights_digest(policy.state_dict())
     FailureDetector.from_band(model, band, 0.05, m).save(tmp_path / "det")

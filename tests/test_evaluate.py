@@ -19,9 +19,9 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.calibration.splits import SPLIT_SCHEMA
 from pipeline.core.schema import ConformalConfig
 from pipeline.evaluation.table import evaluate_method
+from pipeline.stores.schema import SPLIT_SCHEMA
 
 CAL_MEAN = {10: [1, 1, 1], 11: [3, 3, 3]}
 CAL_WIDTH = {12: [2, 2, 2], 13: [2, 3, 2], 14: [2, 2, 4]}

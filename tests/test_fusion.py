@@ -6,7 +6,7 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.calibration.conformal import Band, functional_band
+from pipeline.calibration.conformal import FunctionalBand, functional_band
 from pipeline.calibration.fusion import (
     component_alpha,
     conformal_level,
@@ -62,7 +62,7 @@ def test_component_alphas_and_running_max():
 
 
 def test_conformal_level_counts_the_width_scores_exceeded():
-    band = Band(
+    band = FunctionalBand(
         mu=np.array([1.0, 2.0]),
         s=np.array([1.0, 2.0]),
         h=np.array([1.5]),

@@ -5,6 +5,7 @@ import pytest
 import yaml
 
 from pipeline.core import schema as C
+from pipeline.core import task_schema as T
 from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES, get_method
 from pipeline.sim import TASKS
@@ -12,10 +13,10 @@ from tests.conftest import ROOT
 
 SECTIONS = {
     "compute": C.ComputeConfig,
-    "sim": C.SimConfig,
-    "demos": C.DemosConfig,
-    "policy": C.PolicyConfig,
-    "rollouts": C.RolloutsConfig,
+    "sim": T.SimConfig,
+    "demos": T.DemosConfig,
+    "policy": T.PolicyConfig,
+    "rollouts": T.RolloutsConfig,
     "calibration": C.CalibrationConfig,
     "conformal": C.ConformalConfig,
     "report": C.ReportConfig,
@@ -45,7 +46,7 @@ def test_profile_is_valid(name):
         model.model_validate(p[key])
     for m in p["methods"]:
         get_method(m)(seed=0, **p["scores"][m])
-    ro = C.RolloutsConfig.model_validate(p["rollouts"])
+    ro = T.RolloutsConfig.model_validate(p["rollouts"])
     for cond in p["conditions"]:
         assert ro.n.get(cond, 0) > 0 and (cond == "id" or cond in ro.perturbations)
     if ro.monitor:
@@ -66,7 +67,7 @@ def test_paper_profile_is_the_paper_scale():
     from pipeline.sim.experts import EXPERTS
     from pipeline.sim.perturbations import make_perturbation
 
-    demos, policy = C.DemosConfig.model_validate(p["demos"]), C.PolicyConfig.model_validate(p["policy"])
+    demos, policy = T.DemosConfig.model_validate(p["demos"]), T.PolicyConfig.model_validate(p["policy"])
     ood = {k: v for k, v in p["rollouts"]["perturbations"]["ood"].items() if k != "name"}
     for task in p["tasks"]:
         assert task in EXPERTS if demos.source_for(task) == "scripted" else task in demos.robomimic

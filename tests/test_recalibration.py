@@ -1,4 +1,4 @@
-"""Online recalibration (`Band.add_successes`, `FailureDetector.add_success`): split-conformal
+"""Online recalibration (`FunctionalBand.add_successes`, `FailureDetector.add_success`): split-conformal
 coverage holds over seeded trials, a sliding width set follows a shifted deployment, and the
 detector's own recorded episode recalibrates it exactly as the band would."""
 

@@ -2,4 +2,4 @@
 functional conformal band and the constant threshold (`conformal`), and the rules that fuse
 two detectors (`fusion`). Pure functions.
 
-May import: `pipeline.core`."""
+May import: `pipeline.core`, `pipeline.stores` (the splits' table schema)."""

@@ -6,7 +6,7 @@ band classes that own their serialized form.
 Curves are score trajectories indexed by policy call k, stored as a padded matrix [N, K]
 with NaN after each rollout's end (rollouts stop at success, so lengths vary).
 
-Band (docs/DESIGN.md, "Conformal band"): mu_k from the mean set; modulation s_k per alpha
+FunctionalBand (docs/DESIGN.md, "Conformal band"): mu_k from the mean set; modulation s_k per alpha
 (`tfunc`, the paper's eq. v2: with gamma the ceil((N1+1)(1-alpha))-th smallest sup-residual
 max_k |D_i(k) - mu_k| of the mean-set curves, s_k is the largest |D_i(k) - mu_k| over the
 trimmed set H = {i : sup-residual <= gamma}, the whole mean set when that rank exceeds N1;
@@ -86,9 +86,9 @@ class CurveTransform:
         return cls(**d) if d else cls()
 
 
-def band_key(band_kind: str, condition: str, modulation: str) -> str:
-    """The key of one calibrated band in reports/bands/*.json: `<band kind>/<condition>/<modulation>`."""
-    return f"{band_kind}/{condition}/{modulation}"
+def band_key(regime: str, condition: str, modulation: str) -> str:
+    """The key of one calibrated band in reports/bands/*.json: `<calibration regime>/<condition>/<modulation>`."""
+    return f"{regime}/{condition}/{modulation}"
 
 
 def _finite_or_none(values: np.ndarray) -> list[float | None]:
@@ -107,7 +107,7 @@ def _alpha_index(alphas: np.ndarray, alpha: float) -> int:
 
 
 @dataclass
-class Band:
+class FunctionalBand:
     """A functional band: upper_k = mu_k + h s_k per alpha, held at its last value past its end."""
 
     mu: np.ndarray  # [K]
@@ -160,7 +160,7 @@ class Band:
             dev = self.sign * (curve - hold(self.mu, k))
             return np.array([np.nanmax(dev / hold(row, k)) if k else np.nan for row in self.s])
 
-    def add_successes(self, curves: list[np.ndarray], max_width: int | None = None) -> Band:
+    def add_successes(self, curves: list[np.ndarray], max_width: int | None = None) -> FunctionalBand:
         """The band recalibrated with more successes in its width set (mu and s, fitted on the
         mean set, stay as they are, so split conformal still holds for an episode exchangeable
         with the width set); `max_width` keeps only the most recent that many scores."""
@@ -199,7 +199,7 @@ class Band:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> Band:
+    def from_dict(cls, d: dict) -> FunctionalBand:
         ws = d.get("width_scores")
         return cls(
             np.asarray(d["mu"], np.float64),
@@ -284,15 +284,15 @@ class ConstantBand:
         )
 
 
-BAND_KINDS = {"functional": Band, "constant": ConstantBand}
+THRESHOLD_SHAPES = {"functional": FunctionalBand, "constant": ConstantBand}
 
 
-def band_from_dict(d: dict) -> Band | ConstantBand:
+def band_from_dict(d: dict) -> FunctionalBand | ConstantBand:
     """Rebuild a band from its `to_dict` form; its `kind` says which class owns it."""
     kind = d.get("kind")
-    if kind not in BAND_KINDS:
-        raise PipelineError(f"unknown band kind {kind!r} (known: {', '.join(BAND_KINDS)}); re-run evaluate")
-    return BAND_KINDS[kind].from_dict(d)
+    if kind not in THRESHOLD_SHAPES:
+        raise PipelineError(f"unknown threshold shape {kind!r} (known: {', '.join(THRESHOLD_SHAPES)}); re-run evaluate")
+    return THRESHOLD_SHAPES[kind].from_dict(d)
 
 
 def hold(x: np.ndarray, k: int) -> np.ndarray:
@@ -359,7 +359,7 @@ def functional_band(
     quantile: str = "rank",
     legacy_sign: bool = False,
     robust_quantile: float = 0.5,
-) -> Band:
+) -> FunctionalBand:
     """Calibrate the band. mean_set [N1, K1], width_set [N2, K2]: NaN-padded score curves."""
     alphas = check_alphas(alphas)
     mean_set = np.atleast_2d(np.asarray(mean_set, dtype=np.float64))
@@ -406,7 +406,7 @@ def functional_band(
         h[i] = conformal_quantile(scores, np.array([a]), quantile)[0]
         n_width = len(scores)
         width_scores.append(scores)
-    return Band(
+    return FunctionalBand(
         mu,
         s,
         h,

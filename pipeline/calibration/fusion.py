@@ -25,7 +25,7 @@ import warnings
 
 import numpy as np
 
-from pipeline.calibration.conformal import Band, ConstantBand, hold
+from pipeline.calibration.conformal import ConstantBand, FunctionalBand, hold
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import validate
 from pipeline.core.schema import FusionConfig
@@ -77,7 +77,7 @@ def running_max(x: np.ndarray, window: int) -> np.ndarray:
     return out
 
 
-def exceedances(curves: np.ndarray, band: Band | ConstantBand) -> np.ndarray:
+def exceedances(curves: np.ndarray, band: FunctionalBand | ConstantBand) -> np.ndarray:
     """[n_alpha, N, K]: curve k > the band's upper curve at call k (NaN padding never exceeds)."""
     curves = np.asarray(curves, dtype=np.float64)
     up = band.upper_curves(max(curves.shape[1], 1))[:, : curves.shape[1]]
@@ -85,11 +85,11 @@ def exceedances(curves: np.ndarray, band: Band | ConstantBand) -> np.ndarray:
         return curves[None] > up[:, None, :]
 
 
-def conformal_level(curves: np.ndarray, band: Band | ConstantBand, alpha: float) -> np.ndarray:
+def conformal_level(curves: np.ndarray, band: FunctionalBand | ConstantBand, alpha: float) -> np.ndarray:
     """[N, K]: the share of the band's calibration nonconformity scores (at `alpha`'s row) that
     each call's deviation exceeds; NaN where a curve is padding."""
     curves = np.asarray(curves, dtype=np.float64)
-    if isinstance(band, Band):
+    if isinstance(band, FunctionalBand):
         if band.width_scores is None:
             raise PipelineError("the band was stored without its width-set scores; re-run evaluate")
         i = int(np.argmin(np.abs(band.alphas - alpha)))

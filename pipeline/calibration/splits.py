@@ -6,20 +6,8 @@ import numpy as np
 import polars as pl
 
 from pipeline.core.errors import PipelineError
+from pipeline.stores.schema import SPLIT_SCHEMA
 
-ROLES = ("cal_mean", "cal_width", "cal_unused", "test")
-BANDS = ("id_only", "setting_dependent")  # band kinds: ID-only calibration, or per shifted condition
-# length: env steps the rollout ran; success_step: the env step of its first success (-1: failure)
-SPLIT_SCHEMA = {
-    "episode_id": pl.Int64,
-    "condition": pl.Utf8,
-    "role": pl.Utf8,
-    "split_seed": pl.Int64,
-    "band": pl.Utf8,
-    "success": pl.Boolean,
-    "length": pl.Int64,
-    "success_step": pl.Int64,
-}
 POOL_FAILURES = ("test", "unused")  # where a calibration pool's failures go
 
 
@@ -59,8 +47,8 @@ def make_splits(
     pool_failures: str = "unused",
 ) -> pl.DataFrame:
     """Rows (episode_id, condition, role, split_seed, band, success, length, success_step) for
-    both band kinds; `tables` are the rollouts' episode tables (episode_id, success, length,
-    success_step).
+    both calibration regimes (the `band` column); `tables` are the rollouts' episode tables
+    (episode_id, success, length, success_step).
 
     id_only: ID rollouts are split into pool and test; every shifted rollout is a test rollout.
     setting_dependent: each shifted condition also carves its own pool out of its rollouts.
@@ -75,21 +63,21 @@ def make_splits(
             lengths = table["length"].to_list()
             success_steps = table["success_step"].fill_null(-1).to_list()
             if cond == "id":
-                by_band = {"id_only": id_roles, "setting_dependent": id_roles}
+                by_regime = {"id_only": id_roles, "setting_dependent": id_roles}
             else:
                 pool = max(2, int(round(ood_pool_fraction * len(table))))
-                by_band = {
+                by_regime = {
                     "id_only": ["test"] * len(table),
                     "setting_dependent": split_condition(table, pool, mean_fraction, seed + 10_007, pool_failures),
                 }
-            for band, roles in by_band.items():
+            for regime, roles in by_regime.items():
                 rows += [
                     {
                         "episode_id": e,
                         "condition": cond,
                         "role": r,
                         "split_seed": seed,
-                        "band": band,
+                        "band": regime,  # the column keeps its historical name
                         "success": s,
                         "length": n,
                         "success_step": t,

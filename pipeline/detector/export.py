@@ -13,7 +13,7 @@ from pipeline.detector.single import FailureDetector, weights_digest
 from pipeline.policy.model import Policy
 from pipeline.scores.base import ScoreMethod
 
-DETECTOR_BAND = "id_only"  # detectors hold the ID-only band: a deployment knows no shift in advance
+DETECTOR_REGIME = "id_only"  # detectors hold the ID-only band: a deployment knows no shift in advance
 
 
 def policy_record(task: str, policy: str) -> dict:
@@ -38,7 +38,7 @@ def detector_meta(
     return {
         "task": task,
         "policy_kind": policy,
-        "band_kind": DETECTOR_BAND,
+        "band_kind": DETECTOR_REGIME,
         "modulation": modulation,
         "split_seed": band_dict.get("split_seed"),  # the first split seed that gave this band
         "params_hash": hashlib.sha256(fingerprint.encode()).hexdigest()[:16],

@@ -19,7 +19,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from pipeline.calibration.conformal import Band, ConstantBand
+from pipeline.calibration.conformal import ConstantBand, FunctionalBand
 from pipeline.calibration.fusion import RULES, conformal_level
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import read_json
@@ -56,7 +56,7 @@ class FusedDetector:
         cls,
         name: str,
         models: dict[str, ScoreMethod],
-        bands: dict[str, Band | ConstantBand],
+        bands: dict[str, FunctionalBand | ConstantBand],
         component_alpha: float,
         rule: str,
         window: int,

@@ -26,7 +26,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from pipeline.calibration.conformal import Band, ConstantBand, CurveTransform, band_from_dict
+from pipeline.calibration.conformal import ConstantBand, CurveTransform, FunctionalBand, band_from_dict
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import read_json
 from pipeline.scores.base import ScoreMethod
@@ -89,14 +89,14 @@ class FailureDetector:
         self.executed = int(meta["policy"]["action_horizon"])
         self.transform = CurveTransform.from_dict(self.meta.get("calibration", {}).get("transform"))
         band = self.meta.get("band")
-        self.band: Band | ConstantBand | None = band_from_dict(band) if band is not None else None
+        self.band: FunctionalBand | ConstantBand | None = band_from_dict(band) if band is not None else None
         self.added = 0  # successes added since calibration (`add_success`)
         self.reset()
 
     # -- construction ----------------------------------------------------------------
     @classmethod
     def from_band(
-        cls, model: ScoreMethod, band: Band | ConstantBand, alpha: float, meta: dict[str, Any]
+        cls, model: ScoreMethod, band: FunctionalBand | ConstantBand, alpha: float, meta: dict[str, Any]
     ) -> FailureDetector:
         """The detector of `model` thresholded by `band` at one of its calibrated alphas."""
         threshold = band.upper(alpha)
@@ -107,7 +107,7 @@ class FailureDetector:
             "n_mean": band.n_mean,
             "n_width": band.n_width,
         }
-        if isinstance(band, Band):
+        if isinstance(band, FunctionalBand):
             calibration["calls"] = len(band.mu)
             calibration["transform"] = band.transform.to_dict()
         meta = {

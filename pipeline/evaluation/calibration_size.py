@@ -60,7 +60,7 @@ def calibration_size_sweep(
     successes are skipped for that split (`available` says how many it has)."""
     if draws < 1:
         raise PipelineError(f"calibration-size draws must be >= 1, got {draws}")
-    threshold_kind = get_method(method).threshold
+    shape = get_method(method).threshold
     alphas = check_alphas([cfg.alpha])
     conditions = splits["condition"].unique(maintain_order=True).to_list()
     seen = seen_curves(method, scores, conditions, cfg)[0]
@@ -87,7 +87,7 @@ def calibration_size_sweep(
                         with warnings.catch_warnings():
                             warnings.simplefilter("ignore")
                             first, band = decide(
-                                threshold_kind,
+                                shape,
                                 [seen["id"][e] for e in mean_ids],
                                 [seen["id"][e] for e in width_ids],
                                 test_curves,

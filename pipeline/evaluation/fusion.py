@@ -1,4 +1,4 @@
-"""Decisions and metrics of one fusion (pipeline/calibration/fusion.py) over every split, band kind,
+"""Decisions and metrics of one fusion (pipeline/calibration/fusion.py) over every split, calibration regime,
 modulation and alpha, in the same tables the evaluate stage writes for a method. Pure:
 polars tables in, polars tables (and band dicts) out."""
 
@@ -115,7 +115,7 @@ class FusionEvaluand(Evaluand):
         return Decided(first_true(fired), np.full(len(alphas), np.nan), max_score, matched, never, fitted)
 
     def after(self, cell: Cell, modulation: str, decided: Decided) -> None:
-        if cell.band_kind != "id_only" or modulation != self.main_modulation:
+        if cell.regime != "id_only" or modulation != self.main_modulation:
             return
         self.fused_rows += [
             {

@@ -13,7 +13,7 @@ import polars as pl
 from pipeline.core import paths
 from pipeline.core.io import atomic_path, write_text_atomic
 from pipeline.core.progress import console
-from pipeline.detector.export import DETECTOR_BAND
+from pipeline.detector.export import DETECTOR_REGIME
 from pipeline.detector.single import FORMAT_VERSION
 
 
@@ -50,12 +50,12 @@ def write_detector(task: str, policy: str, name: str, detector, meta_file: str, 
 def print_summary(df: pl.DataFrame, label: str, alpha: float, modulation: str) -> None:
     """TPR, TNR and detection time per condition at the main alpha, ID-only band."""
     main = df.filter(
-        (pl.col("alpha") == alpha) & (pl.col("band") == DETECTOR_BAND) & (pl.col("modulation") == modulation)
+        (pl.col("alpha") == alpha) & (pl.col("band") == DETECTOR_REGIME) & (pl.col("modulation") == modulation)
     )
     summary = (
         main.group_by("condition")
         .agg(pl.col("tpr").mean(), pl.col("tnr").mean(), pl.col("detection_time").mean())
         .sort("condition")
     )
-    console.print(f"[green]{label} at alpha={alpha} ({DETECTOR_BAND}, {modulation}):")
+    console.print(f"[green]{label} at alpha={alpha} ({DETECTOR_REGIME}, {modulation}):")
     console.print(summary)

@@ -3,7 +3,7 @@
 For each split seed, the ID-only band (calibrated on ID successes, as evaluate does) meets
 the shifted condition's test rollouts in a seeded random order, one deployment episode at a
 time: each is decided with the current band, and after each success the band is
-recalibrated with it (`Band.add_successes`, the runtime detector's `add_success`), keeping
+recalibrated with it (`FunctionalBand.add_successes`, the runtime detector's `add_success`), keeping
 the most recent `max_width` width-set scores (None: all). Failures never join. The rows say,
 per episode, how many successes had joined before it and whether it was flagged: the false
 alarm rate on successes and the detection rate on failures as a deployment goes on.
@@ -35,7 +35,7 @@ def recalibration_stream(
 ) -> pl.DataFrame:
     """One row per split seed x episode of `condition` (in deployment order): position, added
     (successes joined before it), success, flagged. No rows for a split seed without a band."""
-    threshold_kind = get_method(method).threshold
+    shape = get_method(method).threshold
     alphas = np.asarray([cfg.alpha])
     seen = seen_curves(method, scores, ["id", condition], cfg)[0]
     rows = []
@@ -48,7 +48,7 @@ def recalibration_stream(
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                band = calibrate(threshold_kind, mean, width, alphas, modulation, cfg)
+                band = calibrate(shape, mean, width, alphas, modulation, cfg)
         except PipelineError:
             continue
         test = sp.filter((pl.col("condition") == condition) & (pl.col("role") == "test"))

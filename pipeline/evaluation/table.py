@@ -1,4 +1,4 @@
-"""Decisions and metrics for one method's scores under every split, band kind, modulation
+"""Decisions and metrics for one method's scores under every split, calibration regime, modulation
 and alpha. Pure: polars tables in, polars table (and band dicts) out."""
 
 from __future__ import annotations
@@ -11,21 +11,21 @@ import numpy as np
 import polars as pl
 
 from pipeline.calibration.conformal import (
-    Band,
     ConstantBand,
     CurveTransform,
+    FunctionalBand,
     band_key,
     constant_band,
     first_exceedance,
     functional_band,
     pad_curves,
 )
-from pipeline.calibration.splits import BANDS
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import validate
 from pipeline.core.schema import ConformalConfig
 from pipeline.evaluation.metrics import detection_metrics, earliness, time_matched_auroc, twa
 from pipeline.scores import get_method
+from pipeline.stores.schema import REGIMES
 
 
 def evaluation_params(p: dict) -> tuple[ConformalConfig, str, list[int]]:
@@ -53,26 +53,26 @@ def curves_by_episode(scores: pl.DataFrame, condition: str) -> dict[int, tuple[n
     return out
 
 
-def curve_transform(threshold_kind: str, cfg: ConformalConfig) -> CurveTransform:
+def curve_transform(shape: str, cfg: ConformalConfig) -> CurveTransform:
     """The map score curves go through before a band (conformal.transform, conformal.smooth);
     cumulative scores under a constant threshold are compared as they are."""
-    return CurveTransform(cfg.transform, cfg.smooth) if threshold_kind == "band" else CurveTransform()
+    return CurveTransform(cfg.transform, cfg.smooth) if shape == "functional" else CurveTransform()
 
 
 def calibrate(
-    threshold_kind: str,
+    shape: str,
     cal_mean: list[np.ndarray],
     cal_width: list[np.ndarray],
     alphas: np.ndarray,
     modulation: str,
     cfg: ConformalConfig,
-) -> Band | ConstantBand:
+) -> FunctionalBand | ConstantBand:
     """The band a method's `threshold` kind calls for, from its calibration successes' curves
     (already transformed by `curve_transform`)."""
-    if threshold_kind == "constant":
+    if shape == "constant":
         finals = np.array([c[-1] for c in cal_mean + cal_width if len(c)])
         return constant_band(finals, alphas, cfg.quantile, n_mean=len(cal_mean))
-    if threshold_kind == "band":
+    if shape == "functional":
         band = functional_band(
             pad_curves(cal_mean),
             pad_curves(cal_width),
@@ -83,23 +83,23 @@ def calibrate(
             cfg.legacy_sign,
             cfg.robust_quantile,
         )
-        band.transform = curve_transform(threshold_kind, cfg)
+        band.transform = curve_transform(shape, cfg)
         return band
-    raise PipelineError(f"unknown threshold kind {threshold_kind!r} (known: band, constant)")
+    raise PipelineError(f"unknown threshold kind {shape!r} (known: functional, constant)")
 
 
 def decide(
-    threshold_kind: str,
+    shape: str,
     cal_mean: list[np.ndarray],
     cal_width: list[np.ndarray],
     test: list[np.ndarray],
     alphas: np.ndarray,
     modulation: str,
     cfg: ConformalConfig,
-) -> tuple[np.ndarray, Band | ConstantBand]:
+) -> tuple[np.ndarray, FunctionalBand | ConstantBand]:
     """First flagged call per test curve per alpha ([n_alpha, N], -1 if never) and the band."""
     tests = pad_curves(test)
-    band = calibrate(threshold_kind, cal_mean, cal_width, alphas, modulation, cfg)
+    band = calibrate(shape, cal_mean, cal_width, alphas, modulation, cfg)
     return first_exceedance(tests, band.upper_curves(max(tests.shape[1], 1))), band
 
 
@@ -121,10 +121,10 @@ DECISION_SCHEMA = {
 
 @dataclass(frozen=True)
 class Cell:
-    """One (split seed, band kind, condition): who calibrates the band and who tests it."""
+    """One (split seed, calibration regime, condition): who calibrates the band and who tests it."""
 
     seed: int
-    band_kind: str
+    regime: str
     cond: str
     cal_cond: str  # the condition the band is calibrated on (id for the ID-only band)
     mean_ids: list[int]
@@ -136,19 +136,19 @@ class Cell:
 
 
 def cells(splits: pl.DataFrame) -> Iterator[Cell]:
-    """Every (split seed, band kind, condition) of a split table, in the evaluate tables' order."""
+    """Every (split seed, calibration regime, condition) of a split table, in the evaluate tables' order."""
     conditions = splits["condition"].unique(maintain_order=True).to_list()
     for seed in splits["split_seed"].unique(maintain_order=True).to_list():
-        for band_kind in BANDS:
-            sp = splits.filter((pl.col("split_seed") == seed) & (pl.col("band") == band_kind))
+        for regime in REGIMES:
+            sp = splits.filter((pl.col("split_seed") == seed) & (pl.col("band") == regime))
             for cond in conditions:
-                cal_cond = "id" if band_kind == "id_only" else cond
+                cal_cond = "id" if regime == "id_only" else cond
                 cal = sp.filter(pl.col("condition") == cal_cond)
                 test = sp.filter((pl.col("condition") == cond) & (pl.col("role") == "test"))
                 cal_succ = cal.filter(pl.col("role").is_in(["cal_mean", "cal_width"]))["success_step"].to_numpy()
                 yield Cell(
                     seed,
-                    band_kind,
+                    regime,
                     cond,
                     cal_cond,
                     cal.filter(pl.col("role") == "cal_mean")["episode_id"].to_list(),
@@ -264,8 +264,8 @@ class Evaluand:
 
 
 def evaluate(evaluand: Evaluand, splits: pl.DataFrame, cfg: ConformalConfig) -> tuple[pl.DataFrame, dict, pl.DataFrame]:
-    """One row per condition x band kind x modulation x alpha x split seed; the bands of the
-    first split seed that calibrates each (band kind, condition, modulation), keyed by `band_key`
+    """One row per condition x calibration regime x modulation x alpha x split seed; the bands of the
+    first split seed that calibrates each (calibration regime, condition, modulation), keyed by `band_key`
     ({name: {key: band}}); and the per-test-rollout decisions at the main alpha (`cfg.alpha`),
     which the report resamples for bootstrap CIs (flagged is False where no band could be
     calibrated)."""
@@ -278,7 +278,7 @@ def evaluate(evaluand: Evaluand, splits: pl.DataFrame, cfg: ConformalConfig) -> 
             base = {
                 "method": evaluand.name,
                 "condition": cell.cond,
-                "band": cell.band_kind,
+                "band": cell.regime,
                 "modulation": modulation,
                 "split_seed": cell.seed,
                 "n_mean": len(cell.mean_ids),
@@ -293,7 +293,7 @@ def evaluate(evaluand: Evaluand, splits: pl.DataFrame, cfg: ConformalConfig) -> 
                 rows += no_band_rows(base, alphas, cell, max_score, matched, exc)
                 decisions += decision_rows(base, cell, np.full(len(cell.test_ids), -1), test_t, max_score)
                 continue
-            key = band_key(cell.band_kind, cell.cond, modulation)
+            key = band_key(cell.regime, cell.cond, modulation)
             for name, band in d.bands.items():  # the first split seed with a band: figures, detector
                 if key not in bands.get(name, {}) and cell.cond == cell.cal_cond:
                     band.split_seed = int(cell.seed)

@@ -22,8 +22,8 @@ from pipeline.core.device import resolve
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import check_choice, load_params, validate
 from pipeline.core.progress import console, progress
-from pipeline.core.schema import RolloutsConfig, SimConfig
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.core.task_schema import RolloutsConfig, SimConfig
 from pipeline.parallel.workers import PROCESSES, Backend, load_backend
 from pipeline.policy import KINDS
 from pipeline.policy.model import Policy

@@ -4,7 +4,9 @@ The registry discovers the methods: a module `pipeline/scores/<name>.py` that de
 `ScoreMethod` subclass whose `name` is `<name>` is the method `<name>` (so dvc.yaml can declare
 `pipeline/scores/${item.method}.py`). Discovery reads the files' syntax only; a method's module
 is imported when the method is first used, because torch, sklearn and zuko are heavy. Adding a
-method is one file here plus its `scores.<name>` params block (docs/ADD_A_DETECTOR.md)."""
+method is one file here plus its `scores.<name>` params block (docs/ADD_A_DETECTOR.md).
+
+May import: `pipeline.core`, `pipeline.chunks`, `pipeline.policy` (VFD reads the policy's head)."""
 
 from __future__ import annotations
 

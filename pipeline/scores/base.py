@@ -80,7 +80,8 @@ class ScoreMethod:
     dispatch on them and never on a method's name:
     - `uses`: which inputs the score depends on ("obs", "action", "both", "divergence",
       "samples" (the B chunks sampled at a call), "time");
-    - `threshold`: "band" (a time-varying functional conformal band over the score curve) or
+    - `threshold`, the threshold's shape: "functional" (a time-varying functional conformal band
+      over the score curve) or
       "constant" (one conformal threshold on the final score of calibration successes);
     - `streams`: the score at call k depends on the B chunks the policy sampled at that call,
       and perhaps on the calls before it (the runtime detector then needs `samples=`);
@@ -91,7 +92,7 @@ class ScoreMethod:
     name: ClassVar[str] = ""
     Config: ClassVar[type[MethodConfig]] = MethodConfig
     uses: ClassVar[str] = "obs"
-    threshold: ClassVar[str] = "band"
+    threshold: ClassVar[str] = "functional"
     streams: ClassVar[bool] = False
     cumulative: ClassVar[bool] = False  # the score is a running sum over an episode's calls
     needs_action_norm: ClassVar[bool] = False  # fit() must be given the policy's action normalizer

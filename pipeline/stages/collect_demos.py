@@ -17,8 +17,8 @@ from pipeline.core import paths
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import check_choice, load_params, validate
 from pipeline.core.progress import console, progress
-from pipeline.core.schema import DemosConfig, SimConfig
 from pipeline.core.seeds import DEMO_SEED_BASE
+from pipeline.core.task_schema import DemosConfig, SimConfig
 from pipeline.dag import spec
 from pipeline.parallel.workers import load_backend
 from pipeline.sim import TASKS

@@ -1,5 +1,5 @@
 """evaluate: conformal decisions and metrics for one method, for every alpha, modulation,
-band kind and split seed -> reports/eval/<task>-<policy>-<method>.parquet (long format),
+calibration regime and split seed -> reports/eval/<task>-<policy>-<method>.parquet (long format),
 the calibrated bands of the first split seed that gives each -> reports/bands/<task>-<policy>-<method>.json,
 and the runtime detector at conformal.alpha -> models/detectors/<task>-<policy>-<method>/.
 
@@ -17,7 +17,7 @@ from pipeline.core import paths
 from pipeline.core.params import check_choice, load_params
 from pipeline.core.progress import console
 from pipeline.dag import spec
-from pipeline.detector.export import DETECTOR_BAND, build_detector, policy_record
+from pipeline.detector.export import DETECTOR_REGIME, build_detector, policy_record
 from pipeline.detector.single import META_FILE
 from pipeline.evaluation.outputs import print_summary, write_detector, write_evaluation
 from pipeline.evaluation.table import evaluate_method, evaluation_params
@@ -33,7 +33,7 @@ SPEC = spec("evaluate")
 def uncalibrated_reason(df: pl.DataFrame, alpha: float, modulation: str) -> str:
     """Why no split seed gave an ID-only band: the calibration counts of each split seed."""
     rows = df.filter(
-        (pl.col("band") == DETECTOR_BAND)
+        (pl.col("band") == DETECTOR_REGIME)
         & (pl.col("condition") == "id")
         & (pl.col("modulation") == modulation)
         & (pl.col("alpha") == alpha)
@@ -64,7 +64,7 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     check_split_seeds(splits, seeds)
     df, bands, decisions = evaluate_method(method, scores, splits, cfg)
     df = df.with_columns(pl.lit(task).alias("task"), pl.lit(policy).alias("policy"))
-    key = band_key(DETECTOR_BAND, "id", modulation)
+    key = band_key(DETECTOR_REGIME, "id", modulation)
     det = build_detector(task, policy, model, bands[key], cfg.alpha, modulation, prec) if key in bands else None
     write_evaluation(task, policy, method, df, bands, decisions)
     reason = uncalibrated_reason(df, cfg.alpha, modulation) if det is None else ""

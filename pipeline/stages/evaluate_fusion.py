@@ -16,7 +16,7 @@ from pipeline.core import paths
 from pipeline.core.params import check_choice, load_params
 from pipeline.core.progress import console
 from pipeline.dag import spec
-from pipeline.detector.export import DETECTOR_BAND, detector_meta, policy_record
+from pipeline.detector.export import DETECTOR_REGIME, detector_meta, policy_record
 from pipeline.detector.fused import FUSION_FILE, FusedDetector
 from pipeline.evaluation.fusion import evaluate_fusion
 from pipeline.evaluation.outputs import print_summary, write_detector, write_evaluation
@@ -47,7 +47,7 @@ def run(task: str, policy: str, fusion: str, params: Path = Path("params.yaml"))
         check_scored(scores[m], splits, paths.scores(task, policy, m))
     df, bands, decisions, fused = evaluate_fusion(f, scores, splits, cfg, modulation)
     df = df.with_columns(pl.lit(task).alias("task"), pl.lit(policy).alias("policy"))
-    key = band_key(DETECTOR_BAND, "id", modulation)
+    key = band_key(DETECTOR_REGIME, "id", modulation)
     alpha_c = component_alpha(cfg.alpha, f.rule)
     det = None
     if all(key in bands[m] for m in f.of):

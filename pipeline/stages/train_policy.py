@@ -15,7 +15,8 @@ from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path, write_text_atomic
 from pipeline.core.params import check_choice, load_params, validate
 from pipeline.core.progress import console
-from pipeline.core.schema import ComputeConfig, PolicyConfig
+from pipeline.core.schema import ComputeConfig
+from pipeline.core.task_schema import PolicyConfig
 from pipeline.dag import spec
 from pipeline.policy import KINDS
 from pipeline.policy.train import train_policy

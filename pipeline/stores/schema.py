@@ -1,5 +1,6 @@
-"""The episode tables of every store, in one place: demos, rollouts (monitored and external
-ones included) and the rollouts' frames. A rollout row keeps null, never -1, for "none"."""
+"""The tables of every store, in one place: the episode tables of demos, rollouts (monitored
+and external ones included) and the rollouts' frames, and the calibration splits' table. A rollout
+row keeps null, never -1, for "none"."""
 
 from __future__ import annotations
 
@@ -18,6 +19,22 @@ ROLLOUT_EPISODES = {
     "detected_step": pl.Int64,
 }
 FRAME_EPISODES = {"episode_id": pl.Int64}
+
+ROLES = ("cal_mean", "cal_width", "cal_unused", "test")
+# the calibration regimes: ID-only calibration, or per shifted condition; the splits' `band`
+# column holds them (its historical name, kept so that existing outputs stay byte-identical)
+REGIMES = ("id_only", "setting_dependent")
+# length: env steps the rollout ran; success_step: the env step of its first success (-1: failure)
+SPLIT_SCHEMA = {
+    "episode_id": pl.Int64,
+    "condition": pl.Utf8,
+    "role": pl.Utf8,
+    "split_seed": pl.Int64,
+    "band": pl.Utf8,
+    "success": pl.Boolean,
+    "length": pl.Int64,
+    "success_step": pl.Int64,
+}
 
 
 def _none_if_negative(x: int | None) -> int | None:

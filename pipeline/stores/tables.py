@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from pipeline.calibration.splits import BANDS, ROLES, SPLIT_SCHEMA
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import read_parquet
+from pipeline.stores.schema import REGIMES, ROLES, SPLIT_SCHEMA
 
 SCORES_SCHEMA = {"episode_id": pl.Int64, "condition": pl.Utf8, "call": pl.Int64, "t_env": pl.Int64, "score": pl.Float64}
 
@@ -48,13 +48,13 @@ def load_scores(path: Path | str, producer: str = "score") -> pl.DataFrame:
 
 
 def load_splits(path: Path | str, producer: str = "split") -> pl.DataFrame:
-    """A split table: the schema, known roles and band kinds, one row per episode per split."""
+    """A split table: the schema, known roles and calibration regimes, one row per episode per split."""
     df = read_parquet(path, producer)
     check_schema(df, SPLIT_SCHEMA, path, producer)
     roles = set(df["role"].unique().to_list()) - set(ROLES)
-    bands = set(df["band"].unique().to_list()) - set(BANDS)
+    bands = set(df["band"].unique().to_list()) - set(REGIMES)
     if roles or bands:
-        raise _bad(path, producer, f"unknown roles {sorted(roles)} or band kinds {sorted(bands)}")
+        raise _bad(path, producer, f"unknown roles {sorted(roles)} or calibration regimes {sorted(bands)}")
     if df.select("episode_id", "condition", "split_seed", "band").is_duplicated().any():
         raise _bad(path, producer, "an episode appears twice in one split")
     return df

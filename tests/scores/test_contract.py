@@ -181,4 +181,4 @@ def test_methods_declare_how_they_are_thresholded():
         cls = get_method(name)
         assert cls.threshold in ("band", "constant") and isinstance(cls.streams, bool), name
     assert get_method("STAC").threshold == "constant" and get_method("STAC").streams
-    assert get_method("logpZO").threshold == "band" and not get_method("logpZO").streams
+    assert get_method("logpZO").threshold == "functional" and not get_method("logpZO").streams

@@ -5,10 +5,10 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.calibration.splits import SPLIT_SCHEMA
 from pipeline.core.errors import PipelineError
 from pipeline.evaluation.table import evaluate_method
 from pipeline.scores import make_method
+from pipeline.stores.schema import SPLIT_SCHEMA
 from tests.test_detector import CFG
 
 
@@ -23,7 +23,7 @@ def test_score_is_elapsed_env_steps_offline_and_online():
     assert online == [0.0, 8.0, 16.0, 24.0]
     with pytest.raises(PipelineError, match="need each call's env step"):
         m.score(np.zeros((4, 3)), np.zeros((4, 16, 7)))
-    assert m.control and m.threshold == "band"
+    assert m.control and m.threshold == "functional"
 
 
 def test_band_flags_only_rollouts_longer_than_the_calibration_successes():

@@ -3,7 +3,7 @@ import pytest
 import yaml
 
 from pipeline.core.errors import PipelineError
-from pipeline.core.schema import DemosConfig
+from pipeline.core.task_schema import DemosConfig
 from pipeline.sim.collect import expert_episode
 from pipeline.sim.env import make_env
 from pipeline.sim.experts import make_expert

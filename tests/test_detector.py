@@ -92,7 +92,7 @@ def test_round_trip_reproduces_offline_decisions(tmp_path, modulation, transform
     level = float(np.median(np.concatenate(curves)))
     cal_mean, cal_width = calibration_curves(rng, 10, 8, level), calibration_curves(rng, 10, 30, level)
     first, band = decide(
-        "band",
+        "functional",
         [tf.apply(c) for c in cal_mean],
         [tf.apply(c) for c in cal_width],
         [tf.apply(c) for c in curves],
@@ -202,7 +202,7 @@ def check_monitor(tmp_path, policy, params):
     rng = np.random.default_rng(0)
     level = float(np.median(np.concatenate(curves)))
     cal_mean, cal_width = calibration_curves(rng, 5, 6, level), calibration_curves(rng, 5, 30, level)
-    first, band = decide("band", cal_mean, cal_width, curves, ALPHAS, "tfunc", CFG)
+    first, band = decide("functional", cal_mean, cal_width, curves, ALPHAS, "tfunc", CFG)
     FailureDetector.from_band(model, band, 0.2, {**meta(policy), "task": "lift"}).save(
         tmp_path / "models/detectors/lift-flow-logpZO"
     )

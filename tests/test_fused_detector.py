@@ -32,7 +32,7 @@ def test_round_trip_reproduces_offline_fused_decisions(tmp_path, rule, window):
         curves = [tf.apply(model.score(o, a)) for o, a in episodes]
         level = float(np.median(np.concatenate(curves)))
         bands[m] = calibrate(
-            "band",
+            "functional",
             calibration_curves(rng, 10, 8, level),
             calibration_curves(rng, 10, 30, level),
             np.array([0.05, 0.2]),
@@ -105,7 +105,7 @@ def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
             curves = [model.score(store.episode(i, "obs"), store.episode(i, "action")) for i in range(3)]
             level = float(np.median(np.concatenate(curves)))
             bands[m] = calibrate(
-                "band",
+                "functional",
                 calibration_curves(rng, 5, 6, level),
                 calibration_curves(rng, 5, 40, level),
                 np.array([0.05, 0.1]),

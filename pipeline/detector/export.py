@@ -12,8 +12,9 @@ from pipeline.core.io import load_torch
 from pipeline.detector.single import FailureDetector, weights_digest
 from pipeline.policy.model import Policy
 from pipeline.scores.base import ScoreMethod
+from pipeline.stores.schema import ID_ONLY
 
-DETECTOR_REGIME = "id_only"  # detectors hold the ID-only band: a deployment knows no shift in advance
+DETECTOR_REGIME = ID_ONLY  # detectors hold the ID-only band: a deployment knows no shift in advance
 
 
 def policy_record(task: str, policy: str) -> dict:

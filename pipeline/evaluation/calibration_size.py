@@ -28,6 +28,7 @@ from pipeline.core.schema import ConformalConfig
 from pipeline.evaluation.metrics import wilson
 from pipeline.evaluation.table import decide, seen_curves
 from pipeline.scores import get_method
+from pipeline.stores.schema import ID_ONLY
 
 ALL = 0  # the size that means every calibration success
 
@@ -65,7 +66,7 @@ def calibration_size_sweep(
     conditions = splits["condition"].unique(maintain_order=True).to_list()
     seen = seen_curves(method, scores, conditions, cfg)[0]
     rows = []
-    ids_only = splits.filter(pl.col("band") == "id_only")
+    ids_only = splits.filter(pl.col("band") == ID_ONLY)
     for seed in ids_only["split_seed"].unique(maintain_order=True).to_list():
         sp = ids_only.filter(pl.col("split_seed") == seed)
         cal = sp.filter(pl.col("condition") == "id")

@@ -30,6 +30,7 @@ from pipeline.evaluation.table import (
     seen_curves,
 )
 from pipeline.scores import get_method
+from pipeline.stores.schema import ID_ONLY
 
 FUSED_SCORES_SCHEMA = {
     "split_seed": pl.Int64,
@@ -115,7 +116,7 @@ class FusionEvaluand(Evaluand):
         return Decided(first_true(fired), np.full(len(alphas), np.nan), max_score, matched, never, fitted)
 
     def after(self, cell: Cell, modulation: str, decided: Decided) -> None:
-        if cell.regime != "id_only" or modulation != self.main_modulation:
+        if cell.regime != ID_ONLY or modulation != self.main_modulation:
             return
         self.fused_rows += [
             {

@@ -22,6 +22,7 @@ from pipeline.core.schema import ConformalConfig
 from pipeline.evaluation.metrics import wilson
 from pipeline.evaluation.table import calibrate, seen_curves
 from pipeline.scores import get_method
+from pipeline.stores.schema import ID_ONLY
 
 
 def recalibration_stream(
@@ -39,7 +40,7 @@ def recalibration_stream(
     alphas = np.asarray([cfg.alpha])
     seen = seen_curves(method, scores, ["id", condition], cfg)[0]
     rows = []
-    ids_only = splits.filter(pl.col("band") == "id_only")
+    ids_only = splits.filter(pl.col("band") == ID_ONLY)
     for seed in ids_only["split_seed"].unique(maintain_order=True).to_list():
         sp = ids_only.filter(pl.col("split_seed") == seed)
         cal = sp.filter(pl.col("condition") == "id")

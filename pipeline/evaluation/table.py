@@ -25,7 +25,7 @@ from pipeline.core.params import validate
 from pipeline.core.schema import ConformalConfig
 from pipeline.evaluation.metrics import detection_metrics, earliness, time_matched_auroc, twa
 from pipeline.scores import get_method
-from pipeline.stores.schema import REGIMES
+from pipeline.stores.schema import ID_ONLY, REGIMES
 
 
 def evaluation_params(p: dict) -> tuple[ConformalConfig, str, list[int]]:
@@ -142,7 +142,7 @@ def cells(splits: pl.DataFrame) -> Iterator[Cell]:
         for regime in REGIMES:
             sp = splits.filter((pl.col("split_seed") == seed) & (pl.col("band") == regime))
             for cond in conditions:
-                cal_cond = "id" if regime == "id_only" else cond
+                cal_cond = "id" if regime == ID_ONLY else cond
                 cal = sp.filter(pl.col("condition") == cal_cond)
                 test = sp.filter((pl.col("condition") == cond) & (pl.col("role") == "test"))
                 cal_succ = cal.filter(pl.col("role").is_in(["cal_mean", "cal_width"]))["success_step"].to_numpy()

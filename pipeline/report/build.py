@@ -20,6 +20,7 @@ from pipeline.report import figures
 from pipeline.report.ranking import control_of, headline, is_control, rank_methods
 from pipeline.scores import get_method
 from pipeline.sim.tasks import spec as task_spec
+from pipeline.stores.schema import ID_ONLY
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ class ReportInputs:
         return [m for m in self.methods if m not in self.fusions]
 
 
-def summarize(df: pl.DataFrame, alpha: float, modulation: str, band: str = "id_only") -> pl.DataFrame:
+def summarize(df: pl.DataFrame, alpha: float, modulation: str, band: str = ID_ONLY) -> pl.DataFrame:
     """Mean and SE over split seeds per (method, condition) at one alpha/modulation/band."""
     sel = df.filter((pl.col("alpha") == alpha) & (pl.col("modulation") == modulation) & (pl.col("band") == band))
     aggs = []
@@ -92,7 +93,7 @@ def setting_uncertainty(inp: ReportInputs, task: str, policy: str, cond: str) ->
         if dec is None:
             continue
         dec = dec.filter(
-            (pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation) & (pl.col("condition") == cond)
+            (pl.col("band") == ID_ONLY) & (pl.col("modulation") == inp.modulation) & (pl.col("condition") == cond)
         )
         sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
         per_seed = []
@@ -182,180 +183,185 @@ def significance_table(summary: pl.DataFrame, reps: dict, ci: dict, metric: str 
     return pl.DataFrame(rows)
 
 
+@dataclass
+class _Page:
+    """What the report accumulates while it walks the settings: HTML pieces and CSV rows."""
+
+    tables: list[str] = field(default_factory=list)
+    sections: list[str] = field(default_factory=list)
+    bar_rows: list[dict] = field(default_factory=list)
+    alpha_rows: list[dict] = field(default_factory=list)
+    calib_rows: list[dict] = field(default_factory=list)
+    topcount: dict[str, list[int]] = field(default_factory=dict)
+    n_settings: int = 0
+    uncertainty: dict = field(default_factory=dict)
+
+
+def _success_table(inp: ReportInputs, plot_dir: Path) -> str:
+    rows = [
+        {"task": t, "policy": p, "condition": c, "rollouts": len(ep), "success_rate": float(ep["success"].mean())}
+        for (t, p, c), ep in inp.episodes.items()
+    ]
+    success = pl.DataFrame(rows)
+    success.write_csv(plot_dir / "success_rate.csv")
+    return _table("Success rate (Table success_rate)", success)
+
+
+def _success_length(ep: pl.DataFrame) -> tuple[float, float] | None:
+    """Mean and SE of the step at which successes complete (their length when rollouts stop)."""
+    lens = ep.filter(pl.col("success"))["success_step"].to_numpy().astype(float)
+    if not len(lens):
+        return None
+    return float(lens.mean()), float(lens.std(ddof=1) / np.sqrt(len(lens))) if len(lens) > 1 else float("nan")
+
+
+def _method_curves(inp: ReportInputs, task: str, policy: str, m: str, cond: str) -> tuple:
+    """(curves, threshold curve, threshold label, panel title) of one method's test rollouts
+    of the split seed its plotted band was calibrated on."""
+    sp = inp.splits[(task, policy)]
+    method = get_method(m)
+    label = "constant threshold" if method.threshold == "constant" else "CP band"
+    title = m + (" (cumulative)" if method.cumulative else "")
+    b = inp.bands[(task, policy, m)].get(band_key(ID_ONLY, "id", inp.modulation))
+    seed0 = b["split_seed"] if b is not None else sp["split_seed"].min()
+    test = sp.filter(
+        (pl.col("split_seed") == seed0)
+        & (pl.col("band") == ID_ONLY)
+        & (pl.col("condition") == cond)
+        & (pl.col("role") == "test")
+    )
+    sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
+    fails = dict(zip(test["episode_id"].to_list(), (~test["success"]).to_list()))
+    tf = band_from_dict(b).transform if b is not None else CurveTransform()
+    if not tf.identity:
+        parts = ([tf.kind] if tf.kind != "none" else []) + ([f"mean of {tf.window} calls"] if tf.window > 1 else [])
+        title += f" ({', '.join(parts)})"
+    curves = [
+        (g["t_env"].to_numpy(), tf.apply(g["score"].to_numpy()), fails[int(eid)])
+        for (eid,), g in sc.filter(pl.col("episode_id").is_in(list(fails)))
+        .sort("episode_id", "call")
+        .group_by(["episode_id"], maintain_order=True)
+    ]
+    return curves, _band_upper(b, inp.alpha), label, title
+
+
+def _score_curves_figure(inp: ReportInputs, task: str, policy: str, cond: str, fig_dir: Path, pdf_dir: Path) -> str:
+    setting = f"{task}-{policy}-{cond}"
+    curves, uppers, labels, titles = {}, {}, {}, {}
+    for m in inp.methods:
+        make = _fused_curves if m in inp.fusions else _method_curves
+        curves[m], uppers[m], labels[m], titles[m] = make(inp, task, policy, m, cond)
+    figures.score_curves(curves, uppers, setting, fig_dir / f"scores-{setting}.png", pdf_dir, labels, titles)
+    return _fig(
+        f"Score curves with the CP band, {setting} (alpha={inp.alpha}, ID-only band)", f"figures/scores-{setting}.png"
+    )
+
+
+def _setting(inp: ReportInputs, page: _Page, task: str, policy: str, cond: str, sums: dict, fig_dir, pdf_dir) -> None:
+    """One (task, policy, condition): significance and CI tables, bars, ranks, score curves."""
+    setting = f"{task}-{policy}-{cond}"
+    summary = pl.concat([s.filter(pl.col("condition") == cond) for s in sums.values()])
+    reps, ci = setting_uncertainty(inp, task, policy, cond)
+    page.uncertainty[(task, policy, cond)] = (reps, ci)
+    summary = _with_ci(summary, ci)
+    page.tables.append(
+        _table(
+            f"Balanced accuracy with 95 % bootstrap CIs and paired gaps, {setting} "
+            f"(beats_next: the gap to the next rank excludes 0; beats_control: the margin "
+            f"over the length-only control excludes 0)",
+            significance_table(summary, reps, ci),
+        )
+    )
+    page.tables.append(_table(f"Length-robust metrics with 95 % bootstrap CIs, {setting}", _ci_table(summary, ci)))
+    sl = _success_length(inp.episodes[(task, policy, cond)])
+    figures.barplots(summary, inp.bar_metrics, setting, fig_dir / f"bars-{setting}.png", sl, pdf_dir)
+    for r in summary.iter_rows(named=True):
+        page.bar_rows.append({"setting": setting, **{k: r[k] for k in ["method", *METRICS]}})
+    page.n_settings += 1
+    rows = summary.iter_rows(named=True)
+    ranks = rank_methods({r["method"]: r["balanced_accuracy"] for r in rows if not is_control(r["method"])})
+    for m, rk in ranks.items():
+        page.topcount[m][0] += rk == 1
+        page.topcount[m][1] += rk <= 3
+    page.sections.append(_fig(f"Metrics, {setting}", f"figures/bars-{setting}.png"))
+    page.sections.append(_score_curves_figure(inp, task, policy, cond, fig_dir, pdf_dir))
+
+
+def _alpha_and_calibration_rows(inp: ReportInputs, page: _Page, task: str, policy: str) -> None:
+    for m in inp.methods:
+        df = inp.eval[(task, policy, m)].filter((pl.col("band") == ID_ONLY) & (pl.col("modulation") == inp.modulation))
+        g = df.group_by("condition", "alpha").agg(pl.col("tpr").mean(), pl.col("tnr").mean()).sort("condition", "alpha")
+        page.alpha_rows += [{"task": task, "policy": policy, "method": m, **r} for r in g.iter_rows(named=True)]
+        c = (
+            df.filter(pl.col("alpha") == inp.alpha)
+            .group_by("condition")
+            .agg(pl.col("n_mean").mean(), pl.col("n_width").mean())
+            .sort("condition")
+        )
+        if m == inp.methods[0]:
+            page.calib_rows += [{"task": task, "policy": policy, **r} for r in c.iter_rows(named=True)]
+
+
+def _task_policy(inp: ReportInputs, page: _Page, task: str, policy: str, fig_dir: Path, pdf_dir: Path) -> None:
+    """Every condition of one (task, policy), then its alpha ablation, calibration studies and
+    physical interpretation."""
+    sums = {m: summarize(inp.eval[(task, policy, m)], inp.alpha, inp.modulation) for m in inp.methods}
+    for cond in inp.conditions:
+        _setting(inp, page, task, policy, cond, sums, fig_dir, pdf_dir)
+    _alpha_and_calibration_rows(inp, page, task, policy)
+    at = pl.DataFrame(page.alpha_rows).filter((pl.col("task") == task) & (pl.col("policy") == policy))
+    lead = headline(inp.score_methods)
+    figures.alpha_ablation(at, fig_dir / f"alpha-{task}-{policy}.png", highlight=lead, pdf_dir=pdf_dir)
+    page.sections.append(
+        _fig(f"Alpha ablation, {task}-{policy} ({lead} highlighted)", f"figures/alpha-{task}-{policy}.png")
+    )
+    if inp.sweep is not None:
+        page.tables.append(_calibration_size_section(inp, task, policy, fig_dir, pdf_dir, page.sections))
+        page.tables += [
+            _recalibration_section(inp, task, policy, cond, fig_dir, pdf_dir, page.sections)
+            for cond in inp.conditions
+            if cond != "id"
+        ]
+    figures.physical(_physical_examples(inp, task, policy), fig_dir / f"physical-{task}-{policy}.png", pdf_dir)
+    page.sections.append(
+        _fig(
+            f"Physical interpretation, {task}-{policy}: {lead} at the detection time",
+            f"figures/physical-{task}-{policy}.png",
+        )
+    )
+
+
+LATENCY_NOTE = (
+    "<h2>Per-step scoring latency</h2><p>Absent from this report: latency is a property of "
+    "the machine, not of the pipeline's inputs, so no stage measures it. Run "
+    "<code>python benchmarks/latency.py</code> after <code>dvc repro</code>; it prints the table "
+    "(detectors vs the policy, per step at batch 1).</p>"
+)
+
+
 def build(inp: ReportInputs, out: Path) -> dict:
     """Write figures/, plots/, index.html and return metrics.json's content."""
     fig_dir, pdf_dir, plot_dir = out / "figures", out / "pdf", out / "plots"
     plot_dir.mkdir(parents=True, exist_ok=True)
-    sections: list[str] = []
-    tables: list[str] = []
-    topcount: dict[str, list[int]] = {m: [0, 0] for m in inp.methods}
-    n_settings = 0
-    # -- success rates -----------------------------------------------------------------
-    rows = []
-    for (task, policy, cond), ep in inp.episodes.items():
-        rows.append(
-            {
-                "task": task,
-                "policy": policy,
-                "condition": cond,
-                "rollouts": len(ep),
-                "success_rate": float(ep["success"].mean()),
-            }
-        )
-    success = pl.DataFrame(rows)
-    success.write_csv(plot_dir / "success_rate.csv")
-    tables.append(_table("Success rate (Table success_rate)", success))
-    alpha_rows, bar_rows, calib_rows = [], [], []
-    uncertainty: dict = {}
+    page = _Page(topcount={m: [0, 0] for m in inp.methods})
+    page.tables.append(_success_table(inp, plot_dir))
     for task in inp.tasks:
         for policy in inp.policies:
-            sums = {m: summarize(inp.eval[(task, policy, m)], inp.alpha, inp.modulation) for m in inp.methods}
-            for cond in inp.conditions:
-                setting = f"{task}-{policy}-{cond}"
-                summary = pl.concat([s.filter(pl.col("condition") == cond) for s in sums.values()])
-                reps, ci = setting_uncertainty(inp, task, policy, cond)
-                uncertainty[(task, policy, cond)] = (reps, ci)
-                summary = _with_ci(summary, ci)
-                tables.append(
-                    _table(
-                        f"Balanced accuracy with 95 % bootstrap CIs and paired gaps, {setting} "
-                        f"(beats_next: the gap to the next rank excludes 0; beats_control: the margin "
-                        f"over the length-only control excludes 0)",
-                        significance_table(summary, reps, ci),
-                    )
-                )
-                tables.append(
-                    _table(f"Length-robust metrics with 95 % bootstrap CIs, {setting}", _ci_table(summary, ci))
-                )
-                ep = inp.episodes[(task, policy, cond)]
-                # when successes complete (= their length when rollouts stop at success)
-                lens = ep.filter(pl.col("success"))["success_step"].to_numpy().astype(float)
-                sl = (
-                    (
-                        float(lens.mean()),
-                        float(lens.std(ddof=1) / np.sqrt(len(lens))) if len(lens) > 1 else float("nan"),
-                    )
-                    if len(lens)
-                    else None
-                )
-                figures.barplots(summary, inp.bar_metrics, setting, fig_dir / f"bars-{setting}.png", sl, pdf_dir)
-                for r in summary.iter_rows(named=True):
-                    bar_rows.append({"setting": setting, **{k: r[k] for k in ["method", *METRICS]}})
-                n_settings += 1
-                ranks = rank_methods(
-                    {
-                        r["method"]: r["balanced_accuracy"]
-                        for r in summary.iter_rows(named=True)
-                        if not is_control(r["method"])
-                    }
-                )
-                for m, rk in ranks.items():
-                    topcount[m][0] += rk == 1
-                    topcount[m][1] += rk <= 3
-                sections.append(_fig(f"Metrics, {setting}", f"figures/bars-{setting}.png"))
-                # score curves of the test rollouts of the split the plotted band was calibrated on
-                curves, uppers, labels, titles = {}, {}, {}, {}
-                for m in inp.methods:
-                    sp = inp.splits[(task, policy)]
-                    if m in inp.fusions:
-                        curves[m], uppers[m], labels[m], titles[m] = _fused_curves(inp, task, policy, m, cond)
-                        continue
-                    method = get_method(m)
-                    labels[m] = "constant threshold" if method.threshold == "constant" else "CP band"
-                    titles[m] = m + (" (cumulative)" if method.cumulative else "")
-                    b = inp.bands[(task, policy, m)].get(band_key("id_only", "id", inp.modulation))
-                    seed0 = b["split_seed"] if b is not None else sp["split_seed"].min()
-                    test = sp.filter(
-                        (pl.col("split_seed") == seed0)
-                        & (pl.col("band") == "id_only")
-                        & (pl.col("condition") == cond)
-                        & (pl.col("role") == "test")
-                    )
-                    sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
-                    fails = dict(zip(test["episode_id"].to_list(), (~test["success"]).to_list()))
-                    tf = band_from_dict(b).transform if b is not None else CurveTransform()
-                    if not tf.identity:
-                        parts = ([tf.kind] if tf.kind != "none" else []) + (
-                            [f"mean of {tf.window} calls"] if tf.window > 1 else []
-                        )
-                        titles[m] += f" ({', '.join(parts)})"
-                    curves[m] = [
-                        (g["t_env"].to_numpy(), tf.apply(g["score"].to_numpy()), fails[int(eid)])
-                        for (eid,), g in sc.filter(pl.col("episode_id").is_in(list(fails)))
-                        .sort("episode_id", "call")
-                        .group_by(["episode_id"], maintain_order=True)
-                    ]
-                    uppers[m] = _band_upper(b, inp.alpha)
-                figures.score_curves(
-                    curves, uppers, setting, fig_dir / f"scores-{setting}.png", pdf_dir, labels, titles
-                )
-                sections.append(
-                    _fig(
-                        f"Score curves with the CP band, {setting} (alpha={inp.alpha}, ID-only band)",
-                        f"figures/scores-{setting}.png",
-                    )
-                )
-            for m in inp.methods:
-                df = inp.eval[(task, policy, m)].filter(
-                    (pl.col("band") == "id_only") & (pl.col("modulation") == inp.modulation)
-                )
-                g = (
-                    df.group_by("condition", "alpha")
-                    .agg(pl.col("tpr").mean(), pl.col("tnr").mean())
-                    .sort("condition", "alpha")
-                )
-                alpha_rows += [{"task": task, "policy": policy, "method": m, **r} for r in g.iter_rows(named=True)]
-                c = (
-                    df.filter(pl.col("alpha") == inp.alpha)
-                    .group_by("condition")
-                    .agg(pl.col("n_mean").mean(), pl.col("n_width").mean())
-                    .sort("condition")
-                )
-                if m == inp.methods[0]:
-                    calib_rows += [{"task": task, "policy": policy, **r} for r in c.iter_rows(named=True)]
-            at = pl.DataFrame(alpha_rows).filter((pl.col("task") == task) & (pl.col("policy") == policy))
-            lead = headline(inp.score_methods)
-            figures.alpha_ablation(at, fig_dir / f"alpha-{task}-{policy}.png", highlight=lead, pdf_dir=pdf_dir)
-            sections.append(
-                _fig(f"Alpha ablation, {task}-{policy} ({lead} highlighted)", f"figures/alpha-{task}-{policy}.png")
-            )
-            if inp.sweep is not None:
-                tables.append(_calibration_size_section(inp, task, policy, fig_dir, pdf_dir, sections))
-                tables += [
-                    _recalibration_section(inp, task, policy, cond, fig_dir, pdf_dir, sections)
-                    for cond in inp.conditions
-                    if cond != "id"
-                ]
-            examples = _physical_examples(inp, task, policy)
-            figures.physical(examples, fig_dir / f"physical-{task}-{policy}.png", pdf_dir)
-            sections.append(
-                _fig(
-                    f"Physical interpretation, {task}-{policy}: {headline(inp.score_methods)} at the detection time",
-                    f"figures/physical-{task}-{policy}.png",
-                )
-            )
-    pl.DataFrame(bar_rows).write_csv(plot_dir / "metrics.csv")
-    pl.DataFrame(alpha_rows).sort("task", "policy", "method", "condition", "alpha").write_csv(
+            _task_policy(inp, page, task, policy, fig_dir, pdf_dir)
+    pl.DataFrame(page.bar_rows).write_csv(plot_dir / "metrics.csv")
+    pl.DataFrame(page.alpha_rows).sort("task", "policy", "method", "condition", "alpha").write_csv(
         plot_dir / "alpha_ablation.csv"
     )
-    tables.append(
-        _table("Calibration counts (mean-set and width-set sizes, mean over split seeds)", pl.DataFrame(calib_rows))
+    calib = pl.DataFrame(page.calib_rows)
+    page.tables.append(_table("Calibration counts (mean-set and width-set sizes, mean over split seeds)", calib))
+    top = pl.DataFrame(
+        [{"method": m, "top1": v[0], "top3": v[1], "settings": page.n_settings} for m, v in page.topcount.items()]
     )
-    top = pl.DataFrame([{"method": m, "top1": v[0], "top3": v[1], "settings": n_settings} for m, v in topcount.items()])
-    tables.append(
-        _table(
-            "Top-1 / top-3 counts by balanced accuracy", top.sort("top1", "top3", descending=True, maintain_order=True)
-        )
-    )
-    tables.append(
-        "<h2>Per-step scoring latency</h2><p>Absent from this report: latency is a property of "
-        "the machine, not of the pipeline's inputs, so no stage measures it. Run "
-        "<code>python benchmarks/latency.py</code> after <code>dvc repro</code>; it prints the table "
-        "(detectors vs the policy, per step at batch 1).</p>"
-    )
-    page = _page(inp, tables, sections)
-    (out / "index.html").write_text(page)
-    return metrics_json(inp, uncertainty)
+    top = top.sort("top1", "top3", descending=True, maintain_order=True)
+    page.tables.append(_table("Top-1 / top-3 counts by balanced accuracy", top))
+    page.tables.append(LATENCY_NOTE)
+    (out / "index.html").write_text(_page(inp, page.tables, page.sections))
+    return metrics_json(inp, page.uncertainty)
 
 
 def _calibration_size_section(
@@ -466,7 +472,7 @@ def _fused_curves(inp: ReportInputs, task: str, policy: str, name: str, cond: st
     sp = inp.splits[(task, policy)]
     test = sp.filter(
         (pl.col("split_seed") == seed)
-        & (pl.col("band") == "id_only")
+        & (pl.col("band") == ID_ONLY)
         & (pl.col("condition") == cond)
         & (pl.col("role") == "test")
     )
@@ -491,7 +497,7 @@ def _band_upper(band: dict | None, alpha: float) -> np.ndarray | None:
 
 def _physical_examples(inp: ReportInputs, task: str, policy: str) -> list[dict]:
     method = headline(inp.score_methods)
-    band = inp.bands[(task, policy, method)].get(band_key("id_only", "id", inp.modulation))
+    band = inp.bands[(task, policy, method)].get(band_key(ID_ONLY, "id", inp.modulation))
     up = _band_upper(band, inp.alpha)
     tf = band_from_dict(band).transform if band is not None else CurveTransform()
     out = []

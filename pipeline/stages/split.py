@@ -16,6 +16,7 @@ from pipeline.dag import spec
 from pipeline.policy import KINDS
 from pipeline.sim import TASKS
 from pipeline.stores.episodes import EpisodeStore
+from pipeline.stores.schema import ID_ONLY
 
 SPEC = spec("split")
 
@@ -35,8 +36,6 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     out = paths.splits(task, policy)
     with atomic_path(out) as tmp:
         df.write_parquet(tmp)
-    counts = (
-        df.filter((pl.col("band") == "id_only") & (pl.col("condition") == "id")).group_by("split_seed", "role").len()
-    )
+    counts = df.filter((pl.col("band") == ID_ONLY) & (pl.col("condition") == "id")).group_by("split_seed", "role").len()
     console.print(f"[green]{task}-{policy}: splits for {len(cfg.split_seeds)} seeds -> {out}")
     console.print(counts.pivot(on="role", index="split_seed", values="len").sort("split_seed"))

@@ -24,6 +24,7 @@ ROLES = ("cal_mean", "cal_width", "cal_unused", "test")
 # the calibration regimes: ID-only calibration, or per shifted condition; the splits' `band`
 # column holds them (its historical name, kept so that existing outputs stay byte-identical)
 REGIMES = ("id_only", "setting_dependent")
+ID_ONLY, SETTING_DEPENDENT = REGIMES
 # length: env steps the rollout ran; success_step: the env step of its first success (-1: failure)
 SPLIT_SCHEMA = {
     "episode_id": pl.Int64,

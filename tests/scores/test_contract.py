@@ -179,6 +179,6 @@ def test_sparc_takes_the_speed_of_unnormalized_commands():
 def test_methods_declare_how_they_are_thresholded():
     for name in METHOD_NAMES:
         cls = get_method(name)
-        assert cls.threshold in ("band", "constant") and isinstance(cls.streams, bool), name
+        assert cls.threshold in ("functional", "constant") and isinstance(cls.streams, bool), name
     assert get_method("STAC").threshold == "constant" and get_method("STAC").streams
     assert get_method("logpZO").threshold == "functional" and not get_method("logpZO").streams

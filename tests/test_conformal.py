@@ -129,7 +129,7 @@ def test_constant_band_round_trip_and_dispatch():
     assert isinstance(again, ConstantBand) and again.to_dict() == k.to_dict()
     np.testing.assert_array_equal(again.upper(0.5), [3.0])
     np.testing.assert_array_equal(again.upper_curves(4), [[5.0] * 4, [3.0] * 4, [np.inf] * 4])
-    with pytest.raises(PipelineError, match="unknown band kind"):
+    with pytest.raises(PipelineError, match="unknown threshold shape"):
         band_from_dict({"threshold": [1.0], "alphas": [0.1]})
     assert band_key("id_only", "ood", "tfunc") == "id_only/ood/tfunc"
 

@@ -350,6 +350,51 @@ def conformal_quantile(s: np.ndarray, alphas: np.ndarray, method: str = "rank") 
     return out
 
 
+def _check_sets(mean_set: np.ndarray, width_set: np.ndarray, min_active: int, modulation: str) -> None:
+    if mean_set.size == 0 or np.isnan(mean_set[:, 0]).all():
+        raise PipelineError("the mean set is empty: no calibration successes to estimate mu_t")
+    if width_set.size == 0 or len(width_set) == 0:
+        raise PipelineError("the width set is empty: no calibration successes to calibrate the band width")
+    if min_active < 1:
+        raise PipelineError(f"min_active must be >= 1, got {min_active}")
+    if modulation not in MODULATIONS:
+        raise PipelineError(f"modulation must be one of {', '.join(MODULATIONS)}, got {modulation!r}")
+
+
+def _band_mean(mean_set: np.ndarray, min_active: int) -> tuple[np.ndarray, np.ndarray]:
+    """mu_t over the calls that at least `min_active` mean-set curves reach (a call inside
+    with fewer holds the previous value), and the number of running curves per call."""
+    active = (~np.isnan(mean_set)).sum(0)
+    valid = np.nonzero(active >= min_active)[0]
+    if len(valid) == 0:
+        raise PipelineError(f"no call has {min_active} running mean-set rollouts; lower conformal.min_active")
+    kmax = valid[-1] + 1
+    active = active[:kmax]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mu = np.nanmean(mean_set[:, :kmax], axis=0)
+    for k in range(1, kmax):
+        if active[k] < min_active:
+            mu[k] = mu[k - 1]
+    return mu, active
+
+
+def _width_quantiles(dev: np.ndarray, s: np.ndarray, alphas: np.ndarray, quantile: str) -> tuple:
+    """Per alpha: h, the conformal quantile of the width set's sup-normalized deviations, and
+    those scores (the finite ones)."""
+    k2 = dev.shape[1]
+    h = np.empty(len(alphas))
+    width_scores = []
+    for i, a in enumerate(alphas):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            scores = np.nanmax(dev / hold(s[i], k2), axis=1)
+        scores = scores[np.isfinite(scores)]
+        h[i] = conformal_quantile(scores, np.array([a]), quantile)[0]
+        width_scores.append(scores)
+    return h, width_scores
+
+
 def functional_band(
     mean_set: np.ndarray,
     width_set: np.ndarray,
@@ -364,27 +409,9 @@ def functional_band(
     alphas = check_alphas(alphas)
     mean_set = np.atleast_2d(np.asarray(mean_set, dtype=np.float64))
     width_set = np.atleast_2d(np.asarray(width_set, dtype=np.float64))
-    if mean_set.size == 0 or np.isnan(mean_set[:, 0]).all():
-        raise PipelineError("the mean set is empty: no calibration successes to estimate mu_t")
-    if width_set.size == 0 or len(width_set) == 0:
-        raise PipelineError("the width set is empty: no calibration successes to calibrate the band width")
-    if min_active < 1:
-        raise PipelineError(f"min_active must be >= 1, got {min_active}")
-    active = (~np.isnan(mean_set)).sum(0)
-    valid = np.nonzero(active >= min_active)[0]
-    if len(valid) == 0:
-        raise PipelineError(f"no call has {min_active} running mean-set rollouts; lower conformal.min_active")
-    kmax = valid[-1] + 1
-    active = active[:kmax]
-    if modulation not in MODULATIONS:
-        raise PipelineError(f"modulation must be one of {', '.join(MODULATIONS)}, got {modulation!r}")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        mu = np.nanmean(mean_set[:, :kmax], axis=0)
-    # calls with too few running rollouts inside [0, kmax) hold the previous value
-    for k in range(1, kmax):
-        if active[k] < min_active:
-            mu[k] = mu[k - 1]
+    _check_sets(mean_set, width_set, min_active, modulation)
+    mu, active = _band_mean(mean_set, min_active)
+    kmax = len(mu)
     usable = active >= min_active
     if modulation == "tfunc":
         s = np.stack([modulation_curve(mean_set[:, :kmax], mu, a, usable) for a in alphas])
@@ -392,20 +419,9 @@ def functional_band(
         s = np.tile(robust_modulation(mean_set[:, :kmax], mu, usable, robust_quantile), (len(alphas), 1))
     else:
         s = np.ones((len(alphas), kmax))
-    k2 = width_set.shape[1]
-    mu2 = hold(mu, k2)
+    mu2 = hold(mu, width_set.shape[1])
     dev = (mu2 - width_set) if legacy_sign else (width_set - mu2)
-    h = np.empty(len(alphas))
-    n_width = 0
-    width_scores = []
-    for i, a in enumerate(alphas):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            scores = np.nanmax(dev / hold(s[i], k2), axis=1)
-        scores = scores[np.isfinite(scores)]
-        h[i] = conformal_quantile(scores, np.array([a]), quantile)[0]
-        n_width = len(scores)
-        width_scores.append(scores)
+    h, width_scores = _width_quantiles(dev, s, alphas, quantile)
     return FunctionalBand(
         mu,
         s,
@@ -413,7 +429,7 @@ def functional_band(
         alphas,
         active,
         int(len(mean_set)),
-        int(n_width),
+        int(len(width_scores[-1])),
         width_scores=width_scores,
         quantile=quantile,
         sign=-1 if legacy_sign else 1,

@@ -36,6 +36,45 @@ def lr_lambda(warmup: int, total: int):
     return f
 
 
+def _cameras(store: EpisodeStore, cfg: PolicyConfig, task: str | None) -> list[str]:
+    try:
+        task = task or store.attrs.get("task")
+        return cfg.cameras_for(task) if task or isinstance(cfg.cameras, dict) else list(cfg.cameras)
+    except ValueError as exc:
+        raise PipelineError(str(exc)) from None
+
+
+def _new_policy(kind: str, cfg: PolicyConfig, cameras: list[str], data: DemoWindows, device) -> tuple:
+    """The untrained policy (its normalizers fitted on the demos), its EMA copy and the
+    normalized demo actions, on `device`."""
+    action_norm = MinMaxNormalizer.fit(data.actions)
+    proprio_norm = MinMaxNormalizer.fit(data.proprio.numpy())
+    actions_norm = torch.from_numpy(action_norm.normalize(data.actions)).to(device)
+    policy = Policy(kind, cfg, cameras, data.proprio.shape[1], data.actions.shape[1], action_norm, proprio_norm)
+    policy.to(device)
+    data.to(device)
+    ema = copy.deepcopy(policy).eval()
+    for p in ema.parameters():
+        p.requires_grad_(False)
+    return policy, ema, actions_norm
+
+
+def _ema_update(ema: Policy, policy: Policy, decay: float, step: int) -> None:
+    """Warm EMA: early on follow the weights closely (diffusion_policy's power schedule)."""
+    with torch.no_grad():
+        d = min(decay, (1 + step) / (10 + step))
+        for pe, p in zip(ema.parameters(), policy.parameters()):
+            pe.mul_(d).add_(p.detach(), alpha=1 - d)
+
+
+def _check_finite(loss: float, step: int, epoch: int, lr: float) -> None:
+    if not math.isfinite(loss):
+        raise PipelineError(
+            f"policy training diverged: the loss is {loss} at step {step + 1} (epoch {epoch + 1}, lr {lr}); "
+            "lower policy.train.lr"
+        )
+
+
 def train_policy(
     store: EpisodeStore,
     kind: str,
@@ -51,29 +90,15 @@ def train_policy(
     `task` picks the cameras when policy.cameras is per task (default: the store's task)."""
     tc = cfg.train_for(kind)
     device = torch.device(device)
-    torch.manual_seed(seed)
+    torch.manual_seed(seed)  # the policy's initial weights
     torch.set_num_threads(threads)
-    gen = torch.Generator().manual_seed(seed)
-    try:
-        task = task or store.attrs.get("task")
-        cameras = cfg.cameras_for(task) if task or isinstance(cfg.cameras, dict) else list(cfg.cameras)
-    except ValueError as exc:
-        raise PipelineError(str(exc)) from None
+    gen = torch.Generator().manual_seed(seed)  # batches and the head's noise
+    cameras = _cameras(store, cfg, task)
     data = DemoWindows(store, cameras, cfg.obs_horizon, cfg.pred_horizon)
-    action_norm = MinMaxNormalizer.fit(data.actions)
-    proprio_norm = MinMaxNormalizer.fit(data.proprio.numpy())
-    actions_norm = torch.from_numpy(action_norm.normalize(data.actions)).to(device)
-    policy = Policy(kind, cfg, cameras, data.proprio.shape[1], data.actions.shape[1], action_norm, proprio_norm)
-    policy.to(device)
-    data.to(device)
-    ema = copy.deepcopy(policy).eval()
-    for p in ema.parameters():
-        p.requires_grad_(False)
+    policy, ema, actions_norm = _new_policy(kind, cfg, cameras, data, device)
     opt = torch.optim.AdamW(policy.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     steps_per_epoch = max(1, len(data) // tc.batch_size)
-    total = tc.epochs * steps_per_epoch
-    if tc.max_steps:
-        total = min(total, tc.max_steps)
+    total = min(tc.epochs * steps_per_epoch, tc.max_steps) if tc.max_steps else tc.epochs * steps_per_epoch
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_lambda(min(tc.warmup_steps, total // 2), total))
     curve: list[dict] = []
     t0 = time.perf_counter()
@@ -83,39 +108,24 @@ def train_policy(
         for epoch in range(tc.epochs):
             perm = torch.randperm(len(data), generator=gen)
             losses = []
-            for b in range(steps_per_epoch):
-                if step >= total:
-                    break
-                idx = perm[b * tc.batch_size : (b + 1) * tc.batch_size]
+            for b in range(min(steps_per_epoch, total - step)):
                 policy.train()
-                loss = policy.loss(*data.batch(idx, actions_norm), generator=gen)
+                loss = policy.loss(
+                    *data.batch(perm[b * tc.batch_size : (b + 1) * tc.batch_size], actions_norm), generator=gen
+                )
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
                 opt.step()
                 sched.step()
-                with torch.no_grad():
-                    # warm EMA: early on follow the weights closely (diffusion_policy's power schedule)
-                    d = min(tc.ema_decay, (1 + step) / (10 + step))
-                    for pe, p in zip(ema.parameters(), policy.parameters()):
-                        pe.mul_(d).add_(p.detach(), alpha=1 - d)
+                _ema_update(ema, policy, tc.ema_decay, step)
                 losses.append(loss.item())
-                if not math.isfinite(losses[-1]):
-                    raise PipelineError(
-                        f"policy training diverged: the loss is {losses[-1]} at step {step + 1} "
-                        f"(epoch {epoch + 1}, lr {tc.lr}); lower policy.train.lr"
-                    )
+                _check_finite(losses[-1], step, epoch, tc.lr)
                 step += 1
                 bar.update(job, advance=1, info=f"epoch {epoch + 1} loss {np.mean(losses[-20:]):.4f}")
             if losses:
-                curve.append(
-                    {
-                        "epoch": epoch + 1,
-                        "step": step,
-                        "loss": float(np.mean(losses)),
-                        "lr": float(sched.get_last_lr()[0]),
-                    }
-                )
+                lr = float(sched.get_last_lr()[0])
+                curve.append({"epoch": epoch + 1, "step": step, "loss": float(np.mean(losses)), "lr": lr})
             if step >= total:
                 break
     return TrainResult(ema, curve, time.perf_counter() - t0)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -116,6 +117,58 @@ def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Pat
     )
 
 
+@dataclass
+class _Tally:
+    """Checkpoint chunks written, demos kept, failed attempts, env steps simulated in this run."""
+
+    done: int = 0
+    kept: int = 0
+    failed: int = 0
+    steps: int = 0
+
+
+def _finished_prefix(ck: Checkpoints, max_attempts: int, n: int) -> _Tally:
+    """The chunks a previous run finished, in order (a resumed run starts after them)."""
+    tally = _Tally()
+    while tally.done * CHUNK < max_attempts and ck.done(tally.done) and tally.kept < n:
+        s = EpisodeStore(ck.chunk(tally.done), "collect-demos")
+        tally.kept += s.n_episodes
+        tally.failed += int(s.attrs["failed_attempts"])
+        tally.done += 1
+    return tally
+
+
+def _collect(task, env_cfg, seeds, start, max_attempts, noise, demos: DemosConfig, backend, ck, tally: _Tally) -> None:
+    """Run the attempts in seed order until demos.n succeeded, writing a checkpoint chunk every
+    CHUNK attempts (and at the end)."""
+    t0 = time.perf_counter()
+    with progress() as bar:
+        job = bar.add_task(f"demos {task}", total=demos.n, completed=tally.kept, info="")
+        chunk: list[dict] = []
+        chunk_failed = 0
+        with contextlib.closing(run_episodes(env_cfg, seeds, noise, demos.workers, backend)) as episodes:
+            for k, ep in enumerate(episodes):
+                tally.steps += ep["length"]
+                if ep["success"]:
+                    chunk.append(ep)
+                else:
+                    chunk_failed += 1
+                rate = tally.steps / (time.perf_counter() - t0)
+                info = f"failed {tally.failed + chunk_failed} | {rate:.0f} steps/s"
+                bar.update(job, completed=tally.kept + len(chunk), info=info)
+                attempt = start + k
+                if (attempt + 1) % CHUNK == 0 or attempt + 1 == max_attempts or tally.kept + len(chunk) == demos.n:
+                    _write_chunk(ck.chunk(tally.done), chunk, chunk_failed, tally.kept)
+                    tally.kept, tally.failed, tally.done = (
+                        tally.kept + len(chunk),
+                        tally.failed + chunk_failed,
+                        tally.done + 1,
+                    )
+                    chunk, chunk_failed = [], 0
+                if tally.kept == demos.n:
+                    break
+
+
 def run(task: str, params: Path = Path("params.yaml")) -> None:
     p = load_params(params, SPEC.params_for())
     check_choice("task", task, TASKS)
@@ -139,40 +192,15 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
             json.dumps({"env": repr(env_cfg), "noise": noise, "n": demos.n, "attempts": max_attempts}, sort_keys=True)
         ),
     )
-    # the finished prefix of chunks
-    done = kept = failed = 0
-    while done * CHUNK < max_attempts and ck.done(done) and kept < demos.n:
-        s = EpisodeStore(ck.chunk(done), "collect-demos")
-        kept, failed, done = kept + s.n_episodes, failed + int(s.attrs["failed_attempts"]), done + 1
-    start = done * CHUNK
-    seeds = [DEMO_SEED_BASE + i for i in range(start, max_attempts)] if kept < demos.n else []
+    tally = _finished_prefix(ck, max_attempts, demos.n)
+    start = tally.done * CHUNK
+    seeds = [DEMO_SEED_BASE + i for i in range(start, max_attempts)] if tally.kept < demos.n else []
     t0 = time.perf_counter()
-    steps = 0
     try:
-        with progress() as bar:
-            job = bar.add_task(f"demos {task}", total=demos.n, completed=kept, info="")
-            chunk: list[dict] = []
-            chunk_failed = 0
-            with contextlib.closing(run_episodes(env_cfg, seeds, noise, demos.workers, backend)) as episodes:
-                for k, ep in enumerate(episodes):
-                    steps += ep["length"]
-                    if ep["success"]:
-                        chunk.append(ep)
-                    else:
-                        chunk_failed += 1
-                    rate = steps / (time.perf_counter() - t0)
-                    bar.update(
-                        job, completed=kept + len(chunk), info=f"failed {failed + chunk_failed} | {rate:.0f} steps/s"
-                    )
-                    attempt = start + k
-                    if (attempt + 1) % CHUNK == 0 or attempt + 1 == max_attempts or kept + len(chunk) == demos.n:
-                        _write_chunk(ck.chunk(done), chunk, chunk_failed, kept)
-                        kept, failed, done = kept + len(chunk), failed + chunk_failed, done + 1
-                        chunk, chunk_failed = [], 0
-                    if kept == demos.n:
-                        break
+        _collect(task, env_cfg, seeds, start, max_attempts, noise, demos, backend, ck, tally)
     except KeyboardInterrupt:
-        raise ck.interrupted(f"{kept} of {demos.n} demos ({done} chunks of {CHUNK} attempts)") from None
+        raise ck.interrupted(f"{tally.kept} of {demos.n} demos ({tally.done} chunks of {CHUNK} attempts)") from None
+    kept, failed, done, steps = tally.kept, tally.failed, tally.done, tally.steps
     if kept < demos.n:
         raise PipelineError(
             f"only {kept} of {demos.n} demos succeeded in {max_attempts} attempts for {task}; "

@@ -140,3 +140,10 @@ def test_code_deps_are_the_computed_minimal_set():
     an extra dep re-runs a stage for an edit it cannot see. `python -m tools.dvc_deps` fixes it."""
     text = (ROOT / "dvc.yaml").read_text()
     assert rewrite(text, computed()) == text, "stale code deps: run `python -m tools.dvc_deps`"
+
+
+@pytest.mark.parametrize("doc", ["README.md", *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))])
+def test_every_path_the_docs_cite_exists(doc):
+    """A moved or renamed module must not leave the docs pointing at nothing."""
+    missing = [ref for ref in CITED.findall((ROOT / doc).read_text()) if not (ROOT / ref.rstrip(".")).exists()]
+    assert not missing, f"{doc} cites {missing}"

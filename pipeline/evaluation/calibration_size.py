@@ -46,6 +46,26 @@ def draw_sets(
     return chosen[:k], chosen[k:]
 
 
+def _flags(shape, seen, mean_ids, width_ids, test_curves, alphas, modulation, cfg) -> tuple[np.ndarray, bool]:
+    """Each test curve's flag from a band calibrated on these sets, and whether the band is
+    +inf; a set no band can be built from never flags."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            first, band = decide(
+                shape,
+                [seen["id"][e] for e in mean_ids],
+                [seen["id"][e] for e in width_ids],
+                test_curves,
+                alphas,
+                modulation,
+                cfg,
+            )
+        return first[0] >= 0, not math.isfinite(float(band.h[0]))
+    except PipelineError:
+        return np.zeros(len(test_curves), bool), True
+
+
 def calibration_size_sweep(
     method: str,
     scores: pl.DataFrame,
@@ -74,31 +94,14 @@ def calibration_size_sweep(
         split_width = cal.filter(pl.col("role") == "cal_width")["episode_id"].to_list()
         available = len(split_mean) + len(split_width)
         tests = {c: sp.filter((pl.col("condition") == c) & (pl.col("role") == "test")) for c in conditions}
-        for n in sizes:
-            if n != ALL and n > available:
-                continue
+        for n in [n for n in sizes if n == ALL or n <= available]:
             for d in range(1 if n == ALL else draws):
-                mean_ids, width_ids = draw_sets(
-                    split_mean, split_width, n, mean_fraction, np.random.default_rng([seed, n, d])
-                )
+                rng = np.random.default_rng([seed, n, d])
+                mean_ids, width_ids = draw_sets(split_mean, split_width, n, mean_fraction, rng)
                 for cond, test in tests.items():
                     failed = ~test["success"].to_numpy()
                     test_curves = [seen[cond][e] for e in test["episode_id"].to_list()]
-                    try:
-                        with warnings.catch_warnings():
-                            warnings.simplefilter("ignore")
-                            first, band = decide(
-                                shape,
-                                [seen["id"][e] for e in mean_ids],
-                                [seen["id"][e] for e in width_ids],
-                                test_curves,
-                                alphas,
-                                modulation,
-                                cfg,
-                            )
-                        flagged, infinite = first[0] >= 0, not math.isfinite(float(band.h[0]))
-                    except PipelineError:  # no band can be built from these sets: it never flags
-                        flagged, infinite = np.zeros(len(test_curves), bool), True
+                    flagged, infinite = _flags(shape, seen, mean_ids, width_ids, test_curves, alphas, modulation, cfg)
                     rows.append(
                         {
                             "method": method,

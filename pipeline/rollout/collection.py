@@ -170,6 +170,18 @@ def load_inputs(
     return sim, cfg, Recorded(units, float(bandwidth)), Execution(device, backend)
 
 
+def _store_attrs(attrs: dict, spec: RolloutSpec, cfg: RolloutsConfig) -> dict:
+    """What a rollout store records of how it was collected."""
+    return {
+        **attrs,
+        "stac_samples": cfg.stac_samples,
+        "stop_on_success": cfg.stop_on_success,
+        "perturbation": spec.perturbation,
+        "monitor": spec.monitor_dir,
+        "stop_on_detection": spec.stop_on_detection,
+    }
+
+
 def collect(
     spec: RolloutSpec,
     cfg: RolloutsConfig,
@@ -185,14 +197,7 @@ def collect(
     `initializer` sets up each worker (the monitor's also loads its detector). Ctrl-C keeps
     the finished chunks and raises `Interrupted` saying where they are."""
     ck = Checkpoints(out, _fingerprint(spec, cfg, n))
-    attrs = {
-        **attrs,
-        "stac_samples": cfg.stac_samples,
-        "stop_on_success": cfg.stop_on_success,
-        "perturbation": spec.perturbation,
-        "monitor": spec.monitor_dir,
-        "stop_on_detection": spec.stop_on_detection,
-    }
+    attrs = _store_attrs(attrs, spec, cfg)
     seeds = [ROLLOUT_SEED_BASE[condition] + i for i in range(n)]
     size = cfg.checkpoint_every
     n_chunks = -(-n // size)

@@ -7,6 +7,10 @@ arm's six pose dims gives demo diversity; the *executed* (noisy, clipped) action
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
 import numpy as np
 
 from pipeline.core.errors import PipelineError
@@ -25,11 +29,43 @@ def wrap(a: float) -> float:
     return float((a + np.pi) % (2 * np.pi) - np.pi)
 
 
+@dataclass(frozen=True)
+class Phase:
+    """One phase of a scripted plan, as data: where the hand goes and when the phase is over.
+
+    `target(expert, env, s)` gives (position, grip, move options) from the step's privileged
+    state `s`; `done(expert, env, s, err, t)` says whether the phase is over after `t` steps
+    in it (`err`: the hand's distance to the target); the plan then goes to the next phase, or
+    to `then(expert, env, s)`. A phase without `done` (the last) holds."""
+
+    name: str
+    target: Callable[..., tuple[np.ndarray, float, dict]]
+    done: Callable[..., bool] | None = None
+    then: Callable[..., int] | None = None
+
+
+def settled(tol: float, timeout: int) -> Callable[..., bool]:
+    """Done when the hand is within `tol` metres of the target, or after `timeout` steps."""
+    return lambda ex, env, s, err, t: err < tol or t > timeout
+
+
+def after(steps: int) -> Callable[..., bool]:
+    """Done after `steps` steps (a grasp or a release)."""
+    return lambda ex, env, s, err, t: t >= steps
+
+
+def plan_indices(plan: tuple[Phase, ...]) -> dict[str, int]:
+    """Phase name -> its index in the plan (what `phase` counts)."""
+    return {ph.name: i for i, ph in enumerate(plan)}
+
+
 class Expert:
-    """Base phase machine. Subclasses implement `_act(env) -> action`: the noiseless 7-d
-    OSC_POSE command (usually from `_move`), to which `act` adds the demo noise."""
+    """Base phase machine. A subclass gives its `PLAN` (a tuple of `Phase`) and the per-step
+    privileged state `_state(env)`, or implements `_act(env) -> action` itself: the noiseless
+    7-d OSC_POSE command (usually from `_move`), to which `act` adds the demo noise."""
 
     gain = 12.0  # proportional gain on position error, in action units per metre
+    PLAN: ClassVar[tuple[Phase, ...]] = ()
 
     def __init__(self, noise: float = 0.0, rng: np.random.Generator | None = None):
         if noise < 0:
@@ -75,8 +111,19 @@ class Expert:
     def _precise(self, phase: int) -> bool:
         return phase in self.precise_phases
 
-    def _act(self, env) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+    def _state(self, env) -> Any:
+        """The privileged state this step's phase reads (positions of the objects)."""
+        return None
+
+    def _act(self, env) -> np.ndarray:
+        """One step of `PLAN`: move towards the phase's target, then end the phase if it is done."""
+        s = self._state(env)
+        ph = self.PLAN[min(self.phase, len(self.PLAN) - 1)]
+        target, grip, opts = ph.target(self, env, s)
+        a, err = self._move(env, target, grip, **opts)
+        if ph.done is not None and ph.done(self, env, s, err, self.timer):
+            self._goto(ph.then(self, env, s) if ph.then is not None else self.phase + 1)
+        return a
 
     def _move_arm(self, env, arm: int, target: np.ndarray, grip: float, yaw: float = 0.0, max_u: float = 1.0):
         """`_move` for arm `arm` of a multi-arm robot set: the world-frame position error turned

@@ -3,10 +3,13 @@ expert. The base class and the action convention are in pipeline/sim/expert_base
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import NamedTuple
+
 import numpy as np
 
 from pipeline.core.errors import PipelineError
-from pipeline.sim.expert_base import CLOSE, OPEN, Expert, wrap, yaw_of_quat_xyzw
+from pipeline.sim.expert_base import CLOSE, OPEN, Expert, Phase, after, settled, wrap, yaw_of_quat_xyzw
 from pipeline.sim.pusht_expert import PushTExpert
 from pipeline.sim.transport_expert import TransportExpert
 
@@ -14,66 +17,116 @@ from pipeline.sim.transport_expert import TransportExpert
 class LiftExpert(Expert):
     """Above the cube, descend, close, lift."""
 
-    def _act(self, env):
-        cube = np.asarray(env.obs["cube_pos"])
-        if self.phase == 0:
-            a, err = self._move(env, cube + [0, 0, 0.06], OPEN)
-            if err < 0.012 or self.timer > 60:
-                self._advance()
-        elif self.phase == 1:
-            a, err = self._move(env, cube + [0, 0, -0.005], OPEN)
-            if err < 0.008 or self.timer > 40:
-                self._advance()
-        elif self.phase == 2:
-            a, _ = self._move(env, cube + [0, 0, -0.005], CLOSE)
-            if self.timer >= 6:
-                self._advance()
-        else:
-            a, _ = self._move(env, cube + [0, 0, 0.2], CLOSE)
-        return a
+    PLAN = (
+        Phase("above", lambda ex, env, cube: (cube + [0, 0, 0.06], OPEN, {}), settled(0.012, 60)),
+        Phase("descend", lambda ex, env, cube: (cube + [0, 0, -0.005], OPEN, {}), settled(0.008, 40)),
+        Phase("close", lambda ex, env, cube: (cube + [0, 0, -0.005], CLOSE, {}), after(6)),
+        Phase("lift", lambda ex, env, cube: (cube + [0, 0, 0.2], CLOSE, {})),
+    )
+
+    def _state(self, env):
+        return np.asarray(env.obs["cube_pos"])
+
+
+class _CanState(NamedTuple):
+    can: np.ndarray
+    goal: np.ndarray  # the can's bin
+    eef: np.ndarray
+
+
+def _over_goal(dz: float, grip: float) -> Callable:
+    return lambda ex, env, s: (np.array([s.goal[0], s.goal[1], s.goal[2] + dz]), grip, {})
+
+
+def _at_carry_height(xy: Callable, grip: float, dz: float = 0.0) -> Callable:
+    return lambda ex, env, s: (np.array([*xy(s)[:2], ex.carry_z + dz]), grip, {})
 
 
 class CanExpert(Expert):
     """Grasp the can, lift to z~1.05, carry over its bin, lower, open, retreat up."""
 
     carry_z = 1.05
+    PLAN = (
+        Phase("above", lambda ex, env, s: (s.can + [0, 0, 0.08], OPEN, {}), settled(0.012, 80)),
+        Phase("descend", lambda ex, env, s: (s.can + [0, 0, 0.0], OPEN, {}), settled(0.008, 50)),
+        Phase("close", lambda ex, env, s: (s.can, CLOSE, {}), after(8)),
+        Phase(
+            "lift",
+            _at_carry_height(lambda s: s.eef, CLOSE),
+            lambda ex, env, s, err, t: s.eef[2] > ex.carry_z - 0.02 or t > 60,
+        ),
+        Phase(
+            "carry over the bin",
+            _at_carry_height(lambda s: s.goal, CLOSE),
+            lambda ex, env, s, err, t: np.linalg.norm((s.eef - s.goal)[:2]) < 0.015 or t > 100,
+        ),
+        Phase("lower", _over_goal(0.12, CLOSE), settled(0.015, 40)),
+        Phase("open", _over_goal(0.12, OPEN), after(8)),
+        # retreat up: success needs the gripper away from the can
+        Phase("retreat", _at_carry_height(lambda s: s.goal, OPEN, dz=0.1)),
+    )
 
-    def _act(self, env):
-        can = np.asarray(env.obs["Can_pos"])
+    def _state(self, env):
         e = env.env
         goal = np.asarray(e.target_bin_placements[e.object_to_id["can"]])
-        eef = np.asarray(env.obs["robot0_eef_pos"])
-        if self.phase == 0:  # above can
-            a, err = self._move(env, can + [0, 0, 0.08], OPEN)
-            if err < 0.012 or self.timer > 80:
-                self._advance()
-        elif self.phase == 1:  # descend
-            a, err = self._move(env, can + [0, 0, 0.0], OPEN)
-            if err < 0.008 or self.timer > 50:
-                self._advance()
-        elif self.phase == 2:  # close
-            a, _ = self._move(env, can, CLOSE)
-            if self.timer >= 8:
-                self._advance()
-        elif self.phase == 3:  # lift
-            a, err = self._move(env, np.array([eef[0], eef[1], self.carry_z]), CLOSE)
-            if eef[2] > self.carry_z - 0.02 or self.timer > 60:
-                self._advance()
-        elif self.phase == 4:  # carry over bin
-            a, err = self._move(env, np.array([goal[0], goal[1], self.carry_z]), CLOSE)
-            if np.linalg.norm((eef - goal)[:2]) < 0.015 or self.timer > 100:
-                self._advance()
-        elif self.phase == 5:  # lower
-            a, err = self._move(env, np.array([goal[0], goal[1], goal[2] + 0.12]), CLOSE)
-            if err < 0.015 or self.timer > 40:
-                self._advance()
-        elif self.phase == 6:  # open
-            a, _ = self._move(env, np.array([goal[0], goal[1], goal[2] + 0.12]), OPEN)
-            if self.timer >= 8:
-                self._advance()
-        else:  # retreat up: success needs the gripper away from the can
-            a, _ = self._move(env, np.array([goal[0], goal[1], self.carry_z + 0.1]), OPEN)
-        return a
+        return _CanState(np.asarray(env.obs["Can_pos"]), goal, np.asarray(env.obs["robot0_eef_pos"]))
+
+
+class _NutState(NamedTuple):
+    handle: np.ndarray
+    center: np.ndarray
+    peg: np.ndarray
+    eef: np.ndarray
+    grasp: np.ndarray  # a little further out along the handle than the handle site
+    nut_yaw: float  # of the nut axis (centre -> handle)
+    grip_yaw: float
+
+
+def _align_yaw(s: _NutState) -> float:
+    """The yaw command that turns the gripper perpendicular to the handle."""
+    want = wrap(s.nut_yaw - s.grip_yaw)
+    return wrap(want + np.pi) if abs(want) > np.pi / 2 else want
+
+
+def _peg_yaw(s: _NutState) -> float:
+    """The yaw that turns the nut to the nearest multiple of 90 degrees (never 0)."""
+    cands = np.array([np.pi / 2, np.pi, -np.pi / 2])
+    target_yaw = cands[np.argmin([abs(wrap(c - s.nut_yaw)) for c in cands])]
+    return wrap(target_yaw - s.nut_yaw)
+
+
+def _over_peg(height: float, max_u: float) -> Callable:
+    """Centre the nut over the peg at `height` above it, yawed for the peg."""
+
+    def target(ex, env, s):
+        offset = s.eef - s.center
+        goal = np.array([s.peg[0] + offset[0], s.peg[1] + offset[1], s.peg[2] + height])
+        return goal, CLOSE, {"yaw": _peg_yaw(s), "max_u": max_u}
+
+    return target
+
+
+def _high_rim(s: _NutState) -> np.ndarray:
+    rim = [s.center + 0.7 * (s.handle - s.center), s.center - 0.7 * (s.handle - s.center)]
+    return max(rim, key=lambda p: p[2])
+
+
+def _above_eef(dz_over_peg: float, grip: float) -> Callable:
+    return lambda ex, env, s: (np.array([s.eef[0], s.eef[1], s.peg[2] + dz_over_peg]), grip, {})
+
+
+def _after_lift(ex: SquareExpert, env, s: _NutState) -> int:
+    if s.handle[2] < s.peg[2] + 0.10 and ex.regrasps < ex.max_regrasps:
+        ex.regrasps += 1  # the nut stayed on the table: open and try again
+        return ex.ALIGN
+    return ex.LIFT + 1
+
+
+def _after_check(ex: SquareExpert, env, s: _NutState) -> int:
+    if env.success() or ex.presses >= ex.max_presses:
+        return ex.RETREAT
+    ex.presses += 1
+    return ex.CHECK + 1
 
 
 class SquareExpert(Expert):
@@ -92,6 +145,44 @@ class SquareExpert(Expert):
     grasp_depth = -0.005  # metres relative to the handle site
     max_regrasps = 2
     max_presses = 2
+    PLAN = (
+        Phase(
+            "align",  # gripper yaw perpendicular to the handle, above it
+            lambda ex, env, s: (s.grasp + [0, 0, 0.08], OPEN, {"yaw": _align_yaw(s)}),
+            lambda ex, env, s, err, t: (err < 0.012 and abs(_align_yaw(s)) < 0.05) or t > 100,
+        ),
+        Phase("descend", lambda ex, env, s: (s.grasp + [0, 0, ex.grasp_depth], OPEN, {}), settled(0.007, 50)),
+        Phase("grasp", lambda ex, env, s: (s.grasp + [0, 0, ex.grasp_depth], CLOSE, {}), after(8)),
+        Phase(
+            "lift",
+            _above_eef(0.20, CLOSE),
+            lambda ex, env, s, err, t: s.eef[2] > s.peg[2] + 0.18 or t > 50,
+            _after_lift,
+        ),
+        Phase(
+            "centre",
+            _over_peg(0.20, max_u=0.6),
+            lambda ex, env, s, err, t: (np.linalg.norm((s.center - s.peg)[:2]) < 0.004 and abs(_peg_yaw(s)) < 0.03)
+            or t > 120,
+        ),
+        Phase(
+            "lower",
+            _over_peg(0.07, max_u=0.3),
+            lambda ex, env, s, err, t: abs(s.eef[2] - (s.peg[2] + 0.07)) < 0.01 or t > 40,
+        ),
+        Phase("release", lambda ex, env, s: (s.eef, OPEN, {}), after(8)),
+        # rise a little; seated, or press the high side down
+        Phase("check", _above_eef(0.12, OPEN), after(10), _after_check),
+        # closed fingers above the rim's high side
+        Phase("above the high side", lambda ex, env, s: (_high_rim(s) + [0, 0, 0.05], CLOSE, {}), settled(0.01, 40)),
+        Phase(
+            "press",
+            lambda ex, env, s: (np.array([*_high_rim(s)[:2], s.peg[2] - 0.02]), CLOSE, {"max_u": 0.5}),
+            after(20),
+        ),
+        Phase("rise", _above_eef(0.12, CLOSE), after(10), lambda ex, env, s: ex.CHECK),
+        Phase("retreat", _above_eef(0.25, OPEN)),
+    )
 
     def __init__(self, noise: float = 0.0, rng: np.random.Generator | None = None):
         super().__init__(noise, rng)
@@ -108,85 +199,22 @@ class SquareExpert(Expert):
         center = np.asarray(sim.data.body_xpos[e.obj_body_id["SquareNut"]])
         return handle, center
 
-    def _act(self, env):
+    def _state(self, env) -> _NutState:
         handle, center = self._nut(env)
         sim = env.sim
         peg = np.asarray(sim.data.body_xpos[sim.model.body_name2id("peg1")])
-        eef = np.asarray(env.obs["robot0_eef_pos"])
-        # grasp point: a little further out along the handle than the handle site
         out = handle - center
         out[2] = 0.0
         out /= max(np.linalg.norm(out), 1e-6)
-        grasp = handle + self.grasp_out * out
-        # yaw of the nut axis (centre -> handle) and the gripper yaw
-        nut_yaw = float(np.arctan2(out[1], out[0]))
-        grip_yaw = yaw_of_quat_xyzw(np.asarray(env.obs["robot0_eef_quat"]))
-        if self.phase == self.ALIGN:  # align gripper yaw perpendicular to the handle, above it
-            want = wrap(nut_yaw - grip_yaw)
-            want = wrap(want + np.pi) if abs(want) > np.pi / 2 else want
-            a, err = self._move(env, grasp + [0, 0, 0.08], OPEN, yaw=want)
-            if (err < 0.012 and abs(want) < 0.05) or self.timer > 100:
-                self._advance()
-        elif self.phase == self.DESCEND:
-            a, err = self._move(env, grasp + [0, 0, self.grasp_depth], OPEN)
-            if err < 0.007 or self.timer > 50:
-                self._advance()
-        elif self.phase == self.GRASP:
-            a, _ = self._move(env, grasp + [0, 0, self.grasp_depth], CLOSE)
-            if self.timer >= 8:
-                self._advance()
-        elif self.phase == self.LIFT:
-            a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.20]), CLOSE)
-            if eef[2] > peg[2] + 0.18 or self.timer > 50:
-                if handle[2] < peg[2] + 0.10 and self.regrasps < self.max_regrasps:
-                    self.regrasps += 1  # the nut stayed on the table: open and try again
-                    self._goto(self.ALIGN)
-                else:
-                    self._advance()
-        elif self.phase in (self.CENTRE, self.LOWER):  # yaw to a multiple of 90 deg (never 0), centre
-            cands = np.array([np.pi / 2, np.pi, -np.pi / 2])
-            target_yaw = cands[np.argmin([abs(wrap(c - nut_yaw)) for c in cands])]
-            dyaw = wrap(target_yaw - nut_yaw)
-            offset = eef - center
-            centre = self.phase == self.CENTRE
-            z = peg[2] + (0.20 if centre else 0.07)
-            target = np.array([peg[0] + offset[0], peg[1] + offset[1], z])
-            a, err = self._move(env, target, CLOSE, yaw=dyaw, max_u=0.6 if centre else 0.3)
-            xy = np.linalg.norm((center - peg)[:2])
-            if centre and ((xy < 0.004 and abs(dyaw) < 0.03) or self.timer > 120):
-                self._advance()
-            elif not centre and (abs(eef[2] - z) < 0.01 or self.timer > 40):
-                self._advance()
-        elif self.phase == self.RELEASE:
-            a, _ = self._move(env, eef, OPEN)
-            if self.timer >= 8:
-                self._advance()
-        elif self.phase == self.CHECK:  # rise a little; seated, or press the high side down
-            a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.12]), OPEN)
-            if self.timer >= 10:
-                if env.success() or self.presses >= self.max_presses:
-                    self._goto(self.RETREAT)
-                else:
-                    self.presses += 1
-                    self._advance()
-        elif self.phase in (self.ABOVE_HIGH, self.PRESS, self.RISE):
-            rim = [center + 0.7 * (handle - center), center - 0.7 * (handle - center)]
-            high = max(rim, key=lambda p: p[2])
-            if self.phase == self.ABOVE_HIGH:  # closed fingers above the rim's high side
-                a, err = self._move(env, high + [0, 0, 0.05], CLOSE)
-                if err < 0.01 or self.timer > 40:
-                    self._advance()
-            elif self.phase == self.PRESS:
-                a, _ = self._move(env, np.array([high[0], high[1], peg[2] - 0.02]), CLOSE, max_u=0.5)
-                if self.timer >= 20:
-                    self._advance()
-            else:
-                a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.12]), CLOSE)
-                if self.timer >= 10:
-                    self._goto(self.CHECK)
-        else:  # retreat
-            a, _ = self._move(env, np.array([eef[0], eef[1], peg[2] + 0.25]), OPEN)
-        return a
+        return _NutState(
+            handle,
+            center,
+            peg,
+            np.asarray(env.obs["robot0_eef_pos"]),
+            handle + self.grasp_out * out,
+            float(np.arctan2(out[1], out[0])),
+            yaw_of_quat_xyzw(np.asarray(env.obs["robot0_eef_quat"])),
+        )
 
 
 EXPERTS = {

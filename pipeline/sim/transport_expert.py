@@ -10,9 +10,11 @@ Actions are 14-d: robot0's 7 then robot1's, each in its own base frame (`_move_a
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from pipeline.sim.expert_base import CLOSE, OPEN, Expert, wrap, yaw_of_quat_xyzw
+from pipeline.sim.expert_base import CLOSE, OPEN, Expert, Phase, after, settled, wrap, yaw_of_quat_xyzw
 
 CARRY_Z = 1.15  # clears the bins' walls (top at ~0.96)
 
@@ -128,161 +130,175 @@ class TransportExpert(Expert):
         return wrap(want + np.pi) if abs(want) > np.pi / 2 else want
 
     def _act(self, env):
-        a0 = self._arm0(env)
-        a1 = self._arm1(env)
+        a0 = self._arm_step(env, 0, self.ARM0, self._arm0_state(env))
+        a1 = self._arm_step(env, 1, self.ARM1, self._arm1_state(env))  # sees robot0's phase of this step
         self.t[0] += 1
         self.t[1] += 1
         return np.concatenate([a0, a1])
 
-    def _arm0(self, env):
-        e = env.env
-        p, t = self.p[0], self.t[0]
-        eef = np.asarray(env.obs["robot0_eef_pos"])
-        lid = np.asarray(e.transport.lid_handle_pos)
-        centre, _ = self._handle(env)
-        grasp, axis = self._grasp(env, 0)
-        flat = np.array([axis[0], axis[1], 0.0])
-        if p == self.LID_ABOVE:
-            a, err = self._cmd(env, 0, lid + [0, 0, 0.06], OPEN)
-            if err < 0.012 or t > 80:
-                self._go(0, p + 1)
-        elif p == self.LID_DOWN:
-            a, err = self._cmd(env, 0, lid + [0, 0, -0.005], OPEN)
-            if err < 0.008 or t > 50:
-                self._go(0, p + 1)
-        elif p == self.LID_GRASP:
-            a, _ = self._cmd(env, 0, lid + [0, 0, -0.005], CLOSE)
-            if t >= 8:
-                self._go(0, p + 1)
-        elif p == self.LID_UP:
-            a, _ = self._cmd(env, 0, np.array([eef[0], eef[1], CARRY_Z]), CLOSE)
-            if eef[2] > CARRY_Z - 0.02 or t > 60:
-                self._go(0, p + 1)
-        elif p == self.LID_AWAY:
-            a, _ = self._cmd(env, 0, np.array([*self.lid_drop, CARRY_Z]), CLOSE)
-            if np.linalg.norm(eef[:2] - self.lid_drop) < 0.02 or t > 100:
-                self._go(0, p + 1)
-        elif p == self.LID_LOWER:
-            a, err = self._cmd(env, 0, np.array([*self.lid_drop, 1.0]), CLOSE)
-            if err < 0.03 or t > 30:
-                self._go(0, p + 1)
-        elif p == self.LID_OPEN:
-            a, _ = self._cmd(env, 0, np.array([*self.lid_drop, 1.0]), OPEN)
-            if t >= 10:
-                self._go(0, p + 1)
-        elif p == self.HAM_ABOVE:  # over the bin's walls first, turning the fingers across the handle
-            a, err = self._cmd(env, 0, self._over(eef, grasp + [0, 0, 0.10]), OPEN, yaw=self._yaw_to(env, 0, flat))
-            if (
-                np.linalg.norm(eef - grasp - [0, 0, 0.10]) < 0.012 and abs(self._yaw_to(env, 0, flat)) < 0.05
-            ) or t > 150:
-                self._go(0, p + 1)
-        elif p == self.HAM_DOWN:
-            a, err = self._cmd(
-                env, 0, self._frozen(0, "grasp", grasp + [0, 0, -0.005]), OPEN, yaw=self._yaw_to(env, 0, flat)
-            )
-            if err < 0.008 or t > 60:
-                self._go(0, p + 1)
-        elif p == self.HAM_GRASP:
-            a, _ = self._cmd(env, 0, self._frozen(0, "grasp", grasp + [0, 0, -0.005]), CLOSE)
-            if t >= 8:
-                self._go(0, p + 1)
-        elif p == self.HAM_UP:  # up, and 3 cm away from the wall the head lies against (it would drag it down)
-            start = self._frozen(0, "lift", eef - 0.03 * flat)  # (axis points to the head)
-            a, _ = self._cmd(env, 0, np.array([start[0], start[1], CARRY_Z]), CLOSE)
-            if eef[2] > CARRY_Z - 0.02 or t > 60:
-                if centre[2] < CARRY_Z - 0.12 and self.regrasps < self.max_regrasps:
-                    self.regrasps += 1  # the hammer stayed in the bin (the fingers landed on it): again
-                    self._go(0, self.HAM_ABOVE)
-                else:
-                    self._go(0, p + 1)
-        elif p == self.HAM_HOLD:  # bring the handle's centre to the hand-over point and keep it there
-            target = eef + (self.handover - centre)
-            a, _ = self._cmd(env, 0, target, CLOSE, yaw=0.0, max_u=0.6)
-            if self.p[1] == self.TAKE_HOLD and self.t[1] >= 8:
-                self._go(0, p + 1)
-        elif p == self.HAM_OPEN:
-            a, _ = self._cmd(env, 0, eef, OPEN)
-            if t >= 10:
-                self._go(0, p + 1)
-        else:  # back off towards robot0's own table, up and out of robot1's way
-            a, _ = self._cmd(env, 0, np.array([eef[0], -0.35, CARRY_Z + 0.05]), OPEN)
+    def _arm_step(self, env, arm: int, plan: tuple[Phase, ...], s) -> np.ndarray:
+        """One step of arm `arm`'s plan (each arm is its own phase machine)."""
+        p, t = self.p[arm], self.t[arm]
+        ph = plan[min(p, len(plan) - 1)]
+        target, grip, opts = ph.target(self, env, s)
+        a, err = self._cmd(env, arm, target, grip, **opts)
+        if ph.done is not None and ph.done(self, env, s, err, t):
+            self._go(arm, ph.then(self, env, s) if ph.then is not None else p + 1)
         return a
 
-    def _arm1(self, env):
-        e = env.env
-        p, t = self.p[1], self.t[1]
-        eef = np.asarray(env.obs["robot1_eef_pos"])
-        trash = np.asarray(e.transport.trash_pos)
-        trash_bin = np.asarray(e.transport.trash_bin_pos)
-        target_bin = np.asarray(e.transport.target_bin_pos)
+    def _arm0_state(self, env) -> _Arm0State:
+        centre, _ = self._handle(env)
+        grasp, axis = self._grasp(env, 0)
+        eef = np.asarray(env.obs["robot0_eef_pos"])
+        flat = np.array([axis[0], axis[1], 0.0])
+        return _Arm0State(eef, np.asarray(env.env.transport.lid_handle_pos), centre, grasp, flat)
+
+    def _arm1_state(self, env) -> _Arm1State:
+        tr = env.env.transport
         centre, _ = self._handle(env)
         grasp, axis = self._grasp(env, 1)
+        eef = np.asarray(env.obs["robot1_eef_pos"])
         flat = np.array([axis[0], axis[1], 0.0])
-        if p == self.TR_ABOVE:  # over the target bin's wall first
-            a, err = self._cmd(env, 1, self._over(eef, trash + [0, 0, 0.06]), OPEN)
-            if np.linalg.norm(eef - trash - [0, 0, 0.06]) < 0.012 or t > 100:
-                self._go(1, p + 1)
-        elif p == self.TR_DOWN:
-            a, err = self._cmd(env, 1, trash + [0, 0, -0.002], OPEN)
-            if err < 0.008 or t > 50:
-                self._go(1, p + 1)
-        elif p == self.TR_GRASP:
-            a, _ = self._cmd(env, 1, trash + [0, 0, -0.002], CLOSE)
-            if t >= 8:
-                self._go(1, p + 1)
-        elif p == self.TR_UP:
-            a, _ = self._cmd(env, 1, np.array([eef[0], eef[1], CARRY_Z]), CLOSE)
-            if eef[2] > CARRY_Z - 0.02 or t > 60:
-                self._go(1, p + 1)
-        elif p == self.TR_OVER:
-            a, _ = self._cmd(env, 1, np.array([trash_bin[0], trash_bin[1], CARRY_Z]), CLOSE)
-            if np.linalg.norm((eef - trash_bin)[:2]) < 0.02 or t > 100:
-                self._go(1, p + 1)
-        elif p == self.TR_OPEN:
-            a, _ = self._cmd(env, 1, np.array([trash_bin[0], trash_bin[1], CARRY_Z]), OPEN)
-            if t >= 10:
-                self._go(1, p + 1)
-        elif p == self.WAIT:  # above the hand-over point until robot0 holds the hammer there
-            a, _ = self._cmd(env, 1, self.handover + [0.0, 0.15, 0.12], OPEN)
-            held = self.p[0] == self.HAM_HOLD and np.linalg.norm(centre - self.handover) < 0.02
-            if held:
-                self._go(1, p + 1)
-        elif p == self.TAKE_ABOVE:
-            a, err = self._cmd(env, 1, grasp + [0, 0, 0.08], OPEN, yaw=self._yaw_to(env, 1, flat))
-            if (err < 0.012 and abs(self._yaw_to(env, 1, flat)) < 0.05) or t > 120:
-                self._go(1, p + 1)
-        elif p == self.TAKE_DOWN:
-            a, err = self._cmd(
-                env,
-                1,
-                self._frozen(1, "grasp", grasp + [0, 0, -0.003]),
-                OPEN,
-                yaw=self._yaw_to(env, 1, flat),
-                max_u=0.5,
-            )
-            if err < 0.006 or t > 60:
-                self._go(1, p + 1)
-        elif p == self.TAKE_GRASP:
-            a, _ = self._cmd(env, 1, self._frozen(1, "grasp", grasp + [0, 0, -0.003]), CLOSE)
-            if t >= 8:
-                self._go(1, p + 1)
-        elif p == self.TAKE_HOLD:  # hold still while robot0 opens and backs off
-            a, _ = self._cmd(env, 1, eef, CLOSE)
-            if self.p[0] == self.HAM_BACK and self.t[0] >= 15:
-                self._go(1, p + 1)
-        elif p == self.CARRY:  # the handle's centre over the bin
-            over = eef + (target_bin - centre)
-            a, _ = self._cmd(env, 1, np.array([over[0], over[1], CARRY_Z]), CLOSE, max_u=0.6)
-            if np.linalg.norm((centre - target_bin)[:2]) < 0.03 or t > 150:
-                self._go(1, p + 1)
-        elif p == self.PLACE:
-            a, err = self._cmd(env, 1, np.array([eef[0], eef[1], target_bin[2] + 0.16]), CLOSE)
-            if err < 0.02 or t > 50:
-                self._go(1, p + 1)
-        elif p == self.DROP:
-            a, _ = self._cmd(env, 1, eef, OPEN)
-            if t >= 10:
-                self._go(1, p + 1)
-        else:
-            a, _ = self._cmd(env, 1, np.array([eef[0], eef[1], CARRY_Z]), OPEN)
-        return a
+        bins = np.asarray(tr.trash_pos), np.asarray(tr.trash_bin_pos), np.asarray(tr.target_bin_pos)
+        return _Arm1State(eef, *bins, centre, grasp, flat)
+
+
+class _Arm0State(NamedTuple):
+    eef: np.ndarray
+    lid: np.ndarray  # the lid's handle
+    centre: np.ndarray  # the hammer handle's centre
+    grasp: np.ndarray  # robot0's grasp point on the handle
+    flat: np.ndarray  # the handle axis, horizontal
+
+
+class _Arm1State(NamedTuple):
+    eef: np.ndarray
+    trash: np.ndarray
+    trash_bin: np.ndarray
+    target_bin: np.ndarray
+    centre: np.ndarray
+    grasp: np.ndarray
+    flat: np.ndarray
+
+
+def _carry_above(ex, s) -> np.ndarray:
+    return np.array([s.eef[0], s.eef[1], CARRY_Z])
+
+
+def _lifted(ex, env, s, err, t) -> bool:
+    return s.eef[2] > CARRY_Z - 0.02 or t > 60
+
+
+def _after_hammer_lift(ex: TransportExpert, env, s: _Arm0State) -> int:
+    if s.centre[2] < CARRY_Z - 0.12 and ex.regrasps < ex.max_regrasps:
+        ex.regrasps += 1  # the hammer stayed in the bin (the fingers landed on it): again
+        return ex.HAM_ABOVE
+    return ex.HAM_UP + 1
+
+
+def _hammer_lift_target(ex: TransportExpert, env, s: _Arm0State):
+    """Up, and 3 cm away from the wall the head lies against (it would drag it down; the axis
+    points to the head)."""
+    start = ex._frozen(0, "lift", s.eef - 0.03 * s.flat)
+    return np.array([start[0], start[1], CARRY_Z]), CLOSE, {}
+
+
+def _carry_to_bin(ex: TransportExpert, env, s: _Arm1State):
+    """The handle's centre over the target bin, at carry height."""
+    over = s.eef + (s.target_bin - s.centre)
+    return np.array([over[0], over[1], CARRY_Z]), CLOSE, {"max_u": 0.6}
+
+
+TransportExpert.ARM0 = (
+    Phase("lid above", lambda ex, env, s: (s.lid + [0, 0, 0.06], OPEN, {}), settled(0.012, 80)),
+    Phase("lid down", lambda ex, env, s: (s.lid + [0, 0, -0.005], OPEN, {}), settled(0.008, 50)),
+    Phase("lid grasp", lambda ex, env, s: (s.lid + [0, 0, -0.005], CLOSE, {}), after(8)),
+    Phase("lid up", lambda ex, env, s: (_carry_above(ex, s), CLOSE, {}), _lifted),
+    Phase(
+        "lid away",
+        lambda ex, env, s: (np.array([*ex.lid_drop, CARRY_Z]), CLOSE, {}),
+        lambda ex, env, s, err, t: np.linalg.norm(s.eef[:2] - ex.lid_drop) < 0.02 or t > 100,
+    ),
+    Phase("lid lower", lambda ex, env, s: (np.array([*ex.lid_drop, 1.0]), CLOSE, {}), settled(0.03, 30)),
+    Phase("lid open", lambda ex, env, s: (np.array([*ex.lid_drop, 1.0]), OPEN, {}), after(10)),
+    Phase(
+        "hammer above",  # over the bin's walls first, turning the fingers across the handle
+        lambda ex, env, s: (ex._over(s.eef, s.grasp + [0, 0, 0.10]), OPEN, {"yaw": ex._yaw_to(env, 0, s.flat)}),
+        lambda ex, env, s, err, t: (
+            np.linalg.norm(s.eef - s.grasp - [0, 0, 0.10]) < 0.012 and abs(ex._yaw_to(env, 0, s.flat)) < 0.05
+        )
+        or t > 150,
+    ),
+    Phase(
+        "hammer down",
+        lambda ex, env, s: (
+            ex._frozen(0, "grasp", s.grasp + [0, 0, -0.005]),
+            OPEN,
+            {"yaw": ex._yaw_to(env, 0, s.flat)},
+        ),
+        settled(0.008, 60),
+    ),
+    Phase("hammer grasp", lambda ex, env, s: (ex._frozen(0, "grasp", s.grasp + [0, 0, -0.005]), CLOSE, {}), after(8)),
+    Phase("hammer up", _hammer_lift_target, _lifted, _after_hammer_lift),
+    Phase(
+        "hold",  # bring the handle's centre to the hand-over point and keep it there
+        lambda ex, env, s: (s.eef + (ex.handover - s.centre), CLOSE, {"yaw": 0.0, "max_u": 0.6}),
+        lambda ex, env, s, err, t: ex.p[1] == ex.TAKE_HOLD and ex.t[1] >= 8,
+    ),
+    Phase("open", lambda ex, env, s: (s.eef, OPEN, {}), after(10)),
+    # back off towards robot0's own table, up and out of robot1's way
+    Phase("back", lambda ex, env, s: (np.array([s.eef[0], -0.35, CARRY_Z + 0.05]), OPEN, {})),
+)
+TransportExpert.ARM1 = (
+    Phase(
+        "trash above",  # over the target bin's wall first
+        lambda ex, env, s: (ex._over(s.eef, s.trash + [0, 0, 0.06]), OPEN, {}),
+        lambda ex, env, s, err, t: np.linalg.norm(s.eef - s.trash - [0, 0, 0.06]) < 0.012 or t > 100,
+    ),
+    Phase("trash down", lambda ex, env, s: (s.trash + [0, 0, -0.002], OPEN, {}), settled(0.008, 50)),
+    Phase("trash grasp", lambda ex, env, s: (s.trash + [0, 0, -0.002], CLOSE, {}), after(8)),
+    Phase("trash up", lambda ex, env, s: (_carry_above(ex, s), CLOSE, {}), _lifted),
+    Phase(
+        "over the trash bin",
+        lambda ex, env, s: (np.array([s.trash_bin[0], s.trash_bin[1], CARRY_Z]), CLOSE, {}),
+        lambda ex, env, s, err, t: np.linalg.norm((s.eef - s.trash_bin)[:2]) < 0.02 or t > 100,
+    ),
+    Phase("trash open", lambda ex, env, s: (np.array([s.trash_bin[0], s.trash_bin[1], CARRY_Z]), OPEN, {}), after(10)),
+    Phase(
+        "wait",  # above the hand-over point until robot0 holds the hammer there
+        lambda ex, env, s: (ex.handover + [0.0, 0.15, 0.12], OPEN, {}),
+        lambda ex, env, s, err, t: ex.p[0] == ex.HAM_HOLD and np.linalg.norm(s.centre - ex.handover) < 0.02,
+    ),
+    Phase(
+        "take above",
+        lambda ex, env, s: (s.grasp + [0, 0, 0.08], OPEN, {"yaw": ex._yaw_to(env, 1, s.flat)}),
+        lambda ex, env, s, err, t: (err < 0.012 and abs(ex._yaw_to(env, 1, s.flat)) < 0.05) or t > 120,
+    ),
+    Phase(
+        "take down",
+        lambda ex, env, s: (
+            ex._frozen(1, "grasp", s.grasp + [0, 0, -0.003]),
+            OPEN,
+            {"yaw": ex._yaw_to(env, 1, s.flat), "max_u": 0.5},
+        ),
+        settled(0.006, 60),
+    ),
+    Phase("take grasp", lambda ex, env, s: (ex._frozen(1, "grasp", s.grasp + [0, 0, -0.003]), CLOSE, {}), after(8)),
+    Phase(
+        "take hold",  # hold still while robot0 opens and backs off
+        lambda ex, env, s: (s.eef, CLOSE, {}),
+        lambda ex, env, s, err, t: ex.p[0] == ex.HAM_BACK and ex.t[0] >= 15,
+    ),
+    Phase(
+        "carry",
+        _carry_to_bin,
+        lambda ex, env, s, err, t: np.linalg.norm((s.centre - s.target_bin)[:2]) < 0.03 or t > 150,
+    ),
+    Phase(
+        "place",
+        lambda ex, env, s: (np.array([s.eef[0], s.eef[1], s.target_bin[2] + 0.16]), CLOSE, {}),
+        settled(0.02, 50),
+    ),
+    Phase("drop", lambda ex, env, s: (s.eef, OPEN, {}), after(10)),
+    Phase("done", lambda ex, env, s: (_carry_above(ex, s), OPEN, {})),
+)

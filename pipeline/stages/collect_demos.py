@@ -54,11 +54,9 @@ def _merge(chunks: list[Path], out: Path, attrs: dict) -> tuple[int, int]:
     return merged.n_episodes, int(merged.attrs["failed_attempts"])
 
 
-def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Path) -> None:
-    """demos.n demos of a robomimic file, their states replayed in our env (pipeline/sim/replay.py),
-    into the same store the scripted experts fill. Everything is checked before anything is written."""
-    from pipeline.sim.env import TaskEnv
-    from pipeline.sim.replay import replay
+def _robomimic_demos(task: str, demos: DemosConfig) -> tuple:
+    """The robomimic source of `task` and its first demos.n demos, checked against our env,
+    robot and controller before anything is replayed."""
     from pipeline.sources import robomimic
 
     if task_spec(task).backend != "robosuite":
@@ -79,6 +77,16 @@ def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Pat
             + (f" under {src.filter_key!r}" if src.filter_key else "")
             + f", demos.n asks for {demos.n}"
         )
+    return src, file_demos
+
+
+def import_robomimic(task: str, demos: DemosConfig, env_cfg: EnvConfig, out: Path) -> None:
+    """demos.n demos of a robomimic file, their states replayed in our env (pipeline/sim/replay.py),
+    into the same store the scripted experts fill. Everything is checked before anything is written."""
+    from pipeline.sim.env import TaskEnv
+    from pipeline.sim.replay import replay
+
+    src, file_demos = _robomimic_demos(task, demos)
     env = TaskEnv(env_cfg)
     rows, drifts, episodes = [], [], []
     t0 = time.perf_counter()

@@ -82,3 +82,18 @@ def test_transport_expert_hands_the_hammer_over():
     for r in results:
         assert r["arrays"]["action"].shape == (r["length"], 14)
         assert r["arrays"]["proprio"].shape == (r["length"], 18)
+
+
+def test_each_plan_lists_its_phases_in_the_order_of_their_names():
+    """The phase constants (what `precise_phases` and the transitions use) index the plans."""
+    from pipeline.sim.experts import SquareExpert
+    from pipeline.sim.transport_expert import TransportExpert
+
+    square = [ph.name for ph in SquareExpert.PLAN]
+    assert len(square) == 12 and square[SquareExpert.CENTRE] == "centre" and square[SquareExpert.RETREAT] == "retreat"
+    arm0, arm1 = [ph.name for ph in TransportExpert.ARM0], [ph.name for ph in TransportExpert.ARM1]
+    assert len(arm0) == TransportExpert.HAM_BACK + 1 and arm0[TransportExpert.HAM_HOLD] == "hold"
+    assert len(arm1) == TransportExpert.DONE + 1 and arm1[TransportExpert.TAKE_HOLD] == "take hold"
+    assert [ph.done is None for ph in (*SquareExpert.PLAN, *TransportExpert.ARM0, *TransportExpert.ARM1)].count(
+        True
+    ) == 3

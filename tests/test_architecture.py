@@ -128,3 +128,14 @@ def test_the_import_rule_sees_function_level_imports(tmp_path):
     pkg.mkdir()
     (pkg / "x.py").write_text("def f():\n    from pipeline.stages import score\n    import pipeline.calibration.y\n")
     assert _imported_packages(pkg) == {"calibration/x.py": {"stages"}}
+
+
+def test_functions_fit_on_a_screen():
+    """No function in pipeline/ is over 60 lines: a longer one is split into named steps."""
+    long = [
+        f"{f.relative_to(ROOT)}:{n.lineno} {n.name} ({n.end_lineno - n.lineno + 1} lines)"
+        for f in sorted(PKG.rglob("*.py"))
+        for n in ast.walk(ast.parse(f.read_text()))
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.end_lineno - n.lineno + 1 > 60
+    ]
+    assert not long, long

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pipeline.core.errors import PipelineError
-from pipeline.evaluation.metrics import detection_metrics, earliness, mean_se, time_matched_auroc, twa
+from pipeline.evaluation.metrics import detection_metrics, earliness, time_matched_auroc, twa
 
 
 def test_hand_computed():
@@ -35,13 +35,6 @@ def test_edge_cases_give_nan_with_notes():
 def test_mismatched_lengths():
     with pytest.raises(PipelineError, match="differ in length"):
         detection_metrics(np.zeros(3, bool), np.zeros(2, bool), np.zeros(3), np.zeros(3))
-
-
-def test_mean_se():
-    assert mean_se([1.0, 2.0, 3.0]) == pytest.approx((2.0, 1.0 / math.sqrt(3)))
-    m, se = mean_se([1.0, float("nan")])
-    assert m == 1.0 and math.isnan(se)
-    assert all(math.isnan(x) for x in mean_se([]))
 
 
 def test_time_matched_auroc_by_hand():

@@ -168,3 +168,25 @@ def test_params_are_checked():
     for raw, methods, msg in bad:
         with pytest.raises(PipelineError, match=msg.replace("[", r"\[").replace("]", r"\]").replace("(", r"\(")):
             load_fusions(raw, methods, METHOD_NAMES)
+
+
+@pytest.mark.parametrize("kind", ["functional", "constant"])
+def test_the_level_at_one_call_equals_the_level_of_the_whole_curve(kind):
+    """The fused detector's O(1) level per call is the offline level, bit for bit, past the
+    band's end and at NaN padding too."""
+    from pipeline.calibration.conformal import FunctionalBand
+    from pipeline.calibration.fusion import conformal_level, conformal_level_at
+    from pipeline.evaluation.table import calibrate
+    from tests.test_detector import CFG
+
+    rng = np.random.default_rng(3)
+    mean, width = [rng.normal(size=12).cumsum() for _ in range(6)], [rng.normal(size=15).cumsum() for _ in range(9)]
+    band = calibrate(kind, mean, width, np.array([0.1, 0.2]), "tfunc", CFG)
+    assert isinstance(band, FunctionalBand) == (kind == "functional")
+    curves = rng.normal(size=(4, 30)).cumsum(1)
+    curves[0, 20:] = np.nan
+    full = conformal_level(curves, band, 0.2)
+    for n in range(4):
+        for k in range(30):
+            got = conformal_level_at(curves[n, k], k, band, 0.2)
+            assert (np.isnan(got) and np.isnan(full[n, k])) or got == full[n, k], (n, k)

@@ -108,6 +108,26 @@ def conformal_level(curves: np.ndarray, band: FunctionalBand | ConstantBand, alp
     return np.where(np.isnan(z), np.nan, level)
 
 
+def conformal_level_at(value: float, k: int, band: FunctionalBand | ConstantBand, alpha: float) -> float:
+    """`conformal_level` of one call's score at call k (the band held past its end), in O(1)
+    of k with the same float operations, so the online detector equals the offline levels."""
+    if isinstance(band, FunctionalBand):
+        if band.width_scores is None:
+            raise PipelineError("the band was stored without its width-set scores; re-run evaluate")
+        i = int(np.argmin(np.abs(band.alphas - alpha)))
+        mu, s = band.mu[min(k, len(band.mu) - 1)], band.s[i, min(k, band.s.shape[1] - 1)]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = band.sign * (np.float64(value) - mu) / s
+        ref = np.asarray(band.width_scores[i], dtype=np.float64)
+    else:
+        if band.finals is None:
+            raise PipelineError("the threshold was stored without its calibration scores; re-run evaluate")
+        z, ref = np.float64(value), np.asarray(band.finals, dtype=np.float64)
+    if np.isnan(z):
+        return float("nan")
+    return 0.0 if len(ref) == 0 else float((ref < z).mean())
+
+
 def fused_score(level_a: np.ndarray, level_b: np.ndarray, rule: str, window: int) -> np.ndarray:
     """The fused per-call score from the two methods' conformal levels [N, K]."""
     a, b = running_max(level_a, window), running_max(level_b, window)

@@ -20,7 +20,7 @@ from typing import Any, Literal
 import numpy as np
 
 from pipeline.calibration.conformal import ConstantBand, FunctionalBand
-from pipeline.calibration.fusion import RULES, conformal_level
+from pipeline.calibration.fusion import RULES, conformal_level_at
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import read_json
 from pipeline.detector.single import FORMAT_VERSION, META_FILE, Decision, FailureDetector
@@ -82,12 +82,12 @@ class FusedDetector:
         self._over: dict[str, list[bool]] = {m: [] for m in self.detectors}
         self._levels: dict[str, list[float]] = {m: [] for m in self.detectors}
 
-    def _level(self, m: str) -> float:
+    def _level(self, m: str, k: int) -> float:
+        """Method m's conformal level at call k, from its latest score alone (O(1) per call)."""
         det = self.detectors[m]
-        curve = np.asarray(det.episode_scores, dtype=np.float64)[None]
-        return (
-            float(conformal_level(curve, det.band, det.meta["alpha"])[0, -1]) if det.band is not None else float("nan")
-        )
+        if det.band is None:
+            return float("nan")
+        return conformal_level_at(det.last_score, k, det.band, det.meta["alpha"])
 
     def step(self, obs_features, action_chunk, samples=None) -> FusedDecision:
         k = self.call_index
@@ -95,7 +95,7 @@ class FusedDetector:
         fired, levels = {}, {}
         for m, d in parts.items():
             self._over[m].append(d.flagged)
-            self._levels[m].append(self._level(m))
+            self._levels[m].append(self._level(m, k))
             fired[m] = any(self._over[m][-self.window :])
             tail = [x for x in self._levels[m][-self.window :] if np.isfinite(x)]
             levels[m] = max(tail) if tail else float("nan")

@@ -217,6 +217,11 @@ class FailureDetector:
         """This episode's compared scores so far (`Decision.score` of each call)."""
         return list(self._episode)
 
+    @property
+    def last_score(self) -> float:
+        """The latest call's compared score (NaN before the first call)."""
+        return self._episode[-1] if self._episode else float("nan")
+
     def threshold_at(self, k: int) -> float:
         return float(self.threshold[min(k, len(self.threshold) - 1)])
 

@@ -52,6 +52,29 @@ def project(tmp_path):
     return project_copy(tmp_path / "proj")
 
 
+def dvc(project, *args, timeout=1500):
+    r = subprocess.run(["dvc", *args], cwd=project, env=run_env(), capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return r.stdout
+
+
+@pytest.fixture(scope="session")
+def smoke_build(tmp_path_factory) -> Path:
+    """One `dvc repro` of params-smoke.yaml for the whole session, in a temporary project copy:
+    the end-to-end tests and the damaged-input tests read it instead of each building their own.
+    Read it only; a test that changes files works on `smoke_copy`."""
+    project = project_copy(tmp_path_factory.mktemp("smoke") / "proj")
+    shutil.copy(project / "params-smoke.yaml", project / "params.yaml")
+    dvc(project, "repro")
+    return project
+
+
+@pytest.fixture
+def smoke_copy(smoke_build, tmp_path) -> Path:
+    """A private copy of the session's smoke reproduction (its DVC cache and git repo included)."""
+    return Path(shutil.copytree(smoke_build, tmp_path / "proj", symlinks=True))
+
+
 def method_hparams(name: str, **overrides) -> dict:
     """A score method's `scores.<name>` section of the default profile, with overrides (tests
     shrink epochs and widths; every key stays explicit, as the configs require)."""

@@ -1,5 +1,5 @@
-"""Damaged upstream artifacts fail closed: a tiny real run (lift, a few demos and rollouts)
-is built once; each case damages one file of a copy, runs one stage through the CLI, and
+"""Damaged upstream artifacts fail closed: the session's smoke reproduction (tests/conftest.py,
+`smoke_build`) is copied once; each case damages one file of a copy, runs one stage through the CLI, and
 expects exit 2, one line naming the problem, no traceback, no hang, and every file of the
 project byte-identical afterwards (nothing replaced, nothing left behind)."""
 
@@ -13,45 +13,18 @@ import polars as pl
 import pytest
 import yaml
 
-from pipeline.core import paths
-from tests.conftest import ROOT, run_env
+from tests.conftest import run_env
 
 pytestmark = pytest.mark.slow
-METHODS = ["logpZO", "RND", "SPARC", "PCA_kmeans"]
-
-
-def tiny_params() -> dict:
-    p = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
-    p["methods"] = METHODS
-    p["demos"].update(n=2, workers=1)
-    p["policy"]["train"].update(max_steps=10, epochs=1)
-    p["rollouts"].update(n={"id": 6, "ood": 3}, workers=1, checkpoint_every=2, frames_for=1, max_steps={"lift": 48})
-    p["calibration"].update(n_pool=4)
-    for m in METHODS:
-        if "epochs" in p["scores"][m]:
-            p["scores"][m]["epochs"] = 1
-    return p
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    from pipeline.stages import collect_demos, embed_demos, evaluate, rollouts, score, split, train_policy, train_score
-
+def built(smoke_build, tmp_path_factory):
+    """The session's smoke reproduction: its artifacts and params, without DVC's and git's files."""
     root = tmp_path_factory.mktemp("built")
-    params = root / "params.yaml"
-    params.write_text(yaml.safe_dump(tiny_params()))
-    with paths.use_root(root):
-        collect_demos.run("lift", params)
-        train_policy.run("lift", "flow", params)
-        for c in ("id", "ood"):
-            rollouts.run("lift", "flow", c, params)
-        embed_demos.run("lift", "flow", params)
-        for m in METHODS:
-            train_score.run("lift", "flow", m, params)
-            score.run("lift", "flow", m, params)
-        split.run("lift", "flow", params)
-        for m in METHODS:
-            evaluate.run("lift", "flow", m, params)
+    for folder in ("data", "models", "reports"):
+        shutil.copytree(smoke_build / folder, root / folder)
+    shutil.copy(smoke_build / "params.yaml", root / "params.yaml")
     shutil.rmtree(root / "reports/timings", ignore_errors=True)
     return root
 

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from pipeline.stores.episodes import EpisodeStore
-from tests.conftest import VENV_BIN, run_env
+from tests.conftest import VENV_BIN, dvc, run_env
 from tests.test_plots_offline import REMOTE
 
 
@@ -116,12 +116,6 @@ def check_shared_remote(project, remote):
     shutil.rmtree(clone)
 
 
-def dvc(project, *args, timeout=1500):
-    r = subprocess.run(["dvc", *args], cwd=project, env=run_env(), capture_output=True, text=True, timeout=timeout)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    return r.stdout
-
-
 def repro_evaluate(project, params: dict, task: str, methods: list[str]) -> tuple[EpisodeStore, dict]:
     """Write `params`, `dvc repro` the flow policy's evaluate stages of `methods` on `task`, and
     return the task's demo store and the trained policy's config.json (the tiny per-task e2e tests)."""
@@ -136,9 +130,8 @@ def stale(project) -> set[str]:
 
 
 @pytest.mark.slow
-def test_dvc_repro_smoke_and_invalidation(project):
-    shutil.copy(project / "params-smoke.yaml", project / "params.yaml")
-    dvc(project, "repro")
+def test_dvc_repro_smoke_and_invalidation(smoke_copy):
+    project = smoke_copy
     assert stale(project) == set()
     p = yaml.safe_load((project / "params.yaml").read_text())
     for task in p["tasks"]:
@@ -243,8 +236,9 @@ def test_dvc_repro_smoke_and_invalidation(project):
     dvc(project, "exp", "run", "--queue", "-S", "conformal.alpha=0.2,0.5")
     assert dvc(project, "queue", "status").count("Queued") == 2
     dvc(project, "queue", "remove", "--all")
-    out = dvc(project, "exp", "run", "-S", "conformal.alpha=0.5")
+    # a report-only key, so the experiment re-runs one stage (what alpha re-runs is checked above)
+    out = dvc(project, "exp", "run", "-S", "report.physical_examples=1")
     ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage '")}
-    assert ran and all(s.startswith(("evaluate@", "evaluate-fusion@")) or s == "report" for s in ran), ran
+    assert ran == {"report"}, ran
     shown = json.loads(dvc(project, "exp", "show", "--json"))
-    assert "0.5" in json.dumps(shown)
+    assert "physical_examples" in json.dumps(shown)

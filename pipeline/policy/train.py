@@ -36,9 +36,9 @@ def lr_lambda(warmup: int, total: int):
     return f
 
 
-def _cameras(store: EpisodeStore, cfg: PolicyConfig, task: str | None) -> list[str]:
+def _cameras(store: EpisodeStore, cfg: PolicyConfig) -> list[str]:
     try:
-        task = task or store.attrs.get("task")
+        task = store.attrs.get("task")
         return cfg.cameras_for(task) if task or isinstance(cfg.cameras, dict) else list(cfg.cameras)
     except ValueError as exc:
         raise PipelineError(str(exc)) from None
@@ -83,17 +83,18 @@ def train_policy(
     threads: int,
     label: str = "",
     device: torch.device | str = "cpu",
-    task: str | None = None,
+    cameras: list[str] | None = None,
 ) -> TrainResult:
     """Train on `device`. The demo windows move there once (`DemoWindows.to`), so a GPU gathers
     its batches in its own memory; the random draws stay on a CPU generator (pipeline/core/device.py).
-    `task` picks the cameras when policy.cameras is per task (default: the store's task)."""
+    `cameras`: the cameras the policy observes, as the stage resolved them (default: policy.cameras
+    for the store's task)."""
     tc = cfg.train_for(kind)
     device = torch.device(device)
     torch.manual_seed(seed)  # the policy's initial weights
     torch.set_num_threads(threads)
     gen = torch.Generator().manual_seed(seed)  # batches and the head's noise
-    cameras = _cameras(store, cfg, task)
+    cameras = list(cameras) if cameras is not None else _cameras(store, cfg)
     data = DemoWindows(store, cameras, cfg.obs_horizon, cfg.pred_horizon)
     policy, ema, actions_norm = _new_policy(kind, cfg, cameras, data, device)
     opt = torch.optim.AdamW(policy.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)

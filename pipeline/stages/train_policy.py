@@ -59,7 +59,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
         return stand_in(task)
     cfg = validate(PolicyConfig, p["policy"], "policy")
     try:
-        cfg.cameras_for(task)  # before any data is read
+        cameras = cfg.cameras_for(task)  # resolved once, before any data is read
     except ValueError as exc:
         raise PipelineError(f"params policy.cameras: {exc}") from None
     compute = validate(ComputeConfig, p["compute"], "compute")
@@ -67,7 +67,14 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     threads = compute.threads
     store = EpisodeStore(paths.demos(task), f"collect-demos --task {task}")
     result = train_policy(
-        store, policy, cfg, seed=int(p["seed"]), threads=threads, label=f"{task}-{policy}", device=device, task=task
+        store,
+        policy,
+        cfg,
+        seed=int(p["seed"]),
+        threads=threads,
+        label=f"{task}-{policy}",
+        device=device,
+        cameras=cameras,
     )
     result.policy.cpu()  # saved weights are CPU tensors whatever the device
     out = paths.policy(task, policy)

@@ -53,8 +53,10 @@ lint: install
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m tools.dvc_deps --check
 
+# two pytest workers (2 cores); the tests that read the session's smoke reproduction share one
+# worker (xdist_group "smoke"), so it is built once
 test: setup install-ray
-	$(PY) -m pytest -q --durations=15
+	$(PY) -m pytest -q --durations=15 -n 2 --dist loadgroup
 
 # benchmarks print ratios measured in one run; rollout/latency ones need `make repro` first
 bench: setup

@@ -29,7 +29,16 @@ STAGE = {
     "export-demos": ["export-demos", "--task", "can", "--format", "hdf", "out.hdf5"],
     "export-demos-txt": ["export-demos", "--task", "can", "out.txt"],
 }
-MISSING = object()
+
+
+class _Missing:
+    """A key deleted from the params (a stable repr keeps the test ids the same in every process)."""
+
+    def __repr__(self) -> str:
+        return "<missing>"
+
+
+MISSING = _Missing()
 
 
 def edit(p: dict, dotted: str, value) -> None:

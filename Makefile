@@ -53,10 +53,10 @@ lint: install
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m tools.dvc_deps --check
 
-# two pytest workers (2 cores); the tests that read the session's smoke reproduction share one
-# worker (xdist_group "smoke"), so it is built once
+# one pytest process: two workers on 2 cores oversubscribe torch's threads (a smoke training
+# ran 16 min instead of ~2); the end-to-end tests share one session-scoped smoke reproduction
 test: setup install-ray
-	$(PY) -m pytest -q --durations=15 -n 2 --dist loadgroup
+	$(PY) -m pytest -q --durations=15
 
 # benchmarks print ratios measured in one run; rollout/latency ones need `make repro` first
 bench: setup

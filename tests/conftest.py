@@ -62,8 +62,7 @@ def dvc(project, *args, timeout=1500):
 def smoke_build(tmp_path_factory) -> Path:
     """One `dvc repro` of params-smoke.yaml for the whole session, in a temporary project copy:
     the end-to-end tests and the damaged-input tests read it instead of each building their own.
-    Read it only; a test that changes files works on `smoke_copy`. Mark its tests
-    `pytest.mark.xdist_group("smoke")` so that `make test`'s two workers build it once."""
+    Read it only; a test that changes files works on `smoke_copy`."""
     project = project_copy(tmp_path_factory.mktemp("smoke") / "proj")
     shutil.copy(project / "params-smoke.yaml", project / "params.yaml")
     dvc(project, "repro")

@@ -15,7 +15,7 @@ import yaml
 
 from tests.conftest import run_env
 
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("smoke")]  # reads the session's smoke build
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")

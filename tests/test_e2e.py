@@ -130,7 +130,6 @@ def stale(project) -> set[str]:
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("smoke")
 def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     project = smoke_copy
     assert stale(project) == set()

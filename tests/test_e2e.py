@@ -125,6 +125,19 @@ def repro_evaluate(project, params: dict, task: str, methods: list[str]) -> tupl
     return EpisodeStore(project / f"data/demos/{task}.zarr"), meta
 
 
+def run_monitor(project, condition: str) -> subprocess.CompletedProcess:
+    """`python -m pipeline monitor` on the smoke profile's lift-flow rollouts of `condition`."""
+    args = ["monitor", "--task", "lift", "--policy", "flow", "--condition", condition]
+    return subprocess.run(
+        [str(VENV_BIN / "python"), "-m", "pipeline", *args],
+        cwd=project,
+        env=run_env(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
 def stale(project) -> set[str]:
     return set(json.loads(dvc(project, "status", "--json") or "{}"))
 
@@ -150,25 +163,7 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     assert (project / "reports/index.html").exists()
     check_calibrated(project, p)
     check_exported_detector(project, p)
-    monitor = subprocess.run(
-        [
-            str(VENV_BIN / "python"),
-            "-m",
-            "pipeline",
-            "monitor",
-            "--task",
-            "lift",
-            "--policy",
-            "flow",
-            "--condition",
-            "ood",
-        ],
-        cwd=project,
-        env=run_env(),
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    monitor = run_monitor(project, "ood")
     assert monitor.returncode == 0, monitor.stderr[-3000:]
     monitored = EpisodeStore(project / "data/monitor/lift-flow-ood.zarr")
     assert monitored.n_episodes == p["rollouts"]["monitor_n"]["ood"] and "det_flag" in monitored.keys
@@ -178,25 +173,7 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     q = yaml.safe_load(params_text)
     q["rollouts"]["monitor"] = q["fusions"][0]["name"]
     (project / "params.yaml").write_text(yaml.safe_dump(q))
-    fused = subprocess.run(
-        [
-            str(VENV_BIN / "python"),
-            "-m",
-            "pipeline",
-            "monitor",
-            "--task",
-            "lift",
-            "--policy",
-            "flow",
-            "--condition",
-            "id",
-        ],
-        cwd=project,
-        env=run_env(),
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    fused = run_monitor(project, "id")
     (project / "params.yaml").write_text(params_text)
     assert fused.returncode == 0, fused.stderr[-3000:]
     assert "det_flag" in EpisodeStore(project / "data/monitor/lift-flow-id.zarr").keys

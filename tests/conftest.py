@@ -1,7 +1,10 @@
+import contextlib
+import io
 import os
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -82,3 +85,29 @@ def method_hparams(name: str, **overrides) -> dict:
 
     base = yaml.safe_load((ROOT / "params.yaml").read_text())["scores"][name] or {}
     return {**base, **overrides}
+
+
+@dataclass(frozen=True)
+class CliResult:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def cli_in_process(args: list[str], cwd: Path) -> CliResult:
+    """`python -m pipeline ARGS` in this process: the same Typer app and error handling, without
+    the ~3 s of interpreter start and imports per call. For tests of failures that happen before
+    any worker starts (bad params, damaged inputs); tests/test_cli.py runs the real entry point."""
+    from pipeline.cli import main
+
+    out, err, old = io.StringIO(), io.StringIO(), os.getcwd()
+    code = 0
+    try:
+        os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            main(args)
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    finally:
+        os.chdir(old)
+    return CliResult(code, out.getvalue(), err.getvalue())

@@ -1,17 +1,15 @@
-"""Bad params fail closed: each case runs the CLI on the default profile with one value
-broken, and must exit 2 with one line naming the key, before any output is touched (an
-existing output is byte-identical afterwards). More cases (damaged stores, interrupts,
-concurrent writers) are listed in issue 15."""
+"""Bad params fail closed: each case runs the CLI (in this process; tests/test_cli.py runs the
+real entry point) on the default profile with one value broken, and must exit 2 with one line
+naming the key, before any output is touched (an existing output is byte-identical afterwards).
+More cases (damaged stores, interrupts, concurrent writers) are listed in issue 15."""
 
 import hashlib
-import subprocess
-import sys
 
 import pytest
 import torch
 import yaml
 
-from tests.conftest import ROOT, run_env
+from tests.conftest import ROOT, cli_in_process
 
 STAGE = {
     "rollouts": ["rollouts", "--task", "can", "--policy", "flow", "--condition", "id"],
@@ -166,14 +164,7 @@ def test_bad_param_exits_2_naming_it_and_touches_nothing(tmp_path, stage, key, v
     existing.parent.mkdir(parents=True)
     existing.write_bytes(b"an earlier output")
     before = {f: hashlib.sha256(f.read_bytes()).hexdigest() for f in tmp_path.rglob("*") if f.is_file()}
-    r = subprocess.run(
-        [sys.executable, "-m", "pipeline", *STAGE[stage]],
-        cwd=tmp_path,
-        env=run_env(),
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = cli_in_process(STAGE[stage], tmp_path)
     assert r.returncode == 2, r.stderr[-2000:]
     assert message in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr

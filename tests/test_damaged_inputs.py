@@ -13,7 +13,7 @@ import polars as pl
 import pytest
 import yaml
 
-from tests.conftest import run_env
+from tests.conftest import cli_in_process, run_env
 
 pytestmark = pytest.mark.slow
 
@@ -179,11 +179,25 @@ def test_damaged_input_exits_2_and_touches_nothing(built, tmp_path, case):
     shutil.copytree(built, root)
     damage(root)
     before = digest(root)
-    r = subprocess.run(
-        [sys.executable, "-m", "pipeline", *args], cwd=root, env=run_env(), capture_output=True, text=True, timeout=180
-    )
+    r = cli_in_process(args, root)
     err = r.stderr.strip().splitlines()
     assert r.returncode == 2, r.stderr[-3000:]
     assert "Traceback" not in r.stderr and err and message in err[-1], r.stderr[-3000:]
     assert err[-1].startswith("error: ")
+    assert digest(root) == before
+
+
+def test_the_entry_point_fails_closed_as_in_process(built, tmp_path):
+    """One case through `python -m pipeline` in a subprocess: the exit code and the one error
+    line are the real entry point's, not only the in-process runner's."""
+    damage, args, message = CASES["missing scores file"]
+    root = tmp_path / "proj"
+    shutil.copytree(built, root)
+    damage(root)
+    before = digest(root)
+    r = subprocess.run(
+        [sys.executable, "-m", "pipeline", *args], cwd=root, env=run_env(), capture_output=True, text=True, timeout=180
+    )
+    assert r.returncode == 2 and r.stderr.strip().splitlines()[-1] == cli_in_process(args, root).stderr.strip()
+    assert message in r.stderr and "Traceback" not in r.stderr
     assert digest(root) == before

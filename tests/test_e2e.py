@@ -5,6 +5,7 @@ re-runs only evaluate and report; one method's hyperparameters re-run only that 
 stages; a code edit re-runs exactly the stages that import it), and the shared-remote round
 trip (push, clone, pull: nothing to re-run)."""
 
+import itertools
 import json
 import shutil
 import subprocess
@@ -116,11 +117,27 @@ def check_shared_remote(project, remote):
     shutil.rmtree(clone)
 
 
-def repro_evaluate(project, params: dict, task: str, methods: list[str]) -> tuple[EpisodeStore, dict]:
-    """Write `params`, `dvc repro` the flow policy's evaluate stages of `methods` on `task`, and
-    return the task's demo store and the trained policy's config.json (the tiny per-task e2e tests)."""
+def run_to_evaluate(project, params: dict, task: str, methods: list[str]) -> tuple[EpisodeStore, dict]:
+    """Write `params`, run every stage from collect-demos to evaluate for the flow policy on
+    `task` and `methods`, fanned out as dvc.yaml's matrices are, in the stage table's (the DAG's)
+    order, in this process; return the task's demo store and the trained policy's config.json.
+    The tiny per-task tests use it: the smoke test above already runs the same stages through
+    `dvc repro`, and each DVC stage costs ~10 s of process start and bookkeeping."""
+    import importlib
+
+    from pipeline.core import paths
+    from pipeline.dag import STAGES
+
     (project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    dvc(project, "repro", *[f"evaluate@{task}-flow-{m}" for m in methods])
+    values = {"task": [task], "policy": ["flow"], "condition": params["conditions"], "method": methods}
+    last = [s.name for s in STAGES].index("evaluate")
+    with paths.use_root(project):
+        for spec in STAGES[: last + 1]:
+            if not spec.dvc:
+                continue
+            run = importlib.import_module(f"pipeline.stages.{spec.module}").run
+            for combo in itertools.product(*(values[a] for a in spec.axes)):
+                run(**dict(zip(spec.axes, combo)), params=project / "params.yaml")
     meta = json.loads((project / f"models/policy/{task}-flow/config.json").read_text())
     return EpisodeStore(project / f"data/demos/{task}.zarr"), meta
 
@@ -202,6 +219,12 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
         s.endswith("-RND") or s == "report" or s == "evaluate-fusion@lift-flow-fusion0" for s in changed
     ), changed
     assert any(s.startswith("train-score@") for s in changed)
+
+    # one condition's rollout count re-runs that condition's rollouts only (rollouts.n.<condition>)
+    p = yaml.safe_load(original)
+    p["rollouts"]["n"]["ood"] += 1
+    (project / "params.yaml").write_text(yaml.safe_dump(p))
+    assert stale(project) == {"rollouts@lift-flow-ood"}
 
     # the README's sweep workflow: experiments on a committed baseline, compared with exp show
     (project / "params.yaml").write_text(original)

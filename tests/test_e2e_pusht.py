@@ -1,5 +1,6 @@
-"""Push-T end to end on a tiny profile: `dvc repro` of demos -> policy -> rollouts (ID, the view
-bump and the block shift) -> evaluate, with 2-d actions and proprio and one top-down camera;
+"""Push-T end to end on a tiny profile: every stage from demos -> policy -> rollouts (ID, the
+view bump and the block shift) -> evaluate, in DAG order in this process (tests/test_e2e.py runs
+the same stages through `dvc repro` on lift), with 2-d actions and proprio and one top-down camera;
 2 demos and 3 rollouts per condition (a calibration pool needs 2 and must leave a test rollout).
 Numbers mean nothing at this size; the test checks that every stage runs and writes what the
 next one reads."""
@@ -8,7 +9,7 @@ import pytest
 import yaml
 
 from pipeline.stores.episodes import EpisodeStore
-from tests.test_e2e import repro_evaluate
+from tests.test_e2e import run_to_evaluate
 
 METHODS = ["logpZO", "STAC", "SPARC", "duration"]
 
@@ -45,7 +46,7 @@ def tiny_pusht(pusht: dict) -> dict:
 @pytest.mark.slow
 def test_pusht_tiny_repro(project):
     p = tiny_pusht(yaml.safe_load((project / "params-pusht.yaml").read_text()))
-    demos, meta = repro_evaluate(project, p, "pusht", METHODS)
+    demos, meta = run_to_evaluate(project, p, "pusht", METHODS)
     assert demos.n_episodes == 2 and demos.episodes["success"].all()
     assert demos.read("action").shape[1] == 2 and demos.read("proprio").shape[1] == 2
     assert set(demos.keys) >= {"top_image", "action", "proprio", "state"}

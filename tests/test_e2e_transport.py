@@ -1,5 +1,6 @@
-"""Transport end to end on a tiny profile: `dvc repro` of demos -> policy -> rollouts (ID and
-the shouldercamera0 bump) -> evaluate for two arms (14-d actions, 18-d proprio, four cameras),
+"""Transport end to end on a tiny profile: every stage from demos -> policy -> rollouts (ID and
+the shouldercamera0 bump) -> evaluate, in DAG order in this process (tests/test_e2e.py runs
+the same stages through `dvc repro` on lift), for two arms (14-d actions, 18-d proprio, four cameras),
 2 demos and 3 rollouts per condition (a calibration pool needs 2 and must leave a test rollout).
 Numbers mean nothing at this size; the test checks that
 every stage runs and writes what the next one reads."""
@@ -8,7 +9,7 @@ import pytest
 import yaml
 
 from pipeline.stores.episodes import EpisodeStore
-from tests.test_e2e import repro_evaluate
+from tests.test_e2e import run_to_evaluate
 
 METHODS = ["logpZO", "STAC", "duration"]
 
@@ -40,7 +41,7 @@ def tiny_transport(smoke: dict) -> dict:
 @pytest.mark.slow
 def test_transport_tiny_repro(project):
     p = tiny_transport(yaml.safe_load((project / "params-smoke.yaml").read_text()))
-    demos, meta = repro_evaluate(project, p, "transport", METHODS)
+    demos, meta = run_to_evaluate(project, p, "transport", METHODS)
     assert demos.n_episodes == 2 and demos.episodes["success"].all()
     assert demos.read("action").shape[1] == 14 and demos.read("proprio").shape[1] == 18
     assert {"shouldercamera0_image", "shouldercamera1_image", "robot1_eye_in_hand_image"} <= set(demos.keys)

@@ -5,6 +5,8 @@ end-to-end test would train them with `policies: [diffusion]`). Measured on 12 s
 with `prediction: sample` (the profile's) at 1,000 or 1,500 steps, 1 of 12 with `epsilon` at 1,500,
 which fails this test."""
 
+import shutil
+
 import pytest
 import yaml
 
@@ -14,20 +16,21 @@ from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.core.task_schema import RolloutsConfig, SimConfig
 from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.rollout.episode import run_rollouts
-from pipeline.stages import collect_demos, train_policy
+from pipeline.stages import train_policy
 from tests.conftest import ROOT
 
 EPISODES = 8
 
 
 @pytest.mark.slow
-def test_short_diffusion_training_succeeds_on_lift(tmp_path):
+def test_short_diffusion_training_succeeds_on_lift(tmp_path, smoke_build):
     p = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
     p["tasks"], p["policies"] = ["lift"], ["diffusion"]
     p["policy"]["diffusion"]["train"] = {"max_steps": 1000}  # 2/3 of the profile's budget: the same 7 of 12, 25 s less
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(p))
+    demos = "data/demos/lift.zarr"  # the smoke reproduction's: the same sim and demos params
+    shutil.copytree(smoke_build / demos, tmp_path / demos)
     with paths.use_root(tmp_path):
-        collect_demos.run("lift", tmp_path / "params.yaml")
         train_policy.run("lift", "diffusion", tmp_path / "params.yaml")
         sim, cfg = validate(SimConfig, p["sim"], "sim"), validate(RolloutsConfig, p["rollouts"], "rollouts")
         spec = make_spec("lift", "diffusion", "id", sim, cfg, Recorded("env", 0.1))

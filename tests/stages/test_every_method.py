@@ -1,0 +1,51 @@
+"""Every registered method through train-score, score and evaluate on real smoke outputs.
+
+The smoke profile sends six methods through `dvc repro` (tests/test_e2e.py); each DVC stage
+costs ~10 s of process start and bookkeeping however small it is, so the other methods run the
+same three stage functions here, in this process, on a copy of the session's smoke
+reproduction (its features, rollouts and splits). What DVC adds, the matrix wiring, is the
+same for every method and is checked against the stage table in tests/test_dvc_yaml.py."""
+
+import json
+import shutil
+
+import polars as pl
+import pytest
+import yaml
+
+from pipeline.core import paths
+from pipeline.scores import METHOD_NAMES
+from pipeline.stages import evaluate, score, train_score
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def smoke(smoke_build, tmp_path_factory):
+    """A private copy of the smoke outputs every method's stages read."""
+    root = tmp_path_factory.mktemp("every-method")
+    for folder in ("data", "models"):
+        shutil.copytree(smoke_build / folder, root / folder)
+    shutil.copy(smoke_build / "params.yaml", root / "params.yaml")
+    return root
+
+
+def test_the_smoke_profile_leaves_these_methods_to_this_test(smoke):
+    smoke_methods = yaml.safe_load((smoke / "params.yaml").read_text())["methods"]
+    assert set(smoke_methods) < set(METHOD_NAMES)
+
+
+@pytest.mark.parametrize("method", METHOD_NAMES)
+def test_every_method_trains_scores_and_exports_a_calibrated_detector(smoke, method):
+    p = yaml.safe_load((smoke / "params.yaml").read_text())
+    if method in p["methods"]:
+        pytest.skip(f"{method} runs through dvc repro in tests/test_e2e.py")
+    with paths.use_root(smoke):
+        for stage in (train_score, score, evaluate):
+            stage.run("lift", "flow", method, smoke / "params.yaml")
+    scores = pl.read_parquet(smoke / f"data/scores/lift-flow-{method}.parquet")
+    assert set(scores["condition"]) == set(p["conditions"]) and scores["score"].is_finite().all()
+    ev = pl.read_parquet(smoke / f"reports/eval/lift-flow-{method}.parquet")
+    assert set(ev["condition"]) >= set(p["conditions"])
+    detector = json.loads((smoke / f"models/detectors/lift-flow-{method}/detector.json").read_text())
+    assert detector["method"] == method and "unavailable" not in detector

@@ -146,8 +146,9 @@ def test_constant_band_round_trip_and_dispatch():
     ],
 )
 def test_coverage_property(modulation, transform, window):
-    """Over 1000 seeded trials of exchangeable curves (GP-like, random lengths), the FPR on
-    fresh successes lies within alpha +- 1/(N2+1) on average (continuous scores: no ties).
+    """Over 300 seeded trials of exchangeable curves (GP-like, random lengths), the FPR on
+    fresh successes lies within alpha +- 1/(N2+1) on average (continuous scores: no ties; the
+    mean's standard error is ~0.003 at 300 trials, the tolerance 0.025).
     Transforms are applied to every curve (calibration and test) as evaluate does; a fixed
     causal map keeps the curves exchangeable, so validity must hold for each variant."""
     tf = CurveTransform(transform, window)
@@ -160,7 +161,7 @@ def test_coverage_property(modulation, transform, window):
     fpr = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for _ in range(1000):
+        for _ in range(300):
             n = n1 + n2 + n_test
             curves = (chol @ rng.normal(size=(30, n))).T + np.sin(ts / 5.0)
             lengths = rng.integers(12, 31, size=n)

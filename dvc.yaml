@@ -115,7 +115,7 @@ stages:
     params:
       - sim
       - compute.device
-      - rollouts.n.${item.condition}
+      - rollouts.n
       - rollouts.workers
       - rollouts.backend
       - ray

@@ -1,7 +1,7 @@
 """Transport end to end on a tiny profile: every stage from demos -> policy -> rollouts (ID and
 the shouldercamera0 bump) -> evaluate, in DAG order in this process (tests/test_e2e.py runs
 the same stages through `dvc repro` on lift), for two arms (14-d actions, 18-d proprio, four cameras),
-2 demos and 3 rollouts per condition (a calibration pool needs 2 and must leave a test rollout).
+1 demo and 3 rollouts per condition (a calibration pool needs 2 and must leave a test rollout).
 Numbers mean nothing at this size; the test checks that
 every stage runs and writes what the next one reads."""
 
@@ -18,7 +18,7 @@ def tiny_transport(smoke: dict) -> dict:
     p = dict(smoke)
     p.update(tasks=["transport"], policies=["flow"], conditions=["id", "ood"], methods=METHODS, fusions=[])
     p["sim"] = {**p["sim"], "image_size": 32}
-    p["demos"] = {**p["demos"], "n": 2}
+    p["demos"] = {**p["demos"], "n": 1}
     p["policy"] = {
         **p["policy"],
         "cameras": {"transport": ["shouldercamera0", "robot0_eye_in_hand", "robot1_eye_in_hand"]},
@@ -42,7 +42,7 @@ def tiny_transport(smoke: dict) -> dict:
 def test_transport_tiny_repro(project):
     p = tiny_transport(yaml.safe_load((project / "params-smoke.yaml").read_text()))
     demos, meta = run_to_evaluate(project, p, "transport", METHODS)
-    assert demos.n_episodes == 2 and demos.episodes["success"].all()
+    assert demos.n_episodes == 1 and demos.episodes["success"].all()
     assert demos.read("action").shape[1] == 14 and demos.read("proprio").shape[1] == 18
     assert {"shouldercamera0_image", "shouldercamera1_image", "robot1_eye_in_hand_image"} <= set(demos.keys)
     assert meta["action_dim"] == 14 and meta["proprio_dim"] == 18

@@ -1,0 +1,72 @@
+"""Compare the outputs recorded in two dvc.lock files, path by path, by their hashes.
+
+    python -m tools.compare_locks OLD.lock NEW.lock [--allow reports/timings/ ...]
+
+How a refactor is proven pure: run the profile from scratch on the old and the new code, then
+compare the locks. Prints how many outputs are the same, which differ and which exist in one
+lock only; exits 1 when an output differs that no `--allow` prefix covers (timing files, or
+the outputs of a method the change adds, are the usual allowances)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+
+def outputs(lock: dict) -> dict[str, str]:
+    """Every out of every stage: path -> its md5 (a folder's is the md5 of its listing)."""
+    found = {}
+    for body in (lock.get("stages") or {}).values():
+        for out in body.get("outs", []):
+            found[out["path"]] = out.get("md5") or out.get("hash", "")
+    return found
+
+
+@dataclass
+class Comparison:
+    same: list[str] = field(default_factory=list)
+    differ: list[str] = field(default_factory=list)
+    only_old: list[str] = field(default_factory=list)
+    only_new: list[str] = field(default_factory=list)
+
+
+def compare(old: dict, new: dict) -> Comparison:
+    a, b = outputs(old), outputs(new)
+    c = Comparison()
+    for path in sorted(a.keys() | b.keys()):
+        if path not in b:
+            c.only_old.append(path)
+        elif path not in a:
+            c.only_new.append(path)
+        else:
+            (c.same if a[path] == b[path] else c.differ).append(path)
+    return c
+
+
+def unexplained(c: Comparison, allow: list[str]) -> list[str]:
+    return [p for p in c.differ + c.only_old if not any(p.startswith(x) for x in allow)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("old", type=Path)
+    ap.add_argument("new", type=Path)
+    ap.add_argument("--allow", nargs="*", default=[], help="path prefixes that may differ")
+    args = ap.parse_args(argv)
+    c = compare(*(yaml.safe_load(p.read_text()) for p in (args.old, args.new)))
+    print(f"same {len(c.same)}, differ {len(c.differ)}, only old {len(c.only_old)}, only new {len(c.only_new)}")
+    for label, paths in (("differ", c.differ), ("only old", c.only_old), ("only new", c.only_new)):
+        for p in paths:
+            print(f"  {label}: {p}")
+    bad = unexplained(c, args.allow)
+    if bad:
+        print(f"{len(bad)} output(s) differ outside --allow: {', '.join(bad)}", file=sys.stderr)
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,6 +1,6 @@
 """Compare the outputs recorded in two dvc.lock files, path by path, by their hashes.
 
-    python -m tools.compare_locks OLD.lock NEW.lock [--allow reports/timings/ ...]
+    python -m tools.compare_locks OLD.lock NEW.lock [--allow reports/timings/ ...] [--stages pusht report]
 
 How a refactor is proven pure: run the profile from scratch on the old and the new code, then
 compare the locks. Prints how many outputs are the same, which differ and which exist in one
@@ -17,10 +17,13 @@ from pathlib import Path
 import yaml
 
 
-def outputs(lock: dict) -> dict[str, str]:
-    """Every out of every stage: path -> its md5 (a folder's is the md5 of its listing)."""
+def outputs(lock: dict, stages: list[str] | None = None) -> dict[str, str]:
+    """Every out of every stage (of the stages whose name contains one of `stages`): path ->
+    its md5 (a folder's is the md5 of its listing)."""
     found = {}
-    for body in (lock.get("stages") or {}).values():
+    for name, body in (lock.get("stages") or {}).items():
+        if stages and not any(s in name for s in stages):
+            continue
         for out in body.get("outs", []):
             found[out["path"]] = out.get("md5") or out.get("hash", "")
     return found
@@ -34,8 +37,8 @@ class Comparison:
     only_new: list[str] = field(default_factory=list)
 
 
-def compare(old: dict, new: dict) -> Comparison:
-    a, b = outputs(old), outputs(new)
+def compare(old: dict, new: dict, stages: list[str] | None = None) -> Comparison:
+    a, b = outputs(old, stages), outputs(new, stages)
     c = Comparison()
     for path in sorted(a.keys() | b.keys()):
         if path not in b:
@@ -56,8 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("old", type=Path)
     ap.add_argument("new", type=Path)
     ap.add_argument("--allow", nargs="*", default=[], help="path prefixes that may differ")
+    ap.add_argument("--stages", nargs="*", default=None, help="compare only stages whose name contains one")
     args = ap.parse_args(argv)
-    c = compare(*(yaml.safe_load(p.read_text()) for p in (args.old, args.new)))
+    c = compare(*(yaml.safe_load(p.read_text()) for p in (args.old, args.new)), stages=args.stages)
     print(f"same {len(c.same)}, differ {len(c.differ)}, only old {len(c.only_old)}, only new {len(c.only_new)}")
     for label, paths in (("differ", c.differ), ("only old", c.only_old), ("only new", c.only_new)):
         for p in paths:

@@ -34,3 +34,8 @@ def test_exit_code_is_1_unless_every_difference_is_allowed(tmp_path, capsys):
     assert "data/gone" in capsys.readouterr().err
     assert main([str(old), str(new), "--allow", "reports/timings/", "data/gone"]) == 0
     assert main([str(old), str(old)]) == 0
+
+
+def test_stages_narrows_the_comparison_to_matching_stage_names():
+    c = compare(OLD, NEW, stages=["s0"])
+    assert (c.same, c.differ, c.only_old, c.only_new) == (["data/a.zarr"], [], [], [])

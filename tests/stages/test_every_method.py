@@ -16,8 +16,10 @@ import yaml
 from pipeline.core import paths
 from pipeline.scores import METHOD_NAMES
 from pipeline.stages import evaluate, score, train_score
+from tests.conftest import ROOT
 
 pytestmark = pytest.mark.slow
+SMOKE_METHODS = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())["methods"]
 
 
 @pytest.fixture(scope="module")
@@ -30,16 +32,14 @@ def smoke(smoke_build, tmp_path_factory):
     return root
 
 
-def test_the_smoke_profile_leaves_these_methods_to_this_test(smoke):
-    smoke_methods = yaml.safe_load((smoke / "params.yaml").read_text())["methods"]
-    assert set(smoke_methods) < set(METHOD_NAMES)
+def test_the_smoke_profile_leaves_these_methods_to_this_test():
+    assert set(SMOKE_METHODS) < set(METHOD_NAMES)
 
 
-@pytest.mark.parametrize("method", METHOD_NAMES)
-def test_every_method_trains_scores_and_exports_a_calibrated_detector(smoke, method):
+@pytest.mark.parametrize("method", [m for m in METHOD_NAMES if m not in SMOKE_METHODS])
+def test_every_other_method_trains_scores_and_exports_a_calibrated_detector(smoke, method):
+    """(The smoke profile's own methods run through dvc repro in tests/test_e2e.py.)"""
     p = yaml.safe_load((smoke / "params.yaml").read_text())
-    if method in p["methods"]:
-        pytest.skip(f"{method} runs through dvc repro in tests/test_e2e.py")
     with paths.use_root(smoke):
         for stage in (train_score, score, evaluate):
             stage.run("lift", "flow", method, smoke / "params.yaml")

@@ -72,6 +72,15 @@ def smoke_build(tmp_path_factory) -> Path:
     return project
 
 
+def smoke_outputs(smoke_build: Path, root: Path, folders: tuple[str, ...]) -> Path:
+    """The smoke reproduction's `folders` and params.yaml copied into `root`, without DVC's and
+    git's files: for tests that run stages on its outputs directly."""
+    for folder in folders:
+        shutil.copytree(smoke_build / folder, root / folder)
+    shutil.copy(smoke_build / "params.yaml", root / "params.yaml")
+    return root
+
+
 @pytest.fixture
 def smoke_copy(smoke_build, tmp_path) -> Path:
     """A private copy of the session's smoke reproduction (its DVC cache and git repo included)."""

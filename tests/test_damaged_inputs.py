@@ -13,7 +13,7 @@ import polars as pl
 import pytest
 import yaml
 
-from tests.conftest import cli_in_process, run_env
+from tests.conftest import cli_in_process, run_env, smoke_outputs
 
 pytestmark = pytest.mark.slow
 
@@ -21,10 +21,7 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def built(smoke_build, tmp_path_factory):
     """The session's smoke reproduction: its artifacts and params, without DVC's and git's files."""
-    root = tmp_path_factory.mktemp("built")
-    for folder in ("data", "models", "reports"):
-        shutil.copytree(smoke_build / folder, root / folder)
-    shutil.copy(smoke_build / "params.yaml", root / "params.yaml")
+    root = smoke_outputs(smoke_build, tmp_path_factory.mktemp("built"), ("data", "models", "reports"))
     shutil.rmtree(root / "reports/timings", ignore_errors=True)
     return root
 

@@ -7,7 +7,6 @@ reproduction (its features, rollouts and splits). What DVC adds, the matrix wiri
 same for every method and is checked against the stage table in tests/test_dvc_yaml.py."""
 
 import json
-import shutil
 
 import polars as pl
 import pytest
@@ -16,7 +15,7 @@ import yaml
 from pipeline.core import paths
 from pipeline.scores import METHOD_NAMES
 from pipeline.stages import evaluate, score, train_score
-from tests.conftest import ROOT
+from tests.conftest import ROOT, smoke_outputs
 
 pytestmark = pytest.mark.slow
 SMOKE_METHODS = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())["methods"]
@@ -25,11 +24,7 @@ SMOKE_METHODS = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())["method
 @pytest.fixture(scope="module")
 def smoke(smoke_build, tmp_path_factory):
     """A private copy of the smoke outputs every method's stages read."""
-    root = tmp_path_factory.mktemp("every-method")
-    for folder in ("data", "models"):
-        shutil.copytree(smoke_build / folder, root / folder)
-    shutil.copy(smoke_build / "params.yaml", root / "params.yaml")
-    return root
+    return smoke_outputs(smoke_build, tmp_path_factory.mktemp("every-method"), ("data", "models"))
 
 
 def test_the_smoke_profile_leaves_these_methods_to_this_test():

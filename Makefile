@@ -53,10 +53,12 @@ lint: install
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m tools.dvc_deps --check
 
-# one pytest process: two workers on 2 cores oversubscribe torch's threads (a smoke training
-# ran 16 min instead of ~2); the end-to-end tests share one session-scoped smoke reproduction
+# two pytest workers: the tests that read the session's smoke reproduction stay on one
+# (tests/conftest.py groups them), the others share the second core; torch's threads wait
+# passively (OMP_WAIT_POLICY, set in conftest), without which two workers oversubscribed the
+# cores (a smoke training once ran 16 min instead of ~2)
 test: setup install-ray
-	$(PY) -m pytest -q --durations=15
+	$(PY) -m pytest -q -n 2 --dist loadgroup --durations=15
 
 # benchmarks print ratios measured in one run; rollout/latency ones need `make repro` first
 bench: setup

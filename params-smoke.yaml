@@ -5,10 +5,10 @@ seed: 0
 tasks: [lift]
 policies: [flow]
 conditions: [id, ood]
-# six methods through DVC: both fusions' components, kNN and the length-only control (each
-# method's three stages cost ~10 s of process start and DVC bookkeeping even when tiny); every
-# other method runs the same stages in process on this profile's outputs (tests/stages/test_every_method.py)
-methods: [logpZO, RND, STAC, ACE, kNN, duration]
+# four methods through DVC, the two fusions' components (each method's three stages cost ~10 s of
+# process start and DVC bookkeeping even when tiny); every other method runs the same stages in
+# process on this profile's outputs (tests/stages/test_every_method.py)
+methods: [logpZO, RND, STAC, ACE]
 
 compute:
   threads: 2          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each

@@ -10,8 +10,19 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# `make test` runs two pytest workers on 2 cores: torch's OpenMP threads must sleep, not spin,
+# while they wait, or each worker's threads take the other's core (bytes do not depend on it)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
+
+
+def pytest_collection_modifyitems(items):
+    """Every test that reads the session's smoke reproduction runs on one xdist worker (group
+    "smoke"), so that it is built once; the other worker takes the rest meanwhile."""
+    for item in items:
+        if "smoke_build" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("smoke"))
 
 
 @pytest.fixture(scope="session")
@@ -68,6 +79,10 @@ def smoke_build(tmp_path_factory) -> Path:
     Read it only; a test that changes files works on `smoke_copy`."""
     project = project_copy(tmp_path_factory.mktemp("smoke") / "proj")
     shutil.copy(project / "params-smoke.yaml", project / "params.yaml")
+    # the committed lock holds the default profile's stages, which this profile does not define:
+    # DVC re-reads and rewrites the whole lock after every stage (in round-trip YAML, ~0.2 s per
+    # 10 KB), so starting without it saves ~5 s on each of the smoke profile's stages
+    (project / "dvc.lock").unlink()
     dvc(project, "repro")
     return project
 

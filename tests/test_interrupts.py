@@ -75,18 +75,49 @@ def _cli(cwd, args, **kw):
     )
 
 
+@pytest.fixture(scope="module")
+def policy(tmp_path_factory) -> Path:
+    """One tiny policy (random weights, saved once) for every run of this module to load."""
+    path = tmp_path_factory.mktemp("policy") / "lift-flow"
+    tiny_policy("flow").eval().save(path)
+    return path
+
+
+def workdir(root: Path, stage: str, policy: Path) -> Path:
+    """A stage's working folder: its params and a copy of the module's policy."""
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "params.yaml").write_text(yaml.safe_dump(params_for(stage)))
+    shutil.copytree(policy, root / "models/policy/lift-flow")
+    return root
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory, policy):
+    """Each stage's store from one uninterrupted run on the process pool: the Ray variant is
+    compared with it too (tests/test_ray_backend.py checks that both backends give the same
+    bytes), which saves a Ray run."""
+    done = {}
+
+    def store(stage: str) -> Path:
+        args, _, out = STAGES[stage]
+        key = tuple(args)
+        if key not in done:
+            ref = workdir(tmp_path_factory.mktemp("ref"), "rollouts", policy)  # (the process pool's params)
+            proc = _cli(ref, args)
+            assert proc.wait(timeout=600) == 0, proc.communicate()[1][-2000:]
+            done[key] = ref / out
+        return done[key]
+
+    return store
+
+
 @pytest.mark.parametrize("stage", sorted(STAGES))
-def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage):
+def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage, uninterrupted, policy):
     if BACKEND.get(stage) == "ray":
         pytest.importorskip("ray", reason="the Ray backend needs the extra: pip install -e '.[ray]'")
     args, partial, out = STAGES[stage]
-    tiny_policy("flow").eval().save(tmp_path / "policy")
-    for d in ("ref", "run"):
-        (tmp_path / d).mkdir()
-        (tmp_path / d / "params.yaml").write_text(yaml.safe_dump(params_for(stage)))
-        shutil.copytree(tmp_path / "policy", tmp_path / d / "models/policy/lift-flow")
-    ref = _cli(tmp_path / "ref", args)
-    assert ref.wait(timeout=600) == 0, ref.communicate()[1][-2000:]
+    reference = uninterrupted(stage)
+    workdir(tmp_path / "run", stage, policy)
 
     proc = _cli(tmp_path / "run", args, start_new_session=True)
     first = tmp_path / "run" / partial / "chunk-00000.zarr" / "manifest.json"
@@ -110,7 +141,7 @@ def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage):
 
     again = _cli(tmp_path / "run", args)
     assert again.wait(timeout=600) == 0, again.communicate()[1][-2000:]
-    a, b = EpisodeStore(tmp_path / "ref" / out), EpisodeStore(tmp_path / "run" / out)
+    a, b = EpisodeStore(reference), EpisodeStore(tmp_path / "run" / out)
     assert a.episodes.equals(b.episodes) and a.keys == b.keys
     for key in a.keys:
         np.testing.assert_array_equal(a.read(key), b.read(key))

@@ -1,6 +1,6 @@
 """Every registered method through train-score, score and evaluate on real smoke outputs.
 
-The smoke profile sends six methods through `dvc repro` (tests/test_e2e.py); each DVC stage
+The smoke profile sends four methods through `dvc repro` (tests/test_e2e.py); each DVC stage
 costs ~10 s of process start and bookkeeping however small it is, so the other methods run the
 same three stage functions here, in this process, on a copy of the session's smoke
 reproduction (its features, rollouts and splits). What DVC adds, the matrix wiring, is the

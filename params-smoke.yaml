@@ -11,7 +11,7 @@ conditions: [id, ood]
 methods: [logpZO, RND, STAC, ACE]
 
 compute:
-  threads: 2          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each
+  threads: 1          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each. One here: CI runs this profile beside other tests, and 300 training steps took 37 CPU-s on one thread, 57 on two (35 s wall on two, 40 on one)
   device: cpu         # auto | cpu | cuda; cpu here, so that every machine runs the same kernels as dvc.lock's results
 
 sim:

@@ -10,8 +10,11 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
-# `make test` runs two pytest workers on 2 cores: torch's OpenMP threads must sleep, not spin,
-# while they wait, or each worker's threads take the other's core (bytes do not depend on it)
+# `make test` runs two pytest workers on 2 cores, so the suite is bound by CPU time, not by
+# waiting: one torch thread per process where a stage does not set its own (compute.threads;
+# two threads took 57 CPU-s where one took 37 for 300 smoke training steps), and OpenMP threads
+# that sleep, not spin, while they wait (bytes depend on neither in these tests)
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent

@@ -27,9 +27,10 @@ def test_cuda_without_a_gpu_is_an_actionable_error():
 
 def test_compute_config_sets_threads_and_returns_the_device():
     before = torch.get_num_threads()
+    other = 2 if before == 1 else 1  # a count the process does not have yet
     try:
-        assert ComputeConfig(threads=1, device="cpu").apply() == torch.device("cpu")
-        assert torch.get_num_threads() == 1
+        assert ComputeConfig(threads=other, device="cpu").apply() == torch.device("cpu")
+        assert torch.get_num_threads() == other
     finally:
         torch.set_num_threads(before)
 

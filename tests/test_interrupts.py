@@ -18,7 +18,8 @@ from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import run_env
 from tests.policy.test_model import tiny_policy
 
-pytestmark = pytest.mark.slow
+# one xdist worker for the module: its uninterrupted reference runs are shared (see below)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("interrupts")]
 
 PARAMS = {
     "scores": {"STAC": {"units": "env"}, "ACE": {"bandwidth": 0.1}},

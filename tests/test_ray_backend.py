@@ -1,8 +1,10 @@
 """rollouts.backend: ray gives the process pool's bytes, and survives a killed worker.
 
 On the smoke profile (lift, 48 px), shrunk to a few demos and rollouts of a tiny untrained
-policy, on a private local Ray instance with 2 CPUs. Ray is the optional extra `.[ray]`,
-which `make test` installs."""
+policy, on one Ray instance with 2 CPUs that a separate process starts for the module (as a
+cluster head would be; each Ray start costs ~15 s), joined through `ray.address`. The private
+instance (`ray.address: ""`) is what tests/test_interrupts.py's Ray variant runs, to the same
+bytes. Ray is the optional extra `.[ray]`, which `make test` installs."""
 
 from __future__ import annotations
 
@@ -28,10 +30,11 @@ pytest.importorskip("ray", reason="the Ray backend's tests need the extra: pip i
 pytestmark = pytest.mark.slow
 
 
-def params(backend: str) -> dict:
+def params(backend: str, address: str) -> dict:
     p = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
     p["demos"]["n"] = 3
     p["rollouts"].update(n={"id": 4, "ood": 2}, workers=2, checkpoint_every=2, backend=backend)
+    p["ray"]["address"] = address
     return p
 
 
@@ -44,16 +47,16 @@ def tree_digest(root: Path) -> dict[str, str]:
     }
 
 
-def project(root: Path, backend: str, policy: Path) -> Path:
+def project(root: Path, backend: str, policy: Path, address: str = "") -> Path:
     """A project root with the params of `backend` and a copy of the one tiny policy."""
     root.mkdir(parents=True)
-    (root / "params.yaml").write_text(yaml.safe_dump(params(backend)))
+    (root / "params.yaml").write_text(yaml.safe_dump(params(backend, address)))
     shutil.copytree(policy, root / "models/policy/lift-flow")
     return root
 
 
-def run_both(root: Path, backend: str, policy: Path) -> Path:
-    project(root, backend, policy)
+def run_both(root: Path, backend: str, policy: Path, address: str = "") -> Path:
+    project(root, backend, policy, address)
     with paths.use_root(root):
         collect_demos.run("lift", root / "params.yaml")
         rollouts.run("lift", "flow", "ood", root / "params.yaml")
@@ -73,8 +76,44 @@ def process_pool_run(tmp_path_factory, policy):
     return run_both(tmp_path_factory.mktemp("pool") / "processes", "processes", policy)
 
 
-def test_ray_backend_gives_the_process_pools_bytes(process_pool_run, policy, tmp_path):
-    ray_run = run_both(tmp_path / "ray", "ray", policy)
+HEAD = """
+import sys, ray
+ray.init(num_cpus=2, include_dashboard=False, logging_level="ERROR")
+print(ray.get_runtime_context().gcs_address, flush=True)
+sys.stdin.read()  # serve until the test closes stdin
+ray.shutdown()
+"""
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """The address of a Ray instance another process started and keeps running for the module."""
+    import subprocess
+
+    from tests.conftest import run_env
+
+    head = subprocess.Popen(
+        [sys.executable, "-c", HEAD],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        env=run_env(),
+        text=True,
+    )
+    try:
+        address = head.stdout.readline().strip()
+        assert ":" in address, address
+        yield head, address
+    finally:
+        head.stdin.close()
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            head.kill()
+
+
+def test_ray_backend_gives_the_process_pools_bytes(process_pool_run, policy, cluster, tmp_path):
+    ray_run = run_both(tmp_path / "ray", "ray", policy, cluster[1])
     for rel in ("data/demos/lift.zarr", "data/rollouts/lift-flow-ood.zarr"):
         want, got = tree_digest(process_pool_run / rel), tree_digest(ray_run / rel)
         assert want and got == want, rel
@@ -94,8 +133,10 @@ def _ray_workers_running() -> list[int]:
     return pids
 
 
-def test_a_killed_ray_worker_is_retried_without_losing_or_repeating_an_episode(process_pool_run, policy, tmp_path):
-    root = project(tmp_path / "killed", "ray", policy)
+def test_a_killed_ray_worker_is_retried_without_losing_or_repeating_an_episode(
+    process_pool_run, policy, cluster, tmp_path
+):
+    root = project(tmp_path / "killed", "ray", policy, cluster[1])
     killed: list[int] = []
     stop = threading.Event()
 
@@ -138,41 +179,13 @@ def _no_setup() -> None:
     pass
 
 
-HEAD = """
-import sys, ray
-ray.init(num_cpus=2, include_dashboard=False, logging_level="ERROR")
-print(ray.get_runtime_context().gcs_address, flush=True)
-sys.stdin.read()  # serve until the test closes stdin
-ray.shutdown()
-"""
-
-
-def test_ray_address_joins_an_existing_cluster():
+def test_ray_address_joins_an_existing_cluster(cluster):
     """`ray.address` set: the map joins a Ray instance another process started (as a cluster
     head would be), runs in job order with the driver's GL settings, and leaves it running."""
-    import subprocess
-
     from pipeline.parallel.workers import Backend, ordered_map
-    from tests.conftest import run_env
 
-    head = subprocess.Popen(
-        [sys.executable, "-c", HEAD],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        env=run_env(),
-        text=True,
-    )
-    try:
-        address = head.stdout.readline().strip()
-        assert ":" in address, address
-        out = list(ordered_map(_pid_and_env, list(range(6)), 2, _no_setup, (), Backend("ray", address=address)))
-        assert [o[0] for o in out] == list(range(6)) and len({o[1] for o in out}) == 2
-        assert {o[2] for o in out} == {os.environ.get("MUJOCO_GL")}
-        assert head.poll() is None, "the cluster should outlive the map"
-    finally:
-        head.stdin.close()
-        try:
-            head.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            head.kill()
+    head, address = cluster
+    out = list(ordered_map(_pid_and_env, list(range(6)), 2, _no_setup, (), Backend("ray", address=address)))
+    assert [o[0] for o in out] == list(range(6)) and len({o[1] for o in out}) == 2
+    assert {o[2] for o in out} == {os.environ.get("MUJOCO_GL")}
+    assert head.poll() is None, "the cluster should outlive the map"

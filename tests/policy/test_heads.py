@@ -45,7 +45,7 @@ def _fit(head, steps=300):
     ids=["flow", "diffusion-epsilon", "diffusion-sample"],
 )
 def test_loss_decreases_and_samples_cover_both_modes(make):
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # (the suite runs two pytest workers on 2 cores)
     head = make()
     losses = _fit(head)
     assert np.mean(losses[-50:]) < 0.6 * np.mean(losses[:20])

@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from pipeline.stores.episodes import EpisodeStore
+from tests.sim.test_experts import demo_noise
 from tests.test_e2e import run_to_evaluate
 
 METHODS = ["logpZO", "STAC", "duration"]
@@ -43,6 +44,10 @@ def test_transport_tiny_repro(project):
     p = tiny_transport(yaml.safe_load((project / "params-smoke.yaml").read_text()))
     demos, meta = run_to_evaluate(project, p, "transport", METHODS)
     assert demos.n_episodes == 1 and demos.episodes["success"].all()
+    # the expert's seed-0 hand-over at the default demo noise, first try (tests/sim/test_experts.py
+    # simulates only the other hammer orientation, seed 2, for that reason)
+    assert demos.episodes["seed"].to_list() == [0] and demos.attrs["failed_attempts"] == 0
+    assert demos.attrs["noise"] == demo_noise("transport")
     assert demos.read("action").shape[1] == 14 and demos.read("proprio").shape[1] == 18
     assert {"shouldercamera0_image", "shouldercamera1_image", "robot1_eye_in_hand_image"} <= set(demos.keys)
     assert meta["action_dim"] == 14 and meta["proprio_dim"] == 18

@@ -72,11 +72,12 @@ def test_expert_errors():
 
 @pytest.mark.slow
 def test_transport_expert_hands_the_hammer_over():
-    """Two seeds whose hammers face opposite ways (seed 0: the head towards robot1, seed 2:
-    towards robot0), at the default demo noise, within the demos' 700-step horizon."""
+    """Seed 2, whose hammer head faces robot0, at the default demo noise, within the demos'
+    700-step horizon. Seed 0 (the head towards robot1) is the demo that tests/test_e2e_transport.py
+    collects at the same noise and requires to succeed, so it is not simulated twice."""
     env = make_env("transport", image_size=32, max_steps=700)
     env.cfg.cameras = ()
-    results = [expert_episode(env, seed, demo_noise("transport")) for seed in (0, 2)]
+    results = [expert_episode(env, seed, demo_noise("transport")) for seed in (2,)]
     env.close()
     assert all(r["success"] for r in results), [(r["seed"], r["length"]) for r in results]
     for r in results:

@@ -64,6 +64,27 @@ def run_env() -> dict:
     return env
 
 
+@pytest.fixture(scope="module")
+def tiny_flow_policy(tmp_path_factory) -> Path:
+    """One tiny untrained flow policy, saved once per module: its init draws from torch's global
+    RNG, so runs whose bytes a test compares must all load this one copy."""
+    from tests.policy.test_model import tiny_policy
+
+    path = tmp_path_factory.mktemp("policy") / "lift-flow"
+    tiny_policy("flow").eval().save(path)
+    return path
+
+
+def policy_project(root: Path, params: dict, policy: Path) -> Path:
+    """A project root holding `params` as params.yaml and a copy of `policy` as lift-flow's."""
+    import yaml
+
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "params.yaml").write_text(yaml.safe_dump(params))
+    shutil.copytree(policy, root / "models/policy/lift-flow")
+    return root
+
+
 @pytest.fixture
 def project(tmp_path):
     return project_copy(tmp_path / "proj")
@@ -85,7 +106,7 @@ def smoke_build(tmp_path_factory) -> Path:
     # the committed lock holds the default profile's stages, which this profile does not define:
     # DVC re-reads and rewrites the whole lock after every stage (in round-trip YAML, ~0.2 s per
     # 10 KB), so starting without it saves ~5 s on each of the smoke profile's stages
-    (project / "dvc.lock").unlink()
+    (project / "dvc.lock").unlink(missing_ok=True)
     dvc(project, "repro")
     return project
 

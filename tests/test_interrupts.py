@@ -3,7 +3,6 @@ within seconds with exit 130 and a message naming the checkpoints; the rerun res
 them and gives the same store as an uninterrupted run. Two workers, so the pool is real."""
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -12,11 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from pipeline.stores.episodes import EpisodeStore
-from tests.conftest import run_env
-from tests.policy.test_model import tiny_policy
+from tests.conftest import policy_project, run_env
 
 # one xdist worker for the module: its uninterrupted reference runs are shared (see below)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("interrupts")]
@@ -77,23 +74,7 @@ def _cli(cwd, args, **kw):
 
 
 @pytest.fixture(scope="module")
-def policy(tmp_path_factory) -> Path:
-    """One tiny policy (random weights, saved once) for every run of this module to load."""
-    path = tmp_path_factory.mktemp("policy") / "lift-flow"
-    tiny_policy("flow").eval().save(path)
-    return path
-
-
-def workdir(root: Path, stage: str, policy: Path) -> Path:
-    """A stage's working folder: its params and a copy of the module's policy."""
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "params.yaml").write_text(yaml.safe_dump(params_for(stage)))
-    shutil.copytree(policy, root / "models/policy/lift-flow")
-    return root
-
-
-@pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory, policy):
+def uninterrupted(tmp_path_factory, tiny_flow_policy):
     """Each stage's store from one uninterrupted run on the process pool: the Ray variant is
     compared with it too (tests/test_ray_backend.py checks that both backends give the same
     bytes), which saves a Ray run."""
@@ -103,7 +84,7 @@ def uninterrupted(tmp_path_factory, policy):
         args, _, out = STAGES[stage]
         key = tuple(args)
         if key not in done:
-            ref = workdir(tmp_path_factory.mktemp("ref"), "rollouts", policy)  # (the process pool's params)
+            ref = policy_project(tmp_path_factory.mktemp("ref"), PARAMS, tiny_flow_policy)  # the process pool
             proc = _cli(ref, args)
             assert proc.wait(timeout=600) == 0, proc.communicate()[1][-2000:]
             done[key] = ref / out
@@ -113,12 +94,12 @@ def uninterrupted(tmp_path_factory, policy):
 
 
 @pytest.mark.parametrize("stage", sorted(STAGES))
-def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage, uninterrupted, policy):
+def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage, uninterrupted, tiny_flow_policy):
     if BACKEND.get(stage) == "ray":
         pytest.importorskip("ray", reason="the Ray backend needs the extra: pip install -e '.[ray]'")
     args, partial, out = STAGES[stage]
     reference = uninterrupted(stage)
-    workdir(tmp_path / "run", stage, policy)
+    policy_project(tmp_path / "run", params_for(stage), tiny_flow_policy)
 
     proc = _cli(tmp_path / "run", args, start_new_session=True)
     first = tmp_path / "run" / partial / "chunk-00000.zarr" / "manifest.json"
@@ -149,10 +130,9 @@ def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage, uninter
     assert not (tmp_path / "run" / partial).exists()
 
 
-def test_a_killed_worker_stops_the_stage_instead_of_hanging(tmp_path):
+def test_a_killed_worker_stops_the_stage_instead_of_hanging(tmp_path, tiny_flow_policy):
     args, partial, out = STAGES["rollouts"]
-    (tmp_path / "params.yaml").write_text(yaml.safe_dump(PARAMS))
-    tiny_policy("flow").eval().save(tmp_path / "models/policy/lift-flow")
+    policy_project(tmp_path, PARAMS, tiny_flow_policy)
     proc = _cli(tmp_path, args)
     first = tmp_path / partial / "chunk-00000.zarr" / "manifest.json"
     deadline = time.time() + 300

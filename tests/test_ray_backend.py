@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
 import signal
 import sys
 import threading
@@ -23,8 +22,7 @@ import yaml
 from pipeline.core import paths
 from pipeline.core.errors import PipelineError
 from pipeline.stages import collect_demos, rollouts
-from tests.conftest import ROOT
-from tests.policy.test_model import tiny_policy
+from tests.conftest import ROOT, policy_project
 
 pytest.importorskip("ray", reason="the Ray backend's tests need the extra: pip install -e '.[ray]'")
 pytestmark = pytest.mark.slow
@@ -47,16 +45,8 @@ def tree_digest(root: Path) -> dict[str, str]:
     }
 
 
-def project(root: Path, backend: str, policy: Path, address: str = "") -> Path:
-    """A project root with the params of `backend` and a copy of the one tiny policy."""
-    root.mkdir(parents=True)
-    (root / "params.yaml").write_text(yaml.safe_dump(params(backend, address)))
-    shutil.copytree(policy, root / "models/policy/lift-flow")
-    return root
-
-
 def run_both(root: Path, backend: str, policy: Path, address: str = "") -> Path:
-    project(root, backend, policy, address)
+    policy_project(root, params(backend, address), policy)
     with paths.use_root(root):
         collect_demos.run("lift", root / "params.yaml")
         rollouts.run("lift", "flow", "ood", root / "params.yaml")
@@ -64,16 +54,8 @@ def run_both(root: Path, backend: str, policy: Path, address: str = "") -> Path:
 
 
 @pytest.fixture(scope="module")
-def policy(tmp_path_factory) -> Path:
-    """One tiny untrained policy (its init draws from torch's global RNG), shared by every run."""
-    d = tmp_path_factory.mktemp("policy") / "lift-flow"
-    tiny_policy("flow").eval().save(d)
-    return d
-
-
-@pytest.fixture(scope="module")
-def process_pool_run(tmp_path_factory, policy):
-    return run_both(tmp_path_factory.mktemp("pool") / "processes", "processes", policy)
+def process_pool_run(tmp_path_factory, tiny_flow_policy):
+    return run_both(tmp_path_factory.mktemp("pool") / "processes", "processes", tiny_flow_policy)
 
 
 HEAD = """
@@ -112,8 +94,8 @@ def cluster():
             head.kill()
 
 
-def test_ray_backend_gives_the_process_pools_bytes(process_pool_run, policy, cluster, tmp_path):
-    ray_run = run_both(tmp_path / "ray", "ray", policy, cluster[1])
+def test_ray_backend_gives_the_process_pools_bytes(process_pool_run, tiny_flow_policy, cluster, tmp_path):
+    ray_run = run_both(tmp_path / "ray", "ray", tiny_flow_policy, cluster[1])
     for rel in ("data/demos/lift.zarr", "data/rollouts/lift-flow-ood.zarr"):
         want, got = tree_digest(process_pool_run / rel), tree_digest(ray_run / rel)
         assert want and got == want, rel
@@ -134,9 +116,9 @@ def _ray_workers_running() -> list[int]:
 
 
 def test_a_killed_ray_worker_is_retried_without_losing_or_repeating_an_episode(
-    process_pool_run, policy, cluster, tmp_path
+    process_pool_run, tiny_flow_policy, cluster, tmp_path
 ):
-    root = project(tmp_path / "killed", "ray", policy, cluster[1])
+    root = policy_project(tmp_path / "killed", params("ray", cluster[1]), tiny_flow_policy)
     killed: list[int] = []
     stop = threading.Event()
 

@@ -77,12 +77,11 @@ def test_transport_expert_hands_the_hammer_over():
     collects at the same noise and requires to succeed, so it is not simulated twice."""
     env = make_env("transport", image_size=32, max_steps=700)
     env.cfg.cameras = ()
-    results = [expert_episode(env, seed, demo_noise("transport")) for seed in (2,)]
+    r = expert_episode(env, 2, demo_noise("transport"))
     env.close()
-    assert all(r["success"] for r in results), [(r["seed"], r["length"]) for r in results]
-    for r in results:
-        assert r["arrays"]["action"].shape == (r["length"], 14)
-        assert r["arrays"]["proprio"].shape == (r["length"], 18)
+    assert r["success"], r["length"]
+    assert r["arrays"]["action"].shape == (r["length"], 14)
+    assert r["arrays"]["proprio"].shape == (r["length"], 18)
 
 
 def test_each_plan_lists_its_phases_in_the_order_of_their_names():

@@ -49,6 +49,8 @@ stages:
       - data/demos/${item.task}.zarr
       - data/external
       - pipeline/__init__.py
+      - pipeline/chunks/__init__.py
+      - pipeline/chunks/entropy.py
       - pipeline/core
       - pipeline/dag.py
       - pipeline/policy
@@ -127,7 +129,7 @@ stages:
       - rollouts.max_steps
       - rollouts.success_coverage
       - scores.STAC.units
-      - scores.ACE.bandwidth
+      - scores.ACE.cell_fraction
     outs:
       - data/rollouts/${item.task}-${item.policy}-${item.condition}.zarr
 
@@ -141,6 +143,8 @@ stages:
       - models/policy/${item.task}-${item.policy}
       - data/external
       - pipeline/__init__.py
+      - pipeline/chunks/__init__.py
+      - pipeline/chunks/entropy.py
       - pipeline/core
       - pipeline/dag.py
       - pipeline/policy/__init__.py

@@ -3,7 +3,7 @@ seed: 0
 tasks: [can]
 policies: [flow]
 conditions: [id, ood]
-methods: [logpZO, logpO, RND, CFM, DER, NatPN, SPARC, STAC, ACE, PCA_kmeans, kNN, duration]   # duration: the length-only control
+methods: [logpZO, logpO, RND, RND_OE, CFM, DER, NatPN, SPARC, STAC, ACE, PCA_kmeans, kNN, duration]   # duration: the length-only control
 
 compute:
   threads: 2          # torch threads of a stage's main process (policy training, embed-demos, train-score, score); rollout workers use 1 each
@@ -60,20 +60,21 @@ scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the pap
   logpZO: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3}
   logpO: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, mode: one_step, probes: 4, ode_steps: 8}
   RND: {hidden: 256, embed_dim: 64, epochs: 30, batch_size: 256, lr: 1.0e-3}
+  RND_OE: {target: [256, 512, 1024], predictor: [256, 512, 1024, 512, 256], out_dim: 128, epochs: 100, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's training; CPU-sized nets (FIPER's: params-paper.yaml)
   CFM: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, consistency: 1.0, path_points: 8}
   DER: {hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu}
   NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
   STAC: {units: env}      # compare sampled chunks in env units (the authors') or normalized
-  ACE: {bandwidth: 0.1}   # FIPER's action-chunk entropy of the B STAC samples; kernel bandwidth per action dim (normalized units)
+  ACE: {cell_fraction: 0.03}   # FIPER's action-chunk entropy of the B STAC samples: bits over a grid of 0.03 x the demo paths' range (FIPER's)
   VFD: {epochs: 8, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, seed_offset: 1, path_points: 5}   # not in methods (cost): dvc exp run -S 'methods=[...,VFD]' (README)
   PCA_kmeans: {variance: 0.99, clusters: 64, n_init: 3}
   kNN: {k: 1, features: l2}   # distance to the nearest demo embedding, unit-length rows (Sun et al. 2022)
   duration: {}       # the length-only control: score = env steps elapsed
 
-fusions:   # two calibrated methods combined into one detector (docs/DESIGN.md, "Fusion"): each at alpha (and) or alpha/2 (or)
-  - {name: FIPER, of: [RND, ACE], rule: and, window: 3}    # FIPER: OOD observation AND uncertain actions, within 3 calls
-  - {name: logpZO_or_STAC, of: [logpZO, STAC], rule: or, window: 1}
+fusions:   # two calibrated methods combined into one detector (docs/DESIGN.md, "Fusion"): each at alpha (and) or alpha/2 (or); style fiper (FIPER's code) or flags
+  - {name: FIPER, of: [RND_OE, ACE], rule: and, window: 3, style: fiper, threshold: peak}   # FIPER as released: RND-OE AND ACE, each summed over 3 calls, over a constant threshold of the successes' peaks
+  - {name: logpZO_or_STAC, of: [logpZO, STAC], rule: or, window: 1, style: flags}
 
 calibration:
   split_seeds: [0, 1, 2, 3, 4]

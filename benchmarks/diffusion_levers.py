@@ -32,6 +32,7 @@ from pipeline.core.task_schema import PolicyConfig, RolloutsConfig, SimConfig
 from pipeline.policy.train import train_policy
 from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.rollout.episode import run_rollouts
+from pipeline.stages.train_policy import demo_path_reference
 from pipeline.stores.episodes import EpisodeStore
 
 # name -> overrides of the params' `policy` section (nested dicts merge key by key). Each
@@ -90,7 +91,13 @@ def main() -> None:
             key = training_key(pol)
             if key not in trained:
                 result = train_policy(
-                    store, "diffusion", cfg, seed=int(p["seed"]), threads=int(p["compute"]["threads"]), label=name
+                    store,
+                    "diffusion",
+                    cfg,
+                    seed=int(p["seed"]),
+                    threads=int(p["compute"]["threads"]),
+                    label=name,
+                    action_paths=demo_path_reference(args.task, store, cfg),
                 )
                 d = Path(tmp) / f"w{len(trained)}"
                 result.policy.save(d)

@@ -41,7 +41,8 @@ def main() -> None:
     for size, profile in SIZES.items():
         cfg = _policy_config(profile)
         for kind in ("flow", "diffusion"):
-            p = Policy(kind, cfg, cams, 9, 7, norm_a, norm_p).eval()
+            paths = {"dims": [0, 1, 2], "delta": True, "range": [1.0, 1.0, 1.0]}  # (not used: no ACE here)
+            p = Policy(kind, cfg, cams, 9, 7, norm_a, norm_p, paths).eval()
             row = []
             for n in (1, 256):
                 p.sample(obs, n)

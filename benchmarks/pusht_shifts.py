@@ -55,7 +55,7 @@ def main() -> None:
     sim = validate(SimConfig, p["sim"], "sim")
     cfg = validate(RolloutsConfig, p["rollouts"], "rollouts")
     base = make_spec(
-        "pusht", "flow", "id", sim, cfg, Recorded(p["scores"]["STAC"]["units"], p["scores"]["ACE"]["bandwidth"])
+        "pusht", "flow", "id", sim, cfg, Recorded(p["scores"]["STAC"]["units"], p["scores"]["ACE"]["cell_fraction"])
     )
     seeds = [ROLLOUT_SEED_BASE["id"] + i for i in range(args.episodes)]
     results: dict[str, np.ndarray] = {}

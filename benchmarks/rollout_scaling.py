@@ -105,10 +105,15 @@ def main() -> None:
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--gpu-speedup", type=float, default=20.0, help="assumed policy-call speed-up on a GPU")
     args = ap.parse_args()
-    p = load_params(args.params, ["sim", "rollouts", "scores.STAC.units", "scores.ACE.bandwidth"])
+    p = load_params(args.params, ["sim", "rollouts", "scores.STAC.units", "scores.ACE.cell_fraction"])
     sim, cfg = validate(SimConfig, p["sim"], "sim"), validate(RolloutsConfig, p["rollouts"], "rollouts")
     spec = make_spec(
-        args.task, args.policy, "id", sim, cfg, Recorded(p["scores"]["STAC"]["units"], p["scores"]["ACE"]["bandwidth"])
+        args.task,
+        args.policy,
+        "id",
+        sim,
+        cfg,
+        Recorded(p["scores"]["STAC"]["units"], p["scores"]["ACE"]["cell_fraction"]),
     )
     seeds = [900_000 + i for i in range(args.episodes)]
     rows = {}

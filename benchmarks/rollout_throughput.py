@@ -12,6 +12,7 @@ import time
 import numpy as np
 import torch
 
+from pipeline.chunks.entropy import PathGrid
 from pipeline.core import paths
 from pipeline.core.params import load_params, validate
 from pipeline.core.task_schema import RolloutsConfig, SimConfig
@@ -58,6 +59,7 @@ def main() -> None:
         cfg.stac_samples,
         "env",
         None,
+        ace_grid=PathGrid.sized(policy.action_paths, 0.03),  # FIPER's cell fraction
     )
     run_episode(env, policy, spec, 100_000, False)  # warm-up
     t0 = time.perf_counter()

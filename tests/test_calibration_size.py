@@ -51,7 +51,7 @@ def tables(n_cal=30, n_fail=6, n_ok=6, seeds=(0, 1)):
                         "condition": cond,
                         "role": role,
                         "split_seed": seed,
-                        "band": "id_only",
+                        "regime": "id_only",
                         "success": kind != "fail",
                         "length": 40,
                         "success_step": 30 if kind != "fail" else None,

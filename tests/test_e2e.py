@@ -27,14 +27,14 @@ def check_exported_detector(project, p):
     from pipeline.detector.single import FailureDetector
 
     task, pol, alpha = p["tasks"][0], p["policies"][0], p["conformal"]["alpha"]
-    for method in ("logpZO", "RND"):  # STAC's streaming sum is checked in tests/test_detector.py
+    for method in ("logpZO", "RND_OE"):  # STAC's streaming sum is checked in tests/test_detector.py
         det = FailureDetector.load(project / f"models/detectors/{task}-{pol}-{method}")
         seed0 = det.meta["split_seed"]  # the first split seed that gave a band
         assert det.meta["alpha"] == alpha and seed0 in p["calibration"]["split_seeds"]
         store = EpisodeStore(project / f"data/rollouts/{task}-{pol}-id.zarr")
         splits = pl.read_parquet(project / f"data/splits/{task}-{pol}.parquet").filter(
             (pl.col("split_seed") == seed0)
-            & (pl.col("band") == "id_only")
+            & (pl.col("regime") == "id_only")
             & (pl.col("condition") == "id")
             & (pl.col("role") == "test")
         )
@@ -49,7 +49,7 @@ def check_exported_detector(project, p):
         flagged, failed = np.array(flagged), np.array(failed)
         row = pl.read_parquet(project / f"reports/eval/{task}-{pol}-{method}.parquet").filter(
             (pl.col("split_seed") == seed0)
-            & (pl.col("band") == "id_only")
+            & (pl.col("regime") == "id_only")
             & (pl.col("condition") == "id")
             & (pl.col("modulation") == p["report"]["main_modulation"])
             & (pl.col("alpha") == alpha)
@@ -69,7 +69,7 @@ def check_calibrated(project, p):
     task, pol, alpha = p["tasks"][0], p["policies"][0], p["conformal"]["alpha"]
     for m in p["methods"]:
         ev = pl.read_parquet(project / f"reports/eval/{task}-{pol}-{m}.parquet").filter(
-            (pl.col("band") == "id_only") & (pl.col("condition") == "id") & (pl.col("alpha") == alpha)
+            (pl.col("regime") == "id_only") & (pl.col("condition") == "id") & (pl.col("alpha") == alpha)
         )
         assert ev["h"].is_finite().any(), (m, ev.select("split_seed", "h", "n_mean", "n_width", "note"))
         det = json.loads((project / f"models/detectors/{task}-{pol}-{m}/detector.json").read_text())
@@ -202,13 +202,13 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     assert changed and all(s.startswith(("evaluate@", "evaluate-fusion@")) or s == "report" for s in changed), changed
 
     p = yaml.safe_load(original)
-    p["scores"]["RND"]["epochs"] = 3
+    p["scores"]["RND_OE"]["epochs"] = 3
     (project / "params.yaml").write_text(yaml.safe_dump(p))
     changed = stale(project)
-    # RND's own stages (dvc status lists the first stale stage of a chain: the fusion that reads
-    # RND's scores re-runs after them, when those scores change) and the report
+    # RND_OE's own stages (dvc status lists the first stale stage of a chain: the fusion that reads
+    # RND_OE's scores re-run after them, when those scores change) and the report
     assert changed and all(
-        s.endswith("-RND") or s == "report" or s == "evaluate-fusion@lift-flow-fusion0" for s in changed
+        s.endswith("-RND_OE") or s == "report" or s == "evaluate-fusion@lift-flow-fusion0" for s in changed
     ), changed
     assert any(s.startswith("train-score@") for s in changed)
 

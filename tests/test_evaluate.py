@@ -54,7 +54,7 @@ def splits_table() -> pl.DataFrame:
                 "condition": "id",
                 "role": r,
                 "split_seed": 0,
-                "band": band,
+                "regime": band,
                 "success": success[e],
                 "length": 8 * len(curves[e]),
                 "success_step": 8 * len(curves[e]) if success[e] else -1,

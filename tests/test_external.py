@@ -74,7 +74,7 @@ def test_its_detector_needs_no_policy_and_reproduces_the_offline_decisions(proje
     store = EpisodeStore(project / "data/rollouts/lift-external-id.zarr")
     sp = pl.read_parquet(project / "data/splits/lift-external.parquet").filter(
         (pl.col("split_seed") == seed0)
-        & (pl.col("band") == "id_only")
+        & (pl.col("regime") == "id_only")
         & (pl.col("condition") == "id")
         & (pl.col("role") == "test")
     )
@@ -88,7 +88,7 @@ def test_its_detector_needs_no_policy_and_reproduces_the_offline_decisions(proje
     failed = ~sp["success"].to_numpy()
     row = pl.read_parquet(project / "reports/eval/lift-external-logpZO.parquet").filter(
         (pl.col("split_seed") == seed0)
-        & (pl.col("band") == "id_only")
+        & (pl.col("regime") == "id_only")
         & (pl.col("condition") == "id")
         & (pl.col("modulation") == "tfunc")
         & (pl.col("alpha") == 0.2)

@@ -60,6 +60,49 @@ def test_round_trip_reproduces_offline_fused_decisions(tmp_path, rule, window):
     assert d.flagged and d.invalid  # fail closed
 
 
+@pytest.mark.parametrize("threshold, rule", [("peak", "and"), ("functional", "or")])
+def test_a_fiper_fusion_online_equals_offline(tmp_path, threshold, rule):
+    """FIPER's style: each component's raw score summed over the window, thresholded (peak or
+    band), normalised; the online detector's scores and first alarms are the offline ones."""
+    from pipeline.calibration.fusion import combine, normalised
+    from pipeline.evaluation.fusion import fiper_transform
+
+    window, alpha = 3, 0.2
+    tf = fiper_transform(window)
+    policy = tiny_policy()
+    models = {"logpZO": fitted("logpZO", policy.obs_dim), "CFM": fitted("CFM", policy.obs_dim, seed=1)}
+    rng = np.random.default_rng(6)
+    episodes = [
+        (
+            rng.normal(size=(n, policy.obs_dim)).astype(np.float32) * scale,
+            rng.normal(size=(n, 16, 7)).astype(np.float32) * scale,
+        )
+        for n, scale in ((4, 0.5), (9, 1.0), (12, 4.0), (15, 8.0), (20, 1.5))
+    ]
+    bands, ratios = {}, {}
+    for m, model in models.items():
+        curves = [tf.apply(model.score(o, a)) for o, a in episodes]
+        level = float(np.median(np.concatenate(curves)))
+        cal = [tf.apply(c) for c in calibration_curves(rng, 20, 12, level / window)]
+        bands[m] = calibrate(threshold, cal[:8], cal[8:], np.array([0.05, alpha]), "tfunc", CFG, tf)
+        tests = pad_curves(curves)
+        ratios[m] = normalised(tests, bands[m].upper_curves(tests.shape[1])[1][None, :])
+    want_score = combine(ratios["logpZO"], ratios["CFM"], rule)
+    want = first_true(want_score > 1.0)
+    assert (want >= 0).any() and (want < 0).any(), "the example should flag some episodes and not others"
+    metas = {m: meta(policy) for m in models}
+    fmeta = {"alpha": alpha, "style": "fiper"}
+    FusedDetector.from_bands("fiper", models, bands, alpha, rule, window, metas, fmeta).save(tmp_path / "det")
+    det = load_detector(tmp_path / "det", policy=policy)
+    assert det.style == "fiper"
+    for i, (o, a) in enumerate(episodes):
+        det.reset()
+        decisions = [det.step(o[k], a[k]) for k in range(len(o))]
+        assert next((d.call_index for d in decisions if d.flagged), -1) == want[i]
+        # float32 nets scored one row at a time online, a batch offline; the window sums three
+        np.testing.assert_allclose([d.score for d in decisions], want_score[i, : len(o)], rtol=1e-5)
+
+
 def test_load_explains_what_is_missing(tmp_path):
     with pytest.raises(PipelineError, match="no detector"):
         load_detector(tmp_path)
@@ -70,18 +113,20 @@ def test_load_explains_what_is_missing(tmp_path):
 
 @pytest.mark.slow
 def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
-    """rollouts.monitor names a fusion: the monitor loads it (fusion.json, not detector.json),
-    and its per-call flags are the offline fused flags of the same rollouts."""
+    """rollouts.monitor names a fusion (FIPER's style): the monitor loads it (fusion.json, not
+    detector.json), and its per-call flags are the offline fused flags of the same rollouts."""
     import yaml
 
+    from pipeline.calibration.fusion import combine, normalised
     from pipeline.core import paths
+    from pipeline.evaluation.fusion import fiper_transform
     from pipeline.stages import monitor, rollouts
     from pipeline.stores.episodes import EpisodeStore
     from tests.stages.test_rollouts import PARAMS
 
     policy = tiny_policy().eval()
     policy.save(tmp_path / "models/policy/lift-flow")
-    fusion = {"name": "pair", "of": ["logpZO", "CFM"], "rule": "or", "window": 2}
+    fusion = {"name": "pair", "of": ["logpZO", "CFM"], "rule": "or", "window": 2, "style": "fiper", "threshold": "peak"}
     params = {
         **PARAMS,
         "methods": ["logpZO", "CFM"],
@@ -100,22 +145,19 @@ def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
         store = EpisodeStore(tmp_path / "data/rollouts/lift-flow-id.zarr")
         models = {"logpZO": fitted("logpZO", policy.obs_dim), "CFM": fitted("CFM", policy.obs_dim, seed=1)}
         rng = np.random.default_rng(0)
-        bands, over = {}, {}
+        tf = fiper_transform(2)
+        bands, ratio = {}, {}
         for m, model in models.items():
-            curves = [model.score(store.episode(i, "obs"), store.episode(i, "action")) for i in range(3)]
+            curves = [tf.apply(model.score(store.episode(i, "obs"), store.episode(i, "action"))) for i in range(3)]
             level = float(np.median(np.concatenate(curves)))
-            bands[m] = calibrate(
-                "functional",
-                calibration_curves(rng, 5, 6, level),
-                calibration_curves(rng, 5, 40, level),
-                np.array([0.05, 0.1]),
-                "tfunc",
-                CFG,
-            )
-            over[m] = windowed(exceedances(pad_curves(curves), bands[m]), 2)[1]
-        want = fuse(over["logpZO"], over["CFM"], "or")
+            cal = [tf.apply(c) for c in calibration_curves(rng, 5, 46, level / 2)]
+            bands[m] = calibrate("peak", cal[:6], cal[6:], np.array([0.05, 0.1]), "tfunc", CFG, tf)
+            tests = pad_curves(curves)
+            ratio[m] = normalised(tests, bands[m].upper_curves(tests.shape[1])[1][None, :])
+        want = combine(ratio["logpZO"], ratio["CFM"], "or") > 1.0
         metas = {m: {**meta(policy), "task": "lift"} for m in models}
-        FusedDetector.from_bands("pair", models, bands, 0.1, "or", 2, metas, {"alpha": 0.2}).save(
+        fmeta = {"alpha": 0.2, "style": "fiper"}
+        FusedDetector.from_bands("pair", models, bands, 0.1, "or", 2, metas, fmeta).save(
             tmp_path / "models/detectors/lift-flow-pair"
         )
         monitor.run("lift", "flow", "id", tmp_path / "params.yaml")

@@ -6,8 +6,9 @@ import numpy as np
 import polars as pl
 import pytest
 
-from pipeline.calibration.conformal import FunctionalBand, functional_band
+from pipeline.calibration.conformal import CurveTransform, FunctionalBand, functional_band
 from pipeline.calibration.fusion import (
+    combine,
     component_alpha,
     conformal_level,
     exceedances,
@@ -15,6 +16,7 @@ from pipeline.calibration.fusion import (
     fuse,
     fused_score,
     load_fusions,
+    normalised,
     running_max,
     windowed,
 )
@@ -91,7 +93,7 @@ def test_and_on_the_golden_tables():
     """Both at alpha = 0.25 (logpZO upper 4, STAC threshold 5). logpZO exceeds at calls 1-2 of
     failure 0 and call 1 of success 2; STAC at call 2 of failure 0 and call 1 of success 2. AND
     (window 1) flags failure 0 at call 2 (t = 16) and success 2 at call 1: TPR 1/2, TNR 2/3."""
-    f = FusionConfig(name="both", of=["logpZO", "STAC"], rule="and", window=1)
+    f = FusionConfig(name="both", of=["logpZO", "STAC"], rule="and", window=1, style="flags")
     df, bands, decisions, fused = evaluate_fusion(f, golden_scores(), splits_table(), CFG, "tfunc")
     assert len(df) == 2 * 2
     for row in df.iter_rows(named=True):
@@ -99,7 +101,7 @@ def test_and_on_the_golden_tables():
         assert row["detection_time"] == pytest.approx(16.0) and not row["note"]
     assert bands["logpZO"]["id_only/id/tfunc"]["h"] == [2.0] and bands["STAC"]["id_only/id/tfunc"]["threshold"] == [5.0]
     assert bands["fusion"]["component_alphas"] == {"0.25": 0.25}
-    d = decisions.filter((pl.col("band") == "id_only") & (pl.col("modulation") == "tfunc")).sort("episode_id")
+    d = decisions.filter((pl.col("regime") == "id_only") & (pl.col("modulation") == "tfunc")).sort("episode_id")
     assert d["flagged"].to_list() == [T, F, T, F, F] and d["flag_t_env"].to_list() == [16.0, -1.0, 8.0, -1.0, -1.0]
     # fused scores: one row per call of each ID-only test rollout
     assert fused.height == sum(len(c) for c, _ in TEST.values()) and fused["split_seed"].unique().to_list() == [0]
@@ -108,14 +110,59 @@ def test_and_on_the_golden_tables():
 def test_or_allocates_half_of_alpha_and_says_when_it_cannot_flag():
     """At alpha/2 = 0.125 neither width set is large enough (rank 4 of 3 scores, 6 of 5 finals):
     both thresholds are +inf, the OR never flags, and the rows say so."""
-    f = FusionConfig(name="either", of=["logpZO", "STAC"], rule="or", window=1)
+    f = FusionConfig(name="either", of=["logpZO", "STAC"], rule="or", window=1, style="flags")
     df, bands, _, _ = evaluate_fusion(f, golden_scores(), splits_table(), CFG, "tfunc")
     assert bands["fusion"]["component_alphas"] == {"0.25": 0.125}
     assert (df["n_flagged"] == 0).all() and df["note"].str.contains("+inf", literal=True).all()
 
 
+def test_fipers_window_is_a_moving_sum_and_its_scores_are_normalised():
+    np.testing.assert_array_equal(CurveTransform("none", 3, "sum").apply(np.array([1.0, 2, 3, 4])), [1, 3, 6, 9])
+    np.testing.assert_array_equal(CurveTransform("none", 1, "sum").apply(np.array([1.0, 2])), [1, 2])
+    # over the threshold: 2/4, 6/4; a zero threshold: above it +inf, at it 0; +inf never flags; NaN stays
+    got = normalised(np.array([2.0, 6.0, 0.5, 0.0, 3.0, np.nan]), np.array([4.0, 4.0, 0.0, 0.0, np.inf, 4.0]))
+    np.testing.assert_array_equal(got, [0.5, 1.5, np.inf, 0.0, 0.0, np.nan])
+    a, b = np.array([0.5, 2.0, np.nan]), np.array([1.5, 1.2, 0.3])
+    np.testing.assert_array_equal(combine(a, b, "and"), [0.5, 1.2, 0.3])
+    np.testing.assert_array_equal(combine(a, b, "or"), [1.5, 2.0, 0.3])
+
+
+def test_fiper_and_on_the_golden_tables():
+    """Window 2, FIPER's peak threshold at alpha = 0.25: the rank quantile of 5 calibration
+    peaks is their maximum. logpZO's windowed calibration sums peak at 2, 6, 4, 5, 6 -> 6;
+    STAC's at 3, 5, 2, 6, 6 -> 6. Failure 0: sums (1, 6, 11) and (0, 3, 9), normalised
+    (1/6, 1, 11/6) and (0, 1/2, 3/2), min (0, 1/2, 3/2): an alarm at call 2 (t = 16). Failure 1
+    reaches min 5/6, success 2 reaches min(7.5/6, 5.5/6) = 0.917: neither exceeds 1. TPR 1/2, TNR 1."""
+    f = FusionConfig(name="fiper", of=["logpZO", "STAC"], rule="and", window=2, style="fiper", threshold="peak")
+    df, bands, decisions, fused = evaluate_fusion(f, golden_scores(), splits_table(), CFG, "tfunc")
+    for row in df.iter_rows(named=True):
+        assert row["tpr"] == pytest.approx(1 / 2) and row["tnr"] == pytest.approx(1.0)
+        assert row["detection_time"] == pytest.approx(16.0)
+    for m in ("logpZO", "STAC"):
+        band = bands[m]["id_only/id/tfunc"]
+        assert band["threshold"] == [6.0] and band["statistic"] == "max"
+        assert band["transform"] == {"kind": "none", "window": 2, "aggregate": "sum"}
+    assert bands["fusion"]["style"] == "fiper" and bands["fusion"]["threshold"] == "peak"
+    d = decisions.filter((pl.col("regime") == "id_only") & (pl.col("modulation") == "tfunc")).sort("episode_id")
+    assert d["flagged"].to_list() == [T, F, F, F, F]
+    ep0 = fused.filter(pl.col("episode_id") == 0).sort("call")["score"].to_list()
+    np.testing.assert_allclose(ep0, [0.0, 0.5, 1.5])
+    ep2 = fused.filter(pl.col("episode_id") == 2).sort("call")["score"].to_list()
+    np.testing.assert_allclose(ep2, [0.0, 5.5 / 6])
+
+
+def test_a_fiper_fusion_needs_its_threshold_style():
+    ok = {"name": "F", "of": ["RND", "ACE"], "rule": "and", "window": 3}
+    with pytest.raises(PipelineError, match="needs threshold"):
+        load_fusions([{**ok, "style": "fiper"}], ["RND", "ACE"], METHOD_NAMES)
+    with pytest.raises(PipelineError, match="leave threshold out"):
+        load_fusions([{**ok, "style": "flags", "threshold": "peak"}], ["RND", "ACE"], METHOD_NAMES)
+    with pytest.raises(PipelineError, match="style"):
+        load_fusions([ok], ["RND", "ACE"], METHOD_NAMES)
+
+
 def test_mismatched_calls_are_an_error():
-    f = FusionConfig(name="both", of=["logpZO", "STAC"], rule="and", window=1)
+    f = FusionConfig(name="both", of=["logpZO", "STAC"], rule="and", window=1, style="flags")
     s = golden_scores()
     s["STAC"] = s["STAC"].filter(~((pl.col("episode_id") == 0) & (pl.col("call") == 2)))
     with pytest.raises(PipelineError, match="different numbers of calls"):
@@ -153,7 +200,7 @@ def test_false_positive_rate_over_seeded_trials(rule, per_method, bound):
 
 
 def test_params_are_checked():
-    ok = [{"name": "FIPER", "of": ["RND", "ACE"], "rule": "and", "window": 3}]
+    ok = [{"name": "FIPER", "of": ["RND", "ACE"], "rule": "and", "window": 3, "style": "fiper", "threshold": "peak"}]
     assert load_fusions(ok, ["RND", "ACE"], METHOD_NAMES)[0].window == 3
     assert load_fusions(None, [], METHOD_NAMES) == []
     bad = [

@@ -22,7 +22,7 @@ from tests.conftest import policy_project, run_env
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("interrupts")]
 
 PARAMS = {
-    "scores": {"STAC": {"units": "env"}, "ACE": {"bandwidth": 0.1}},
+    "scores": {"STAC": {"units": "env"}, "ACE": {"cell_fraction": 0.03}},
     "sim": {"image_size": 32, "max_steps": {"lift": 100}},
     "demos": {
         "n": 4,

@@ -66,6 +66,13 @@ def test_earliness_and_twa_by_hand():
     # reference 20: only the failure flagged at 10 is early -> 1 of 3 failures
     assert earliness(flagged, failed, t, 20.0) == pytest.approx(1 / 3)
     assert math.isnan(earliness(flagged, np.zeros(5, bool), t, 20.0))
-    # TWA: failures flagged at 10/40 and 30/40 -> 0.75 and 0.25, missed -> 0; successes: flagged 0, quiet 1
-    lengths = np.array([40, 40, 40, 20, 20])
-    assert twa(flagged, failed, t, lengths) == pytest.approx((0.75 + 0.25 + 0 + 0 + 1) / 5)
+    # FIPER's TWA: the longest rollout has 41 steps, so times are over 40: failures flagged at
+    # 10 and 30 earn 0.75 and 0.25, the missed one 0 -> 1/3; one of two successes is quiet -> 1/2;
+    # TWA = 0.5 * 1/3 + 0.5 * 1/2, whatever the other rollouts' own lengths
+    lengths = np.array([41, 20, 41, 20, 20])
+    assert twa(flagged, failed, t, lengths) == pytest.approx(0.5 * (1.0 / 3) + 0.5 * 0.5)
+    assert twa(flagged, failed, t, np.array([41, 41, 41, 41, 41])) == pytest.approx(0.5 * (1.0 / 3) + 0.5 * 0.5)
+    # a flag at the last step of the longest rollout earns nothing; no failures or no successes: NaN
+    assert twa(np.array([1, 0], bool), np.array([1, 0], bool), np.array([40.0, -1]), np.array([41, 41])) == 0.5
+    assert math.isnan(twa(flagged, np.zeros(5, bool), t, lengths))
+    assert math.isnan(twa(flagged, np.ones(5, bool), t, lengths))

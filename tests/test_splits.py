@@ -29,17 +29,17 @@ def test_roles_partition_and_fractions():
     assert split_condition(t, 20, 0.3, seed=0) == roles and split_condition(t, 20, 0.3, seed=1) != roles
 
 
-def test_make_splits_band_kinds():
+def test_make_splits_regimes():
     df = make_splits({"id": table(30), "ood": table(20)}, 20, 0.3, 0.5, [0, 1])
-    assert set(df["band"]) == {"id_only", "setting_dependent"}
-    ood_id_only = df.filter((pl.col("condition") == "ood") & (pl.col("band") == "id_only"))
+    assert set(df["regime"]) == {"id_only", "setting_dependent"}
+    ood_id_only = df.filter((pl.col("condition") == "ood") & (pl.col("regime") == "id_only"))
     assert set(ood_id_only["role"]) == {"test"}
     ood_sd = df.filter(
-        (pl.col("condition") == "ood") & (pl.col("band") == "setting_dependent") & (pl.col("split_seed") == 0)
+        (pl.col("condition") == "ood") & (pl.col("regime") == "setting_dependent") & (pl.col("split_seed") == 0)
     )
     assert ood_sd["role"].to_list().count("test") == 10
     # one role per episode, condition, seed and band
-    assert df.group_by("episode_id", "condition", "split_seed", "band").len()["len"].max() == 1
+    assert df.group_by("episode_id", "condition", "split_seed", "regime").len()["len"].max() == 1
 
 
 def test_pool_failures_join_the_test_set():

@@ -32,6 +32,7 @@ import numpy as np
 from pipeline.core.errors import PipelineError
 
 TRANSFORMS = ("none", "symlog")
+AGGREGATES = ("mean", "sum")
 MODULATIONS = ("tfunc", "const", "robust")
 
 
@@ -45,12 +46,15 @@ class CurveTransform:
 
     kind: str = "none"
     window: int = 1
+    aggregate: str = "mean"  # "sum": FIPER's moving sum over the last `window` calls instead of the mean
 
     def __post_init__(self) -> None:
         if self.kind not in TRANSFORMS:
             raise PipelineError(f"conformal.transform must be one of {', '.join(TRANSFORMS)}, got {self.kind!r}")
         if int(self.window) < 1:
             raise PipelineError(f"conformal.smooth must be >= 1 call, got {self.window}")
+        if self.aggregate not in AGGREGATES:
+            raise PipelineError(f"a window aggregates by one of {', '.join(AGGREGATES)}, got {self.aggregate!r}")
 
     @property
     def identity(self) -> bool:
@@ -76,10 +80,11 @@ class CurveTransform:
     def stream_step(self, history: list[float], score: float) -> tuple[float, list[float]]:
         """One call online: (transformed value, the last window - 1 pointwise values)."""
         window = [*history, self._pointwise(score)]
-        return float(np.mean(window)), (window[1:] if len(window) == self.window else window)
+        value = np.sum(window) if self.aggregate == "sum" else np.mean(window)
+        return float(value), (window[1:] if len(window) == self.window else window)
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "window": int(self.window)}
+        return {"kind": self.kind, "window": int(self.window), "aggregate": self.aggregate}
 
     @classmethod
     def from_dict(cls, d: dict | None) -> CurveTransform:
@@ -219,16 +224,19 @@ class FunctionalBand:
 
 @dataclass
 class ConstantBand:
-    """One threshold per alpha for the whole episode (STAC-style cumulative scores)."""
+    """One threshold per alpha for the whole episode: on the final score of each calibration
+    success (STAC's cumulative score) or on its peak (FIPER's constant threshold of the
+    per-episode maxima of a windowed score)."""
 
     h: np.ndarray  # [n_alpha]
     alphas: np.ndarray  # [n_alpha]
     n_mean: int
     n_width: int
     split_seed: int | None = None
-    transform: CurveTransform = CurveTransform()  # always the identity: cumulative scores are thresholded as they are
-    finals: np.ndarray | None = None  # the calibration successes' final scores (for `add_successes`)
+    transform: CurveTransform = CurveTransform()  # identity for cumulative scores; FIPER's fusion: a moving sum
+    finals: np.ndarray | None = None  # the calibration successes' final (or peak) scores (for `add_successes`)
     quantile: str = "rank"
+    statistic: str = "final"  # which score of a calibration curve the threshold is the quantile of: final | max
 
     kind = "constant"
 
@@ -250,7 +258,8 @@ class ConstantBand:
             )
         if max_width is not None and max_width < 1:
             raise PipelineError(f"max_width must be >= 1, got {max_width}")
-        add = [float(np.asarray(c, np.float64)[np.isfinite(c)][-1]) for c in curves if np.isfinite(c).any()]
+        pick = (lambda v: v.max()) if self.statistic == "max" else (lambda v: v[-1])
+        add = [float(pick(np.asarray(c, np.float64)[np.isfinite(c)])) for c in curves if np.isfinite(c).any()]
         finals = np.concatenate([self.finals, np.asarray(add, np.float64)])
         finals = finals[-max_width:] if max_width else finals
         with warnings.catch_warnings():
@@ -268,6 +277,8 @@ class ConstantBand:
             "n_width": self.n_width,
             "finals": None if self.finals is None else self.finals.tolist(),
             "quantile": self.quantile,
+            "statistic": self.statistic,
+            "transform": self.transform.to_dict(),
         }
 
     @classmethod
@@ -281,6 +292,8 @@ class ConstantBand:
             d.get("split_seed"),
             finals=None if finals is None else np.asarray(finals, np.float64),
             quantile=d.get("quantile", "rank"),
+            statistic=d.get("statistic", "final"),
+            transform=CurveTransform.from_dict(d.get("transform")),
         )
 
 
@@ -490,13 +503,34 @@ def first_exceedance(curves: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return first[0] if np.ndim(upper) == 1 else first
 
 
-def constant_band(final_scores: np.ndarray, alphas, quantile: str = "rank", n_mean: int = 0) -> ConstantBand:
-    """The constant threshold of a cumulative score (STAC): the conformal quantile of the final
-    scores of the calibration successes (mean and width sets pooled; `n_mean` of them are from
-    the mean set, recorded for the counts)."""
+def constant_band(
+    final_scores: np.ndarray,
+    alphas,
+    quantile: str = "rank",
+    n_mean: int = 0,
+    statistic: str = "final",
+    transform: CurveTransform = CurveTransform(),
+) -> ConstantBand:
+    """The constant threshold: the conformal quantile of one score per calibration success (its
+    final score for a cumulative score such as STAC's, `statistic` "final"; its peak for FIPER's
+    windowed scores, "max"), mean and width sets pooled; `n_mean` of them are from the mean set,
+    recorded for the counts. `transform` is the map the curves went through (kept for the
+    runtime detector)."""
+    if statistic not in ("final", "max"):
+        raise PipelineError(f"a constant threshold is on the final or the max score of a curve, got {statistic!r}")
     alphas = check_alphas(alphas)
     final_scores = np.asarray(final_scores, dtype=np.float64)
     if len(final_scores) == 0:
         raise PipelineError("no calibration successes for the constant threshold")
     h = conformal_quantile(final_scores, alphas, quantile)
-    return ConstantBand(h, alphas, int(n_mean), int(len(final_scores) - n_mean), finals=final_scores, quantile=quantile)
+    n_width = int(len(final_scores) - n_mean)
+    return ConstantBand(
+        h,
+        alphas,
+        int(n_mean),
+        n_width,
+        finals=final_scores,
+        quantile=quantile,
+        statistic=statistic,
+        transform=transform,
+    )

@@ -1,7 +1,13 @@
-"""Fusion: two calibrated score methods combined into one detector (FIPER's RND AND ACE is one).
+"""Fusion: two calibrated score methods combined into one detector (FIPER's RND-OE AND ACE is one).
 
-Each method keeps its own band, calibrated on the same successes. Method c *fires* at call k
-when its score exceeded its band at one of calls k-w+1..k (w = `window`; w = 1: at call k).
+Two styles. `fiper`, as FIPER's released code does it: each method's raw score is summed over
+the last w calls (w = `window`), thresholded on the calibration successes' windowed scores
+(`threshold` peak: one constant, the conformal quantile of each success's peak; functional:
+FAIL-Detect's band over the windowed curves), and divided by its threshold; `and` is the
+per-call minimum of the two normalised scores, `or` the maximum, and the alarm is a fused
+score above 1 (so `and` flags at call k when both windowed scores exceed their thresholds at
+k). `flags`, this project's earlier rule: each method keeps its own band (through the method's
+transform), and *fires* at call k when its score exceeded its band at one of calls k-w+1..k;
 `and` flags at k when both fire, `or` when either does.
 
 The false-positive bound is the band's episode-level guarantee: a success's curve exceeds a
@@ -12,10 +18,11 @@ band calibrated at level a with probability at most a, anywhere in the episode.
   so its FPR is at most min(a_1, a_2): each method is calibrated at alpha, which is valid and
   less conservative than alpha / 2.
 
-The fused score, which AUROC and the score figures read, puts both methods on one scale: at
-each call, the share of the method's width-set nonconformity scores that its current
-deviation exceeds (a conformal level in [0, 1]; the band flags when it passes about 1 - a).
-Windowed by a running max, then min (`and`) or max (`or`) over the two.
+The fused score, which AUROC and the score figures read, puts both methods on one scale. For
+`fiper` it is the normalised score itself. For `flags` it is, at each call, the share of the
+method's width-set nonconformity scores that its current deviation exceeds (a conformal level
+in [0, 1]; the band flags when it passes about 1 - a), windowed by a running max, then min
+(`and`) or max (`or`) over the two.
 
 Pure functions: arrays in, arrays out."""
 
@@ -126,6 +133,26 @@ def conformal_level_at(value: float, k: int, band: FunctionalBand | ConstantBand
     if np.isnan(z):
         return float("nan")
     return 0.0 if len(ref) == 0 else float((ref < z).mean())
+
+
+def normalised(values: np.ndarray, threshold: np.ndarray) -> np.ndarray:
+    """FIPER's normalised score: a windowed score divided by its threshold, so that it exceeds 1
+    exactly where the score exceeds the threshold (a threshold of 0: +inf above it, 0 at or
+    below; +inf thresholds never flag: 0). NaN stays NaN (padding)."""
+    v, thr = np.broadcast_arrays(np.asarray(values, np.float64), np.asarray(threshold, np.float64))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(thr > 0, v / np.where(thr > 0, thr, 1.0), np.where(v > thr, np.inf, 0.0))
+    ratio = np.where(np.isinf(thr) & (thr > 0), 0.0, ratio)
+    return np.where(np.isnan(v), np.nan, ratio)
+
+
+def combine(a: np.ndarray, b: np.ndarray, rule: str) -> np.ndarray:
+    """`and`: the per-call minimum of two normalised scores; `or`: the maximum (NaN-aware)."""
+    if rule not in RULES:
+        raise PipelineError(f"fusion rule must be one of {', '.join(RULES)}, got {rule!r}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.fmin(a, b) if rule == "and" else np.fmax(a, b)
 
 
 def fused_score(level_a: np.ndarray, level_b: np.ndarray, rule: str, window: int) -> np.ndarray:

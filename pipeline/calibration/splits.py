@@ -77,7 +77,7 @@ def make_splits(
                         "condition": cond,
                         "role": r,
                         "split_seed": seed,
-                        "band": regime,  # the column keeps its historical name
+                        "regime": regime,
                         "success": s,
                         "length": n,
                         "success_step": t,

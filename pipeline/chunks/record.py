@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.chunks.entropy import chunk_entropy
+from pipeline.chunks.entropy import PathGrid
 from pipeline.chunks.mmd import STAC_UNITS, stac_divergence
 
 
@@ -21,18 +21,17 @@ def to_normalized(env_chunks: np.ndarray, low: np.ndarray, high: np.ndarray) -> 
 class ChunkStats:
     """STAC's divergence and ACE of each call of one episode, in call order."""
 
-    def __init__(self, units: str, executed: int, bandwidth: float, low: np.ndarray, high: np.ndarray):
+    def __init__(self, units: str, executed: int, grid: PathGrid, low: np.ndarray, high: np.ndarray):
         if units not in STAC_UNITS:
             raise ValueError(f"STAC units must be one of {STAC_UNITS}, got {units!r}")
-        self.units, self.executed, self.bandwidth = units, executed, bandwidth
+        self.units, self.executed, self.grid = units, executed, grid
         self.low, self.high = np.asarray(low, np.float32), np.asarray(high, np.float32)
         self.prev: np.ndarray | None = None
 
     def step(self, env_batch: np.ndarray) -> tuple[np.float32, np.float32]:
         """(STAC divergence, ACE) of a call's B chunks [B, H, Da] in env units."""
         env_batch = np.asarray(env_batch, np.float32)
-        normalized = to_normalized(env_batch, self.low, self.high)
-        compared = env_batch if self.units == "env" else normalized
+        compared = env_batch if self.units == "env" else to_normalized(env_batch, self.low, self.high)
         stac = np.float32(stac_divergence(self.prev, compared, self.executed))
         self.prev = compared
-        return stac, np.float32(chunk_entropy(normalized, self.bandwidth))
+        return stac, np.float32(self.grid.entropy(env_batch))

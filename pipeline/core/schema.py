@@ -18,6 +18,7 @@ from pydantic import (
     Field,
     PositiveInt,
     field_validator,
+    model_validator,
 )
 
 
@@ -126,13 +127,30 @@ class FusionConfig(Strict):
     of: list[str] = Field(min_length=2, max_length=2, description="the two score methods it combines")
     rule: Literal["and", "or"] = Field(description="and: both fire; or: either fires")
     window: int = Field(
-        ge=1, description="a method fires at call k if it exceeded its band at one of calls k-window+1..k"
+        ge=1, description="calls k-window+1..k: summed (fiper) or searched for a band exceedance (flags)"
+    )
+    style: Literal["fiper", "flags"] = Field(
+        description="fiper: each score summed over the window, thresholded, divided by its threshold, then min (and) "
+        "or max (or), an alarm above 1 (FIPER's code); flags: each method's own band, fired within the window"
+    )
+    threshold: Literal["peak", "functional"] | None = Field(
+        default=None,
+        description="style fiper: a constant threshold on the calibration successes' peak windowed scores (peak) "
+        "or FAIL-Detect's band over the windowed curves (functional)",
     )
 
     @field_validator("of")
     @classmethod
     def _of(cls, v: list[str]) -> list[str]:
         return distinct("of", v)
+
+    @model_validator(mode="after")
+    def _threshold(self) -> FusionConfig:
+        if self.style == "fiper" and self.threshold is None:
+            raise ValueError("style fiper needs threshold: peak or functional")
+        if self.style == "flags" and self.threshold is not None:
+            raise ValueError("style flags thresholds each method by its own band: leave threshold out")
+        return self
 
 
 class ReportConfig(Strict):

@@ -39,7 +39,7 @@ def detector_meta(
     return {
         "task": task,
         "policy_kind": policy,
-        "band_kind": DETECTOR_REGIME,
+        "regime": DETECTOR_REGIME,
         "modulation": modulation,
         "split_seed": band_dict.get("split_seed"),  # the first split seed that gave this band
         "params_hash": hashlib.sha256(fingerprint.encode()).hexdigest()[:16],

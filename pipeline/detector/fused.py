@@ -1,5 +1,7 @@
 """The runtime detector of a fusion (pipeline/calibration/fusion.py): two FailureDetectors, each at its
-component level, stepped together, their flags combined by `and` / `or` over a window.
+component level, stepped together. Style `fiper`: each component's detector compares its windowed
+sum with its threshold, and the fused score is the min (`and`) or max (`or`) of the two sums over
+their thresholds, an alarm above 1; style `flags`: their flags combined by `and` / `or` over a window.
 
     det = load_detector("models/detectors/can-flow-FIPER", policy=policy)   # a method's or a fusion's
     det.reset()
@@ -19,7 +21,7 @@ from typing import Any, Literal
 import numpy as np
 
 from pipeline.calibration.conformal import ConstantBand, FunctionalBand
-from pipeline.calibration.fusion import RULES, conformal_level_at
+from pipeline.calibration.fusion import RULES, combine, conformal_level_at, normalised
 from pipeline.core.errors import PipelineError
 from pipeline.detector.single import META_FILE, Decision, FailureDetector, read_export, write_export
 from pipeline.scores.base import ScoreMethod
@@ -29,7 +31,7 @@ FUSION_FILE = "fusion.json"
 
 @dataclass(frozen=True)
 class FusedDecision:
-    score: float  # the fused conformal level (pipeline/calibration/fusion.py), windowed
+    score: float  # fiper: the fused normalised score; flags: the fused conformal level, windowed
     threshold: float  # NaN: a fusion flags on its components' flags, not on a threshold of its score
     flagged: bool
     call_index: int
@@ -46,6 +48,9 @@ class FusedDetector:
             raise PipelineError(f"a fusion needs two detectors and a window >= 1, got {len(detectors)} and {window}")
         self.name, self.detectors, self.rule, self.window = name, dict(detectors), rule, int(window)
         self.meta = dict(meta)
+        self.style = self.meta.get("style", "flags")
+        if self.style not in ("fiper", "flags"):
+            raise PipelineError(f"fusion style must be fiper or flags, got {self.style!r}")
         self.method = name
         self.reset()
 
@@ -88,6 +93,8 @@ class FusedDetector:
         return conformal_level_at(det.last_score, k, det.band, det.meta["alpha"])
 
     def step(self, obs_features, action_chunk, samples=None) -> FusedDecision:
+        if self.style == "fiper":
+            return self._step_fiper(obs_features, action_chunk, samples)
         k = self.call_index
         parts = {m: d.step(obs_features, action_chunk, samples) for m, d in self.detectors.items()}
         fired, levels = {}, {}
@@ -106,6 +113,21 @@ class FusedDetector:
             self.first_flag = k
         self.call_index = k + 1
         return FusedDecision(score, float("nan"), bool(flagged), k, invalid, fired, parts)
+
+    def _step_fiper(self, obs_features, action_chunk, samples) -> FusedDecision:
+        """Each component's windowed sum against its threshold at this call (its detector's
+        transform sums the window), divided by it, then min or max: what evaluate-fusion computes."""
+        k = self.call_index
+        parts = {m: d.step(obs_features, action_chunk, samples) for m, d in self.detectors.items()}
+        ratios = [float(normalised(np.float64(d.score), np.float64(d.threshold))) for d in parts.values()]
+        score = float(combine(np.float64(ratios[0]), np.float64(ratios[1]), self.rule))
+        invalid = any(d.invalid for d in parts.values())
+        flagged = invalid or bool(score > 1.0)
+        if flagged and self.first_flag is None:
+            self.first_flag = k
+        self.call_index = k + 1
+        fired = {m: d.flagged for m, d in parts.items()}
+        return FusedDecision(score, 1.0, bool(flagged), k, invalid, fired, parts)
 
     def add_success(self, max_width: int | None = None) -> dict[str, float]:
         """The episode just stepped through joins each component's width set (see

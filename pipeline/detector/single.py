@@ -127,7 +127,7 @@ class FailureDetector:
         }
         if isinstance(band, FunctionalBand):
             calibration["calls"] = len(band.mu)
-            calibration["transform"] = band.transform.to_dict()
+        calibration["transform"] = band.transform.to_dict()
         meta = {
             **meta,
             "alpha": float(alpha),

@@ -100,7 +100,7 @@ def replicate_metrics(d: SeedData, c: np.ndarray) -> dict[str, np.ndarray]:
         "auroc": _weighted_auroc(ms[fail], ms[~fail], c[:, fail], c[:, ~fail]),
         "time_matched_auroc": _time_matched(d.curves, fail, c),
         "earliness": _ratio(c @ early, n_f) if np.isfinite(d.reference_step) else np.full(len(c), np.nan),
-        "twa": _ratio(c @ credit, n_f + n_s),
+        "twa": 0.5 * _ratio(c @ np.where(fail, credit, 0.0), n_f) + 0.5 * _ratio(c @ np.where(fail, 0.0, credit), n_s),
     }
 
 

@@ -86,7 +86,7 @@ def calibration_size_sweep(
     conditions = splits["condition"].unique(maintain_order=True).to_list()
     seen = seen_curves(method, scores, conditions, cfg)[0]
     rows = []
-    ids_only = splits.filter(pl.col("band") == ID_ONLY)
+    ids_only = splits.filter(pl.col("regime") == ID_ONLY)
     for seed in ids_only["split_seed"].unique(maintain_order=True).to_list():
         sp = ids_only.filter(pl.col("split_seed") == seed)
         cal = sp.filter(pl.col("condition") == "id")

@@ -7,14 +7,16 @@ from __future__ import annotations
 import numpy as np
 import polars as pl
 
-from pipeline.calibration.conformal import pad_curves
+from pipeline.calibration.conformal import CurveTransform, pad_curves
 from pipeline.calibration.fusion import (
+    combine,
     component_alpha,
     conformal_level,
     exceedances,
     first_true,
     fuse,
     fused_score,
+    normalised,
     windowed,
 )
 from pipeline.core.errors import PipelineError
@@ -26,6 +28,7 @@ from pipeline.evaluation.table import (
     Evaluand,
     calibrate,
     check_tested,
+    curves_by_episode,
     evaluate,
     seen_curves,
 )
@@ -42,9 +45,26 @@ FUSED_SCORES_SCHEMA = {
 }
 
 
+def fiper_curves(
+    scores: pl.DataFrame, conditions: list[str], window: int
+) -> tuple[dict[str, dict[int, np.ndarray]], dict[str, dict[int, np.ndarray]]]:
+    """As `seen_curves`, for FIPER's style: each raw score curve's moving sum over `window` calls."""
+    tf = fiper_transform(window)
+    curves = {c: curves_by_episode(scores, c) for c in conditions}
+    return (
+        {c: {e: tf.apply(v[0]) for e, v in cur.items()} for c, cur in curves.items()},
+        {c: {e: v[1] for e, v in cur.items()} for c, cur in curves.items()},
+    )
+
+
+def fiper_transform(window: int) -> CurveTransform:
+    """FIPER's windowing of a raw score: the sum over the last `window` calls."""
+    return CurveTransform("none", window, "sum")
+
+
 class FusionEvaluand(Evaluand):
-    """Two methods' bands, each at the component alpha of the fusion's rule, their windowed
-    exceedances combined; the fused conformal level is the score AUROC reads."""
+    """Two methods' bands, each at the component alpha of the fusion's rule, combined in the
+    fusion's style (pipeline/calibration/fusion.py); the fused score is what AUROC reads."""
 
     def __init__(
         self,
@@ -59,8 +79,15 @@ class FusionEvaluand(Evaluand):
         self.comp = np.array([component_alpha(x, fusion.rule) for x in alphas])
         self.main = int(np.argmin(np.abs(alphas - cfg.alpha)))
         conditions = splits["condition"].unique(maintain_order=True).to_list()
-        self.seen = {m: seen_curves(m, scores[m], conditions, cfg) for m in fusion.of}
-        self.kinds = {m: get_method(m).threshold for m in fusion.of}
+        self.fiper = fusion.style == "fiper"
+        if self.fiper:
+            self.seen = {m: fiper_curves(scores[m], conditions, fusion.window) for m in fusion.of}
+            self.kinds = {m: fusion.threshold for m in fusion.of}
+            self.transform: CurveTransform | None = fiper_transform(fusion.window)
+        else:
+            self.seen = {m: seen_curves(m, scores[m], conditions, cfg) for m in fusion.of}
+            self.kinds = {m: get_method(m).threshold for m in fusion.of}
+            self.transform = None  # each method's own
         self.fused_rows: list[dict] = []
 
     def prepare(self, cell: Cell) -> list[np.ndarray]:
@@ -91,20 +118,25 @@ class FusionEvaluand(Evaluand):
                 self.comp,
                 modulation,
                 cfg,
+                self.transform,
             )
             for m in f.of
         }
-        fired = fuse(
-            windowed(exceedances(tests[a], fitted[a]), f.window),
-            windowed(exceedances(tests[b], fitted[b]), f.window),
-            f.rule,
-        )
-        level = fused_score(
-            conformal_level(tests[a], fitted[a], self.comp[self.main]),
-            conformal_level(tests[b], fitted[b], self.comp[self.main]),
-            f.rule,
-            f.window,
-        )
+        if self.fiper:  # the windows are in the curves: a method fires where its sum exceeds, at that call
+            fired = fuse(exceedances(tests[a], fitted[a]), exceedances(tests[b], fitted[b]), f.rule)
+            level = combine(*(self._normalised(tests[m], fitted[m]) for m in (a, b)), f.rule)
+        else:
+            fired = fuse(
+                windowed(exceedances(tests[a], fitted[a]), f.window),
+                windowed(exceedances(tests[b], fitted[b]), f.window),
+                f.rule,
+            )
+            level = fused_score(
+                conformal_level(tests[a], fitted[a], self.comp[self.main]),
+                conformal_level(tests[b], fitted[b], self.comp[self.main]),
+                f.rule,
+                f.window,
+            )
         self.curves = [row[: len(t)] for row, t in zip(level, self.test_t)]
         max_score = np.array([np.max(c) if len(c) else np.nan for c in self.curves])
         matched = {
@@ -114,6 +146,11 @@ class FusionEvaluand(Evaluand):
         inf = {m: ~np.isfinite(fitted[m].h) for m in f.of}
         never = (inf[a] | inf[b]) if f.rule == "and" else (inf[a] & inf[b])
         return Decided(first_true(fired), np.full(len(alphas), np.nan), max_score, matched, never, fitted)
+
+    def _normalised(self, curves: np.ndarray, band) -> np.ndarray:
+        """[N, K] windowed curves over the band's upper curve at the main component alpha."""
+        upper = band.upper_curves(max(curves.shape[1], 1))[self.main, : curves.shape[1]]
+        return normalised(curves, upper[None, :])
 
     def after(self, cell: Cell, modulation: str, decided: Decided) -> None:
         if cell.regime != ID_ONLY or modulation != self.main_modulation:
@@ -150,6 +187,8 @@ def evaluate_fusion(
     meta = {
         "rule": fusion.rule,
         "window": fusion.window,
+        "style": fusion.style,
+        "threshold": fusion.threshold,
         "of": list(fusion.of),
         "component_alphas": dict(zip(map(str, alphas.tolist()), evaluand.comp.tolist())),
     }

@@ -133,16 +133,24 @@ def earliness(flagged: np.ndarray, failed: np.ndarray, flag_t_env: np.ndarray, r
 
 
 def twa(flagged: np.ndarray, failed: np.ndarray, flag_t_env: np.ndarray, lengths: np.ndarray) -> float:
-    """Time-weighted accuracy (after FIPER): mean over rollouts of 1 for an unflagged success,
-    1 - t_flag / T for a flagged failure of length T (earlier is worth more), 0 otherwise."""
-    if not len(failed):
+    """Time-weighted accuracy as FIPER's evaluation code defines it: the mean credit of the
+    failures (1 - t / (T_max - 1) for a failure first flagged at env step t, 0 for one never
+    flagged), averaged half and half with the share of successes never flagged. T_max is the
+    longest rollout among those given, so an early flag is worth more on one time scale for
+    all. NaN without failures or without successes, as balanced accuracy is."""
+    failed = np.asarray(failed, dtype=bool)
+    if not failed.any() or failed.all():
         return float("nan")
-    return float(twa_credit(flagged, failed, flag_t_env, lengths).mean())
+    credit = twa_credit(flagged, failed, flag_t_env, lengths)
+    return float(0.5 * credit[failed].mean() + 0.5 * credit[~failed].mean())
 
 
 def twa_credit(flagged: np.ndarray, failed: np.ndarray, flag_t_env: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Each rollout's TWA credit [N] (see `twa`)."""
+    """Each rollout's TWA credit [N] (see `twa`): a failure's time credit, a success's 1 or 0;
+    TWA is half the failures' mean credit plus half the successes'."""
     flagged, failed = np.asarray(flagged, dtype=bool), np.asarray(failed, dtype=bool)
     t = np.asarray(flag_t_env, dtype=np.float64)
-    T = np.maximum(np.asarray(lengths, dtype=np.float64), 1.0)
-    return np.where(failed, np.where(flagged, 1.0 - np.clip(t / T, 0.0, 1.0), 0.0), (~flagged).astype(np.float64))
+    lengths = np.asarray(lengths, dtype=np.float64)
+    span = max(float(lengths.max()) - 1.0, 1.0) if len(lengths) else 1.0
+    early = 1.0 - np.clip(t / span, 0.0, 1.0)
+    return np.where(failed, np.where(flagged, early, 0.0), (~flagged).astype(np.float64))

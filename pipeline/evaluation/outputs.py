@@ -50,7 +50,7 @@ def write_detector(task: str, policy: str, name: str, detector, meta_file: str, 
 def print_summary(df: pl.DataFrame, label: str, alpha: float, modulation: str) -> None:
     """TPR, TNR and detection time per condition at the main alpha, ID-only band."""
     main = df.filter(
-        (pl.col("alpha") == alpha) & (pl.col("band") == DETECTOR_REGIME) & (pl.col("modulation") == modulation)
+        (pl.col("alpha") == alpha) & (pl.col("regime") == DETECTOR_REGIME) & (pl.col("modulation") == modulation)
     )
     summary = (
         main.group_by("condition")

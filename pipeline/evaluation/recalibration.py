@@ -40,7 +40,7 @@ def recalibration_stream(
     alphas = np.asarray([cfg.alpha])
     seen = seen_curves(method, scores, ["id", condition], cfg)[0]
     rows = []
-    ids_only = splits.filter(pl.col("band") == ID_ONLY)
+    ids_only = splits.filter(pl.col("regime") == ID_ONLY)
     for seed in ids_only["split_seed"].unique(maintain_order=True).to_list():
         sp = ids_only.filter(pl.col("split_seed") == seed)
         cal = sp.filter(pl.col("condition") == "id")

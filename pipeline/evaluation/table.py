@@ -66,12 +66,16 @@ def calibrate(
     alphas: np.ndarray,
     modulation: str,
     cfg: ConformalConfig,
+    transform: CurveTransform | None = None,
 ) -> FunctionalBand | ConstantBand:
-    """The band a method's `threshold` kind calls for, from its calibration successes' curves
-    (already transformed by `curve_transform`)."""
-    if shape == "constant":
-        finals = np.array([c[-1] for c in cal_mean + cal_width if len(c)])
-        return constant_band(finals, alphas, cfg.quantile, n_mean=len(cal_mean))
+    """The band a threshold shape calls for, from the calibration successes' curves (already
+    through `transform`; None: a method's own, `curve_transform`): "constant" on their final
+    scores, "peak" on their maxima (FIPER's), "functional" FAIL-Detect's band."""
+    if shape in ("constant", "peak"):
+        pick = (lambda c: c[-1]) if shape == "constant" else np.max
+        scores = np.array([pick(c) for c in cal_mean + cal_width if len(c)])
+        stat = "final" if shape == "constant" else "max"
+        return constant_band(scores, alphas, cfg.quantile, len(cal_mean), stat, transform or CurveTransform())
     if shape == "functional":
         band = functional_band(
             pad_curves(cal_mean),
@@ -83,9 +87,9 @@ def calibrate(
             cfg.legacy_sign,
             cfg.robust_quantile,
         )
-        band.transform = curve_transform(shape, cfg)
+        band.transform = transform or curve_transform(shape, cfg)
         return band
-    raise PipelineError(f"unknown threshold kind {shape!r} (known: functional, constant)")
+    raise PipelineError(f"unknown threshold kind {shape!r} (known: functional, constant, peak)")
 
 
 def decide(
@@ -106,7 +110,7 @@ def decide(
 DECISION_SCHEMA = {
     "method": pl.Utf8,
     "condition": pl.Utf8,
-    "band": pl.Utf8,
+    "regime": pl.Utf8,
     "modulation": pl.Utf8,
     "split_seed": pl.Int64,
     "episode_id": pl.Int64,
@@ -140,7 +144,7 @@ def cells(splits: pl.DataFrame) -> Iterator[Cell]:
     conditions = splits["condition"].unique(maintain_order=True).to_list()
     for seed in splits["split_seed"].unique(maintain_order=True).to_list():
         for regime in REGIMES:
-            sp = splits.filter((pl.col("split_seed") == seed) & (pl.col("band") == regime))
+            sp = splits.filter((pl.col("split_seed") == seed) & (pl.col("regime") == regime))
             for cond in conditions:
                 cal_cond = "id" if regime == ID_ONLY else cond
                 cal = sp.filter(pl.col("condition") == cal_cond)
@@ -278,7 +282,7 @@ def evaluate(evaluand: Evaluand, splits: pl.DataFrame, cfg: ConformalConfig) -> 
             base = {
                 "method": evaluand.name,
                 "condition": cell.cond,
-                "band": cell.regime,
+                "regime": cell.regime,
                 "modulation": modulation,
                 "split_seed": cell.seed,
                 "n_mean": len(cell.mean_ids),
@@ -352,7 +356,7 @@ def evaluate_method(
 def decision_rows(
     base: dict, cell: Cell, first: np.ndarray, test_t: list[np.ndarray], max_score: np.ndarray
 ) -> list[dict]:
-    keep = {k: base[k] for k in ("method", "condition", "band", "modulation", "split_seed")}
+    keep = {k: base[k] for k in ("method", "condition", "regime", "modulation", "split_seed")}
     return [
         {
             **keep,

@@ -35,13 +35,17 @@ class Policy(nn.Module):
         action_dim: int,
         action_norm: MinMaxNormalizer,
         proprio_norm: MinMaxNormalizer,
+        action_paths: dict,
     ):
+        """`action_paths`: the end-effector path ranges of the demo action windows
+        (pipeline/chunks/entropy.py `path_reference`), which size ACE's grid."""
         super().__init__()
         if kind not in TRAINED:
             raise PipelineError(f"unknown policy {kind!r}; choose one of {', '.join(TRAINED)}")
         self.kind, self.cfg = kind, cfg
         self.cameras, self.proprio_dim, self.action_dim = list(cameras), proprio_dim, action_dim
         self.action_norm, self.proprio_norm = action_norm, proprio_norm
+        self.action_paths = dict(action_paths)
         e = cfg.encoder
         self.encoder = ObsEncoder(
             cameras,
@@ -110,7 +114,11 @@ class Policy(nn.Module):
             "obs_dim": self.obs_dim,
         }
         (directory / "config.json").write_text(json.dumps(meta, indent=2))
-        norm = {"action": self.action_norm.to_dict(), "proprio": self.proprio_norm.to_dict()}
+        norm = {
+            "action": self.action_norm.to_dict(),
+            "proprio": self.proprio_norm.to_dict(),
+            "action_paths": self.action_paths,
+        }
         (directory / "normalizer.json").write_text(json.dumps(norm, indent=2))
 
     @staticmethod
@@ -135,6 +143,7 @@ class Policy(nn.Module):
                 meta["action_dim"],
                 MinMaxNormalizer.from_dict(norm["action"]),
                 MinMaxNormalizer.from_dict(norm["proprio"]),
+                norm["action_paths"],
             )
             policy.load_state_dict(load_torch(directory / "model.pt", "train-policy"))
         except PipelineError:

@@ -44,13 +44,14 @@ def _cameras(store: EpisodeStore, cfg: PolicyConfig) -> list[str]:
         raise PipelineError(str(exc)) from None
 
 
-def _new_policy(kind: str, cfg: PolicyConfig, cameras: list[str], data: DemoWindows, device) -> tuple:
-    """The untrained policy (its normalizers fitted on the demos), its EMA copy and the
-    normalized demo actions, on `device`."""
+def _new_policy(kind: str, cfg: PolicyConfig, cameras: list[str], data: DemoWindows, paths: dict, device) -> tuple:
+    """The untrained policy (its normalizers fitted on the demos, `paths` the demo windows' path
+    ranges), its EMA copy and the normalized demo actions, on `device`."""
     action_norm = MinMaxNormalizer.fit(data.actions)
     proprio_norm = MinMaxNormalizer.fit(data.proprio.numpy())
     actions_norm = torch.from_numpy(action_norm.normalize(data.actions)).to(device)
-    policy = Policy(kind, cfg, cameras, data.proprio.shape[1], data.actions.shape[1], action_norm, proprio_norm)
+    dims = (data.proprio.shape[1], data.actions.shape[1])
+    policy = Policy(kind, cfg, cameras, *dims, action_norm, proprio_norm, paths)
     policy.to(device)
     data.to(device)
     ema = copy.deepcopy(policy).eval()
@@ -84,6 +85,8 @@ def train_policy(
     label: str = "",
     device: torch.device | str = "cpu",
     cameras: list[str] | None = None,
+    *,
+    action_paths: dict,
 ) -> TrainResult:
     """Train on `device`. The demo windows move there once (`DemoWindows.to`), so a GPU gathers
     its batches in its own memory; the random draws stay on a CPU generator (pipeline/core/device.py).
@@ -96,7 +99,7 @@ def train_policy(
     gen = torch.Generator().manual_seed(seed)  # batches and the head's noise
     cameras = list(cameras) if cameras is not None else _cameras(store, cfg)
     data = DemoWindows(store, cameras, cfg.obs_horizon, cfg.pred_horizon)
-    policy, ema, actions_norm = _new_policy(kind, cfg, cameras, data, device)
+    policy, ema, actions_norm = _new_policy(kind, cfg, cameras, data, action_paths, device)
     opt = torch.optim.AdamW(policy.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     steps_per_epoch = max(1, len(data) // tc.batch_size)
     total = min(tc.epochs * steps_per_epoch, tc.max_steps) if tc.max_steps else tc.epochs * steps_per_epoch

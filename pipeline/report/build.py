@@ -68,9 +68,9 @@ class ReportInputs:
         return [m for m in self.methods if m not in self.fusions]
 
 
-def summarize(df: pl.DataFrame, alpha: float, modulation: str, band: str = ID_ONLY) -> pl.DataFrame:
-    """Mean and SE over split seeds per (method, condition) at one alpha/modulation/band."""
-    sel = df.filter((pl.col("alpha") == alpha) & (pl.col("modulation") == modulation) & (pl.col("band") == band))
+def summarize(df: pl.DataFrame, alpha: float, modulation: str, regime: str = ID_ONLY) -> pl.DataFrame:
+    """Mean and SE over split seeds per (method, condition) at one alpha/modulation/calibration regime."""
+    sel = df.filter((pl.col("alpha") == alpha) & (pl.col("modulation") == modulation) & (pl.col("regime") == regime))
     aggs = []
     for m in METRICS:
         v = pl.col(m).filter(pl.col(m).is_not_nan())
@@ -93,7 +93,7 @@ def setting_uncertainty(inp: ReportInputs, task: str, policy: str, cond: str) ->
         if dec is None:
             continue
         dec = dec.filter(
-            (pl.col("band") == ID_ONLY) & (pl.col("modulation") == inp.modulation) & (pl.col("condition") == cond)
+            (pl.col("regime") == ID_ONLY) & (pl.col("modulation") == inp.modulation) & (pl.col("condition") == cond)
         )
         sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
         per_seed = []
@@ -226,7 +226,7 @@ def _method_curves(inp: ReportInputs, task: str, policy: str, m: str, cond: str)
     seed0 = b["split_seed"] if b is not None else sp["split_seed"].min()
     test = sp.filter(
         (pl.col("split_seed") == seed0)
-        & (pl.col("band") == ID_ONLY)
+        & (pl.col("regime") == ID_ONLY)
         & (pl.col("condition") == cond)
         & (pl.col("role") == "test")
     )
@@ -289,7 +289,9 @@ def _setting(inp: ReportInputs, page: _Page, task: str, policy: str, cond: str, 
 
 def _alpha_and_calibration_rows(inp: ReportInputs, page: _Page, task: str, policy: str) -> None:
     for m in inp.methods:
-        df = inp.eval[(task, policy, m)].filter((pl.col("band") == ID_ONLY) & (pl.col("modulation") == inp.modulation))
+        df = inp.eval[(task, policy, m)].filter(
+            (pl.col("regime") == ID_ONLY) & (pl.col("modulation") == inp.modulation)
+        )
         g = df.group_by("condition", "alpha").agg(pl.col("tpr").mean(), pl.col("tnr").mean()).sort("condition", "alpha")
         page.alpha_rows += [{"task": task, "policy": policy, "method": m, **r} for r in g.iter_rows(named=True)]
         c = (
@@ -472,7 +474,7 @@ def _fused_curves(inp: ReportInputs, task: str, policy: str, name: str, cond: st
     sp = inp.splits[(task, policy)]
     test = sp.filter(
         (pl.col("split_seed") == seed)
-        & (pl.col("band") == ID_ONLY)
+        & (pl.col("regime") == ID_ONLY)
         & (pl.col("condition") == cond)
         & (pl.col("role") == "test")
     )

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from pipeline.chunks.entropy import PathGrid
 from pipeline.chunks.mmd import STAC_UNITS
 from pipeline.core import paths
 from pipeline.core.device import resolve
@@ -54,9 +55,14 @@ def _row(ep: dict, episode_id: int, condition: str) -> dict:
 
 
 def _write_chunk(path: Path, episodes: list[tuple[int, dict]], condition: str, attrs: dict, camera: str) -> None:
-    """One checkpoint chunk; the kept frames (of `camera`, the figure camera) go to frames/."""
+    """One checkpoint chunk; the kept frames (of `camera`, the figure camera) and B sampled
+    chunks per call go to frames/."""
     rows = [(ep["arrays"], _row(ep, eid, condition)) for eid, ep in episodes]
-    frames = [({camera: ep["frames"]}, {"episode_id": eid}) for eid, ep in episodes if ep["frames"] is not None]
+    frames = [
+        ({camera: ep["frames"], "samples": ep["samples"]}, {"episode_id": eid})
+        for eid, ep in episodes
+        if ep["frames"] is not None
+    ]
     write_store(path, rows, ROLLOUT_EPISODES, attrs, frames)
 
 
@@ -93,10 +99,10 @@ def check_counted_conditions(params: Path, condition: str) -> None:
 @dataclass(frozen=True)
 class Recorded:
     """The params of the scores the rollouts record per call, since they need all B sampled
-    chunks, which are not stored: STAC's units and ACE's kernel bandwidth."""
+    chunks, which are not stored: STAC's units and ACE's grid cell fraction."""
 
     stac_units: str = "env"
-    ace_bandwidth: float = 0.1
+    ace_cell_fraction: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -149,7 +155,7 @@ def make_spec(
         stop_on_success=cfg.stop_on_success,
         stac_samples=cfg.stac_samples,
         stac_units=recorded.stac_units,
-        ace_bandwidth=recorded.ace_bandwidth,
+        ace_grid=PathGrid.sized(loaded.action_paths, recorded.ace_cell_fraction),
         perturbation=pert,
         monitor_dir=None if monitor_dir is None else str(monitor_dir),
         stop_on_detection=cfg.stop_on_detection if monitor_dir is not None else False,
@@ -172,11 +178,11 @@ def load_inputs(
     check_condition(cfg.perturbations, condition)
     units = p["scores"]["STAC"]["units"]
     check_choice("scores.STAC.units", units, STAC_UNITS)
-    bandwidth = (p["scores"].get("ACE") or {}).get("bandwidth")
-    if isinstance(bandwidth, bool) or not isinstance(bandwidth, (int, float)) or not bandwidth > 0:
+    fraction = (p["scores"].get("ACE") or {}).get("cell_fraction")
+    if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0 < fraction <= 1:
         raise PipelineError(
-            f"scores.ACE.bandwidth must be a number > 0 (the kernel the rollouts record ACE with), "
-            f"got {bandwidth!r}"
+            f"scores.ACE.cell_fraction must be a number in (0, 1] (the grid the rollouts record ACE on, "
+            f"as a share of the demos' path range; FIPER's is 0.03), got {fraction!r}"
         )
     backend = load_backend(p)
     device = resolve(p["compute"]["device"]).type
@@ -185,7 +191,7 @@ def load_inputs(
             "compute.device is cuda with rollouts.backend ray, but ray.num_gpus_per_worker is 0: "
             "Ray gives such workers no GPU; set it to a fraction such as 0.125"
         )
-    return sim, cfg, Recorded(units, float(bandwidth)), Execution(device, backend)
+    return sim, cfg, Recorded(units, float(fraction)), Execution(device, backend)
 
 
 def _store_attrs(attrs: dict, spec: RolloutSpec, cfg: RolloutsConfig) -> dict:

@@ -2,7 +2,9 @@
 
 Per policy call k (env step t = k * H'): O_t (the encoder output `Policy.encode` gives),
 the executed normalized chunk A_t [H, Da] (the first of the B sampled chunks), STAC's
-divergence against the previous call's batch, the B chunks' entropy (ACE), and t. Frames are rendered only at the T_O
+divergence against the previous call's batch, the B chunks' entropy (ACE), and t; for the
+first `frames_for` rollouts also the figure camera's frame and the B chunks (env units), so
+that ACE and STAC can be recomputed from what they saw. Frames are rendered only at the T_O
 steps each call observes.
 """
 
@@ -14,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from pipeline.chunks.entropy import PathGrid
 from pipeline.chunks.record import ChunkStats
 from pipeline.parallel.workers import PROCESSES, Backend, ordered_map
 from pipeline.sim.env import EnvConfig, TaskEnv, open_env
@@ -33,7 +36,7 @@ class RolloutSpec:
     stop_on_detection: bool = False  # end the episode at the monitor's first flag
     device: str = "cpu"  # where the policy samples (compute.device, resolved)
     recalibrate: bool = False  # the monitor: each success joins its detector's width set (FailureDetector.add_success)
-    ace_bandwidth: float = 0.1  # scores.ACE.bandwidth: the kernel ACE is recorded with (pipeline/chunks/entropy.py)
+    ace_grid: PathGrid | None = None  # ACE's grid (pipeline/chunks/entropy.py), sized from the policy's demos
 
 
 @dataclass
@@ -80,7 +83,7 @@ class _Observer:
 class _Record:
     """Per-call arrays of one episode."""
 
-    KEYS = ("obs", "action", "stac", "ace", "t_env", "frame", "det_score", "det_threshold", "det_flag")
+    KEYS = ("obs", "action", "stac", "ace", "t_env", "frame", "samples", "det_score", "det_threshold", "det_flag")
 
     def __init__(self) -> None:
         self.lists: dict[str, list] = {k: [] for k in self.KEYS}
@@ -140,7 +143,7 @@ def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames:
         pert = make_perturbation(spec.perturbation["name"], spec.task, **opts)
     observer, rec, out = _Observer(env, policy.cfg.obs_horizon, h_exec), _Record(), _Outcome()
     norm = policy.action_norm
-    stats = ChunkStats(spec.stac_units, h_exec, spec.ace_bandwidth, norm.low, norm.high)
+    stats = ChunkStats(spec.stac_units, h_exec, spec.ace_grid, norm.low, norm.high)
     if detector is not None:
         detector.reset()
     while env.t < spec.env.max_steps:
@@ -154,8 +157,8 @@ def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames:
         env_batch = norm.unnormalize(batch)  # [B, H, Da] in env units
         stac, ace = stats.step(env_batch)
         rec.add(obs=feats.numpy().astype(np.float32), action=batch[0].astype(np.float32), stac=stac, ace=ace, t_env=t)
-        if keep_frames:  # the figure camera (make_spec puts it first)
-            rec.add(frame=observer.history[t][0][spec.env.cameras[0]])
+        if keep_frames:  # the figure camera (make_spec puts it first), and the B chunks ACE and STAC saw
+            rec.add(frame=observer.history[t][0][spec.env.cameras[0]], samples=env_batch.astype(np.float32))
         if detector is not None and _monitor(detector, rec, env_batch, t, out) and spec.stop_on_detection:
             break  # a deployment stops here: the flagged chunk is not executed
         observer.forget_before(t)
@@ -166,6 +169,7 @@ def run_episode(env: TaskEnv, policy, spec: RolloutSpec, seed: int, keep_frames:
         "seed": seed,
         "arrays": rec.arrays(detector is not None),
         "frames": np.stack(rec.lists["frame"]) if keep_frames else None,
+        "samples": np.stack(rec.lists["samples"]) if keep_frames else None,
         "length": env.t,
         "success": out.success,
         "success_step": out.success_step,

@@ -109,6 +109,7 @@ class ScoreMethod:
         self.state: dict[str, Any] = {}
         self.dims: tuple[int, int, int] | None = None  # d_O, H, Da
         self.device = torch.device("cpu")
+        self._action_paths: dict | None = None  # given to fit with action_norm; read by ACE's fit
 
     def to(self, device: torch.device | str) -> ScoreMethod:
         """Fit and score on `device` (compute.device); inputs and outputs stay numpy arrays."""
@@ -149,7 +150,8 @@ class ScoreMethod:
         self, obs: np.ndarray, actions: np.ndarray, action_norm: dict | None = None, policy: dict | None = None
     ) -> ScoreMethod:
         """Fit on demo features. `action_norm` ({"low", "high"} of the policy's min-max action
-        normalizer) is kept in the model's state by methods that convert env-unit actions;
+        normalizer, and "paths": the policy's demo path ranges) is kept in the model's state by
+        methods that convert env-unit actions;
         `policy` ({"meta": its config.json, "weights": its state dict}) is read by methods that
         compare against the policy's own networks, and copied into the model where it needs them."""
         obs, actions = self._check(obs, actions, fitting=True)
@@ -164,6 +166,7 @@ class ScoreMethod:
                 "low": list(map(float, action_norm["low"])),
                 "high": list(map(float, action_norm["high"])),
             }
+            self._action_paths = action_norm.get("paths")  # the demo path ranges, for the fit (ACE)
         self.dims = (obs.shape[1], actions.shape[1], actions.shape[2])
         torch.manual_seed(self.seed)
         try:

@@ -58,6 +58,20 @@ class TaskSpec:
     def proprio_dim(self) -> int:
         return PUSHT_DIM if self.backend == "pusht" else ARM_PROPRIO_DIM * len(self.robots)
 
+    @property
+    def position_dims(self) -> tuple[int, ...]:
+        """The action dims that move the end effector's position: each arm's OSC x, y, z deltas,
+        or Push-T's pusher target (x, y). ACE bins the chunk's path over these dims."""
+        if self.backend == "pusht":
+            return tuple(range(PUSHT_DIM))
+        return tuple(ARM_ACTION_DIM * r + i for r in range(len(self.robots)) for i in range(3))
+
+    @property
+    def delta_positions(self) -> bool:
+        """True where `position_dims` are displacements (the path is their cumulative sum along
+        the chunk), False where they are positions (Push-T's targets)."""
+        return self.backend != "pusht"
+
 
 _AGENTVIEW = ("agentview", "robot0_eye_in_hand")
 # The paper: "10 cm at the first step after t = 50 (t = 15 for can)". The project moves agentview

@@ -103,10 +103,17 @@ def check_ends(path: Path, ends: np.ndarray, n: int) -> None:
         )
 
 
-def write_policy(task: str, out: Path, obs_dim: int, horizon: int, action_dim: int) -> None:
-    """The policy stand-in: what the stages and the detector read of a policy, no weights."""
+def write_policy(
+    task: str, out: Path, obs_dim: int, demo_actions: np.ndarray, position_dims: tuple[int, ...], delta: bool
+) -> None:
+    """The policy stand-in: what the stages and the detector read of a policy, no weights;
+    `demo_actions` [N, H, Da] (as demos.npz gives them) size ACE's grid over the task's
+    `position_dims` (deltas or not), as a trained policy's demo windows do."""
     import torch
 
+    from pipeline.chunks.entropy import path_reference
+
+    horizon, action_dim = demo_actions.shape[1], demo_actions.shape[2]
     meta = policy_meta(task)
     low = meta["action_low"] if meta["action_low"] is not None else [-1.0] * action_dim
     high = meta["action_high"] if meta["action_high"] is not None else [1.0] * action_dim
@@ -133,5 +140,8 @@ def write_policy(task: str, out: Path, obs_dim: int, horizon: int, action_dim: i
         "action": {"low": [float(x) for x in low], "high": [float(x) for x in high]},
         "proprio": {"low": [], "high": []},
     }
+    lo, hi = np.asarray(low, np.float32), np.asarray(high, np.float32)  # the normalizer's float32 unnormalize
+    env_actions = (np.asarray(demo_actions, np.float32) * ((hi - lo) / 2) + (hi + lo) / 2).astype(np.float32)
+    norm["action_paths"] = path_reference(env_actions, position_dims, delta)
     (out / "normalizer.json").write_text(json.dumps(norm, indent=2))
     torch.save({}, out / "model.pt")  # no weights: the detector's weights digest is that of an empty policy

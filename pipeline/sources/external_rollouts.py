@@ -10,13 +10,14 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.chunks.entropy import PathGrid
 from pipeline.chunks.record import ChunkStats
 from pipeline.core.errors import PipelineError
 from pipeline.sources.external import check_ends, load_npz, task_dir
 from pipeline.stores.schema import rollout_row
 
 
-def rollouts(task: str, condition: str, policy_dir: Path, stac_units: str, ace_bandwidth: float) -> tuple[list, list]:
+def rollouts(task: str, condition: str, policy_dir: Path, stac_units: str, ace_fraction: float) -> tuple[list, list]:
     """(per-episode arrays, per-episode rows) of one condition's file, checked against the
     policy stand-in's dims, with STAC's and ACE's per-call values when samples are given."""
     path = task_dir(task) / f"rollouts-{condition}.npz"
@@ -47,7 +48,8 @@ def rollouts(task: str, condition: str, policy_dir: Path, stac_units: str, ace_b
         len(samples) != k or samples.shape[2:] != z["action"].shape[1:] or samples.shape[1] < 2
     ):
         raise PipelineError(f"{path}: samples has shape {samples.shape}, expected [{k}, B >= 2, {want[1]}, {want[2]}]")
-    norm = json.loads((policy_dir / "normalizer.json").read_text())["action"]
+    saved = json.loads((policy_dir / "normalizer.json").read_text())
+    norm, grid = saved["action"], PathGrid.sized(saved["action_paths"], ace_fraction)
     low, high = np.asarray(norm["low"], np.float32), np.asarray(norm["high"], np.float32)
     starts = np.r_[0, ends[:-1]]
     episodes, rows = [], []
@@ -59,7 +61,7 @@ def rollouts(task: str, condition: str, policy_dir: Path, stac_units: str, ace_b
         arrays = {"obs": z["obs"][a:b].astype(np.float32), "action": z["action"][a:b].astype(np.float32), "t_env": t}
         if samples is not None:
             env = samples[a:b].astype(np.float32) * ((high - low) / 2) + (high + low) / 2
-            stats = ChunkStats(stac_units, h_exec, ace_bandwidth, low, high)
+            stats = ChunkStats(stac_units, h_exec, grid, low, high)
             per_call = [stats.step(x) for x in env]
             arrays["stac"] = np.array([s for s, _ in per_call], dtype=np.float32)
             arrays["ace"] = np.array([e for _, e in per_call], dtype=np.float32)

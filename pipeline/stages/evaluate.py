@@ -33,7 +33,7 @@ SPEC = spec("evaluate")
 def uncalibrated_reason(df: pl.DataFrame, alpha: float, modulation: str) -> str:
     """Why no split seed gave an ID-only band: the calibration counts of each split seed."""
     rows = df.filter(
-        (pl.col("band") == DETECTOR_REGIME)
+        (pl.col("regime") == DETECTOR_REGIME)
         & (pl.col("condition") == "id")
         & (pl.col("modulation") == modulation)
         & (pl.col("alpha") == alpha)

@@ -52,7 +52,7 @@ def run(task: str, policy: str, fusion: str, params: Path = Path("params.yaml"))
     det = None
     if all(key in bands[m] for m in f.of):
         metas = {m: detector_meta(task, policy, models[m], bands[m][key], alpha_c, modulation, prec) for m in f.of}
-        meta = {k: metas[f.of[0]][k] for k in ("task", "policy_kind", "band_kind", "modulation", "split_seed")}
+        meta = {k: metas[f.of[0]][k] for k in ("task", "policy_kind", "regime", "modulation", "split_seed")}
         det = FusedDetector.from_bands(
             f.name,
             models,
@@ -61,14 +61,14 @@ def run(task: str, policy: str, fusion: str, params: Path = Path("params.yaml"))
             f.rule,
             f.window,
             metas,
-            {**meta, "alpha": cfg.alpha},
+            {**meta, "alpha": cfg.alpha, "style": f.style, "threshold_style": f.threshold},
         )
     write_evaluation(task, policy, f.name, df, bands, decisions, {paths.fused_scores(task, policy, f.name): fused})
     reason = f"no split seed calibrated both {f.of[0]} and {f.of[1]} at alpha={alpha_c:g} (see their evaluate warnings)"
     write_detector(task, policy, f.name, det, FUSION_FILE, reason)
     if det is not None:
         console.print(
-            f"[green]{f.name} ({f.of[0]} {f.rule} {f.of[1]}, window {f.window}; each at alpha={alpha_c:g}) "
+            f"[green]{f.name} ({f.of[0]} {f.rule} {f.of[1]}, {f.style} window {f.window}; each at alpha={alpha_c:g}) "
             f"-> {paths.detector(task, policy, f.name)}"
         )
     print_summary(df, f"{task}-{policy}-{f.name}", cfg.alpha, modulation)

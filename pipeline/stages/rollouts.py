@@ -22,7 +22,7 @@ def logged(task: str, condition: str, recorded) -> None:
     from pipeline.stores.schema import ROLLOUT_EPISODES
 
     episodes, rows = logged_rollouts(
-        task, condition, paths.policy(task, external.KIND), recorded.stac_units, recorded.ace_bandwidth
+        task, condition, paths.policy(task, external.KIND), recorded.stac_units, recorded.ace_cell_fraction
     )
     out = paths.rollouts(task, external.KIND, condition)
     attrs = {"task": task, "policy": external.KIND, "condition": condition, "kind": "rollouts", "source": "external"}

@@ -36,6 +36,8 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     out = paths.splits(task, policy)
     with atomic_path(out) as tmp:
         df.write_parquet(tmp)
-    counts = df.filter((pl.col("band") == ID_ONLY) & (pl.col("condition") == "id")).group_by("split_seed", "role").len()
+    counts = (
+        df.filter((pl.col("regime") == ID_ONLY) & (pl.col("condition") == "id")).group_by("split_seed", "role").len()
+    )
     console.print(f"[green]{task}-{policy}: splits for {len(cfg.split_seeds)} seeds -> {out}")
     console.print(counts.pivot(on="role", index="split_seed", values="len").sort("split_seed"))

@@ -9,6 +9,9 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
+
+from pipeline.chunks.entropy import path_reference
 from pipeline.core import paths
 from pipeline.core.device import describe
 from pipeline.core.errors import PipelineError
@@ -19,8 +22,10 @@ from pipeline.core.schema import ComputeConfig
 from pipeline.core.task_schema import PolicyConfig
 from pipeline.dag import spec
 from pipeline.policy import KINDS
+from pipeline.policy.dataset import window_indices
 from pipeline.policy.train import train_policy
 from pipeline.sim import TASKS
+from pipeline.sim.tasks import spec as task_spec
 from pipeline.stores.episodes import EpisodeStore
 
 SPEC = spec("train-policy")
@@ -33,13 +38,22 @@ def _write_curve(path: Path, curve: list[dict]) -> None:
         w.writerows(curve)
 
 
+def demo_path_reference(task: str, store: EpisodeStore, cfg: PolicyConfig) -> dict:
+    """The end-effector path ranges of the demo action windows the policy trains on, which
+    size ACE's grid (pipeline/chunks/entropy.py); saved with the policy."""
+    _, act = window_indices(store.episode_ends, cfg.obs_horizon, cfg.pred_horizon)
+    s = task_spec(task)
+    return path_reference(np.asarray(store.read("action"), np.float32)[act], s.position_dims, s.delta_positions)
+
+
 def stand_in(task: str) -> None:
     """policy external: nothing to train; the stand-in records the logged policy's dims."""
     from pipeline.sources import external
 
     obs, act, _ = external.demo_features(task)
     with atomic_path(paths.policy(task, external.KIND)) as tmp:
-        external.write_policy(task, tmp, obs.shape[1], act.shape[1], act.shape[2])
+        s = task_spec(task)
+        external.write_policy(task, tmp, obs.shape[1], act, s.position_dims, s.delta_positions)
     with atomic_path(paths.train_curve(task, external.KIND)) as tmp:
         _write_curve(tmp, [])
     write_text_atomic(
@@ -75,6 +89,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
         label=f"{task}-{policy}",
         device=device,
         cameras=cameras,
+        action_paths=demo_path_reference(task, store, cfg),
     )
     result.policy.cpu()  # saved weights are CPU tensors whatever the device
     out = paths.policy(task, policy)

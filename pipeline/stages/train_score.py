@@ -30,7 +30,8 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     obs, act = store.read("obs"), store.read("action")
     t0 = time.perf_counter()
     pdir = paths.policy(task, policy)
-    norm = read_json(pdir / "normalizer.json", "train-policy")["action"]
+    saved = read_json(pdir / "normalizer.json", "train-policy")
+    norm = {**saved["action"], "paths": saved.get("action_paths")}
     pol = None
     if model.needs_policy:  # read as files: this stage need not import the policy's model code
         pol = {

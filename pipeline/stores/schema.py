@@ -21,8 +21,8 @@ ROLLOUT_EPISODES = {
 FRAME_EPISODES = {"episode_id": pl.Int64}
 
 ROLES = ("cal_mean", "cal_width", "cal_unused", "test")
-# the calibration regimes: ID-only calibration, or per shifted condition; the splits' `band`
-# column holds them (its historical name, kept so that existing outputs stay byte-identical)
+# the calibration regimes: ID-only calibration, or per shifted condition (the splits', eval
+# tables' and decisions' `regime` column; `regime` in detector.json)
 REGIMES = ("id_only", "setting_dependent")
 ID_ONLY, SETTING_DEPENDENT = REGIMES
 # length: env steps the rollout ran; success_step: the env step of its first success (-1: failure)
@@ -31,7 +31,7 @@ SPLIT_SCHEMA = {
     "condition": pl.Utf8,
     "role": pl.Utf8,
     "split_seed": pl.Int64,
-    "band": pl.Utf8,
+    "regime": pl.Utf8,
     "success": pl.Boolean,
     "length": pl.Int64,
     "success_step": pl.Int64,

@@ -52,10 +52,10 @@ def load_splits(path: Path | str, producer: str = "split") -> pl.DataFrame:
     df = read_parquet(path, producer)
     check_schema(df, SPLIT_SCHEMA, path, producer)
     roles = set(df["role"].unique().to_list()) - set(ROLES)
-    bands = set(df["band"].unique().to_list()) - set(REGIMES)
+    bands = set(df["regime"].unique().to_list()) - set(REGIMES)
     if roles or bands:
         raise _bad(path, producer, f"unknown roles {sorted(roles)} or calibration regimes {sorted(bands)}")
-    if df.select("episode_id", "condition", "split_seed", "band").is_duplicated().any():
+    if df.select("episode_id", "condition", "split_seed", "regime").is_duplicated().any():
         raise _bad(path, producer, "an episode appears twice in one split")
     return df
 

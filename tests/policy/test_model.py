@@ -45,6 +45,10 @@ def tiny_cfg(**kw):
     return PolicyConfig.model_validate({**TINY, **kw})
 
 
+# lift's position dims, with a path range per dim as train-policy would measure it on demo windows
+TINY_PATHS = {"dims": [0, 1, 2], "delta": True, "range": [1.0, 1.0, 1.0]}
+
+
 def tiny_policy(kind="flow"):
     rng = np.random.default_rng(0)
     return Policy(
@@ -55,6 +59,7 @@ def tiny_policy(kind="flow"):
         7,
         MinMaxNormalizer.fit(rng.normal(size=(50, 7))),
         MinMaxNormalizer.fit(rng.normal(size=(50, 9))),
+        TINY_PATHS,
     )
 
 
@@ -108,7 +113,7 @@ def test_window_indices_pad_at_episode_edges():
 
 def test_config_errors():
     with pytest.raises(PipelineError, match="unknown policy"):
-        Policy("vae", tiny_cfg(), CAMS, 9, 7, *[MinMaxNormalizer.fit(np.zeros((2, 7)))] * 2)
+        Policy("vae", tiny_cfg(), CAMS, 9, 7, *[MinMaxNormalizer.fit(np.zeros((2, 7)))] * 2, TINY_PATHS)
     with pytest.raises(ValueError, match="action_horizon"):
         tiny_cfg(action_horizon=20)
     with pytest.raises(PipelineError, match="no trained policy"):

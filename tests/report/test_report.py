@@ -71,7 +71,7 @@ def test_evaluate_table_shape():
     df = inp.eval[("lift", "flow", "logpZO")]
     # 3 seeds x 2 bands x 2 conditions x 2 modulations x 3 alphas
     assert len(df) == 3 * 2 * 2 * 2 * 3
-    main = df.filter((pl.col("alpha") == 0.1) & (pl.col("band") == "id_only") & (pl.col("condition") == "ood"))
+    main = df.filter((pl.col("alpha") == 0.1) & (pl.col("regime") == "id_only") & (pl.col("condition") == "ood"))
     assert main["tpr"].mean() > 0.5  # drifting failures are caught
 
 
@@ -167,7 +167,7 @@ def test_a_fusion_is_reported_like_a_method(tmp_path):
         smooth=1,
         robust_quantile=0.5,
     )
-    f = FusionConfig(name="pair", of=["logpZO", "RND"], rule="and", window=2)
+    f = FusionConfig(name="pair", of=["logpZO", "RND"], rule="and", window=2, style="flags")
     scores = {m: inp.scores[("lift", "flow", m)] for m in f.of}
     df, bands, decisions, fused = evaluate_fusion(f, scores, inp.splits[("lift", "flow")], cfg, "tfunc")
     key = ("lift", "flow", "pair")

@@ -47,7 +47,7 @@ def test_band_flags_only_rollouts_longer_than_the_calibration_successes():
                 "condition": "id",
                 "role": roles[e],
                 "split_seed": 0,
-                "band": b,
+                "regime": b,
                 "success": success[e],
                 "length": 8 * n,
                 "success_step": 8 * n if success[e] else -1,
@@ -58,9 +58,9 @@ def test_band_flags_only_rollouts_longer_than_the_calibration_successes():
         schema=SPLIT_SCHEMA,
     )
     df, _, decisions = evaluate_method("duration", scores, splits, CFG)
-    row = df.filter((pl.col("band") == "id_only") & (pl.col("alpha") == 0.2)).row(0, named=True)
+    row = df.filter((pl.col("regime") == "id_only") & (pl.col("alpha") == 0.2)).row(0, named=True)
     assert (row["tpr"], row["tnr"], row["detection_time"]) == (1.0, 1.0, 40.0)
     assert row["time_matched_auroc"] == 0.5  # every running pair ties
     assert row["earliness"] == 0.0  # the flag comes after the median completion (4 calls = 32 steps)
-    d = decisions.filter(pl.col("band") == "id_only").sort("episode_id")
+    d = decisions.filter(pl.col("regime") == "id_only").sort("episode_id")
     assert d["flagged"].to_list() == [True, False, False] and d["flag_t_env"][0] == 40.0

@@ -18,7 +18,7 @@ from tests.stages.test_evaluate_stage import (
 )
 from tests.test_fusion import golden_scores
 
-FUSION = {"name": "both", "of": ["logpZO", "STAC"], "rule": "and", "window": 1}
+FUSION = {"name": "both", "of": ["logpZO", "STAC"], "rule": "and", "window": 1, "style": "flags"}
 
 
 def run(root, fusions=None, methods=("logpZO", "STAC"), name="both"):  # noqa: F811  (the imported fixture, by name)
@@ -42,7 +42,7 @@ def both(root):  # noqa: F811
 def test_a_good_run_writes_the_fusion_like_a_method(both):
     run(both)
     df = pl.read_parquet(paths.evaluation("lift", "flow", "both"))
-    main = df.filter((pl.col("band") == "id_only") & (pl.col("modulation") == "tfunc"))
+    main = df.filter((pl.col("regime") == "id_only") & (pl.col("modulation") == "tfunc"))
     assert main["tpr"].to_list() == [0.5] and main["detection_time"].to_list() == [16.0]
     assert pl.read_parquet(paths.fused_scores("lift", "flow", "both")).height > 0
     det = load_detector(paths.detector("lift", "flow", "both"))

@@ -16,7 +16,7 @@ from tests.policy.test_model import tiny_policy
 PARAMS = {
     "compute": {"device": "cpu"},
     "ray": {"address": "", "num_gpus_per_worker": 0},
-    "scores": {"STAC": {"units": "env"}, "ACE": {"bandwidth": 0.1}},
+    "scores": {"STAC": {"units": "env"}, "ACE": {"cell_fraction": 0.03}},
     "sim": {"image_size": 32, "max_steps": {"lift": 40}},
     "rollouts": {
         "n": {"id": 3, "ood": 2},
@@ -45,6 +45,31 @@ def arrays(store):
     return {k: store.array(k)[:] for k in store.keys}
 
 
+def check_ace_from_kept_samples(store: EpisodeStore, root) -> None:
+    """The first `frames_for` rollouts keep each call's B chunks (env units): ACE recomputed
+    from them here, by FIPER's recipe written out independently of pipeline/chunks/entropy.py,
+    equals the recorded per-call values."""
+    import json
+
+    frames = EpisodeStore(store.path / "frames")
+    paths = json.loads((root / "models/policy/lift-flow/normalizer.json").read_text())["action_paths"]
+    cells = 0.03 * np.where(np.asarray(paths["range"]) > 0, paths["range"], max(paths["range"]))
+    for i in range(frames.n_episodes):
+        samples = frames.episode(i, "samples")  # [K, B, H, Da]
+        assert samples.shape[1:] == (PARAMS["rollouts"]["stac_samples"], 16, 7)
+        mine = []
+        for batch in samples.astype(np.float64):
+            path = np.cumsum(batch[:, :, :3], axis=1)  # lift: x, y, z deltas
+            lo, hi = path.min(axis=(0, 1)), path.max(axis=(0, 1))
+            cell = np.floor((path - (lo - 0.01 * (hi - lo))) / cells).astype(int)
+            bits = []
+            for h in range(path.shape[1]):
+                _, n = np.unique(cell[:, h], axis=0, return_counts=True)
+                bits.append(-(n / n.sum() * np.log2(n / n.sum())).sum())
+            mine.append(np.float32(np.mean(bits)))
+        np.testing.assert_array_equal(np.array(mine, np.float32), store.episode(i, "ace"))
+
+
 @pytest.mark.slow
 def test_rollout_store_bump_and_resume(workdir, monkeypatch):
     rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
@@ -59,6 +84,7 @@ def test_rollout_store_bump_and_resume(workdir, monkeypatch):
     assert list(s.lengths()) == [5, 5] and ep["length"].to_list() == [40, 40]
     frames = EpisodeStore(s.path / "frames").episode(0, "agentview")
     assert np.abs(frames[2].astype(int) - frames[1]).mean() > 3 * np.abs(frames[1].astype(int) - frames[0]).mean()
+    check_ace_from_kept_samples(s, workdir)
     reference = arrays(s)
     # a run killed before the merge leaves its chunks; a restart redoes only missing ones
     shutil.rmtree(s.path)

@@ -50,8 +50,9 @@ def root(tmp_path):
     rng = np.random.default_rng(0)
     for c in ("id", "ood"):
         write_store(tmp_path / f"data/rollouts/lift-flow-{c}.zarr", rng)
-    for m, hp in (("ACE", {"bandwidth": 0.1}), ("STAC", {"units": "env"})):
-        make_method(m, **hp).fit(rng.normal(size=(4, D)), rng.normal(size=(4, H, DA)), action_norm=NORM).save(
+    for m, hp in (("ACE", {"cell_fraction": 0.03}), ("STAC", {"units": "env"})):
+        norm = {**NORM, "paths": {"dims": [0, 1, 2], "delta": True, "range": [1.0, 1.0, 1.0]}}
+        make_method(m, **hp).fit(rng.normal(size=(4, D)), rng.normal(size=(4, H, DA)), action_norm=norm).save(
             tmp_path / f"models/scores/lift-flow-{m}"
         )
     (tmp_path / "params.yaml").write_text(

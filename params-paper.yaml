@@ -72,13 +72,13 @@ ray:
   num_gpus_per_worker: 0   # with backend ray and a GPU: 0.125 (16 workers share 2 GPUs; each sampling call is small)
 
 scores:
-  logpZO: {hidden: 512, layers: 4, epochs: 200, batch_size: 512, lr: 1.0e-3}
-  logpO: {hidden: 512, layers: 4, epochs: 200, batch_size: 512, lr: 1.0e-3, mode: one_step, probes: 8, ode_steps: 16}
-  RND: {hidden: 512, embed_dim: 128, epochs: 200, batch_size: 512, lr: 1.0e-3}
+  logpZO: {arch: unet, hidden: 512, layers: 4, epochs: 500, batch_size: 128, lr: 1.0e-4, unet: {down_dims: [256, 512, 1024], kernel_size: 5, time_dim: 128, row: 10}}
+  logpO: {arch: unet, hidden: 512, layers: 4, epochs: 200, batch_size: 128, lr: 1.0e-4, mode: one_step, probes: 8, ode_steps: 16, unet: {down_dims: [256, 512, 1024], kernel_size: 5, time_dim: 128, row: 10}}
+  RND: {arch: unet, hidden: 512, embed_dim: 128, epochs: 200, batch_size: 128, lr: 1.0e-4, unet: {down_dims: [256, 512, 1024], kernel_size: 5, time_dim: 128}}
   RND_OE: {target: [1024, 2048, 4096], predictor: [1024, 2048, 4096, 2048, 1024], out_dim: 512, epochs: 200, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's nets and training
-  CFM: {hidden: 512, layers: 4, epochs: 200, batch_size: 512, lr: 1.0e-3, consistency: 1.0, path_points: 16}
-  DER: {hidden: 512, epochs: 200, batch_size: 512, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu}
-  NatPN: {latent_dim: 16, clusters: 64, hidden: 256, transforms: 4, encoder: linear, epochs: 200, batch_size: 512, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
+  CFM: {arch: unet, hidden: 512, layers: 4, epochs: 200, batch_size: 128, lr: 1.0e-4, consistency: 0.01, consistency_style: endpoint, delta: 5.0e-3, path_points: 16, unet: {down_dims: [256, 512, 1024], kernel_size: 5, time_dim: 128, row: 10}}
+  DER: {arch: unet, covariance: full, hidden: 512, epochs: 200, batch_size: 128, lr: 1.0e-4, reg: 0.0, activation: tanh, epistemic: nu, unet: {down_dims: [256, 512, 1024], kernel_size: 5, time_dim: 128, row: 10}}
+  NatPN: {latent_dim: 16, clusters: 64, hidden: 64, transforms: 16, encoder: tabular, epochs: 1000, batch_size: 128, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 0.0, flow: radial, budget: normal}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
   STAC: {units: env}      # compare sampled chunks in env units (the authors') or normalized
   ACE: {cell_fraction: 0.03}   # FIPER's action-chunk entropy of the B STAC samples: bits over a grid of 0.03 x the demo paths' range (FIPER's)

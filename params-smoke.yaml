@@ -63,13 +63,13 @@ ray:
   num_gpus_per_worker: 0   # GPUs per rollout worker with compute.device cuda (0.125: 8 workers share a GPU)
 
 scores:
-  logpZO: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3}
-  logpO: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3, mode: one_step, probes: 2, ode_steps: 8}
-  RND: {hidden: 32, embed_dim: 16, epochs: 2, batch_size: 64, lr: 1.0e-3}
+  logpZO: {arch: mlp, hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3, unet: {down_dims: [8, 16], kernel_size: 3, time_dim: 8, row: 10}}
+  logpO: {arch: mlp, hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3, mode: one_step, probes: 2, ode_steps: 8, unet: {down_dims: [8, 16], kernel_size: 3, time_dim: 8, row: 10}}
+  RND: {arch: mlp, hidden: 32, embed_dim: 16, epochs: 2, batch_size: 64, lr: 1.0e-3, unet: {down_dims: [8, 16], kernel_size: 3, time_dim: 8}}
   RND_OE: {target: [32, 64], predictor: [32, 64, 32], out_dim: 16, epochs: 2, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.2, patience: 2}
-  CFM: {hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3, consistency: 1.0, path_points: 4}
-  DER: {hidden: 32, epochs: 2, batch_size: 64, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu}
-  NatPN: {latent_dim: 4, clusters: 4, hidden: 32, transforms: 1, encoder: linear, epochs: 2, batch_size: 64, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
+  CFM: {arch: mlp, hidden: 32, layers: 2, epochs: 2, batch_size: 64, lr: 1.0e-3, consistency: 1.0, consistency_style: velocity, delta: 0.05, path_points: 4, unet: {down_dims: [8, 16], kernel_size: 3, time_dim: 8, row: 10}}
+  DER: {arch: mlp, covariance: diagonal, hidden: 32, epochs: 2, batch_size: 64, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu, unet: {down_dims: [8, 16], kernel_size: 3, time_dim: 8, row: 10}}
+  NatPN: {latent_dim: 4, clusters: 4, hidden: 32, transforms: 1, encoder: linear, epochs: 2, batch_size: 64, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0, flow: maf, budget: log_n}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
   STAC: {units: env}      # compare sampled chunks in env units (the authors') or normalized
   ACE: {cell_fraction: 0.03}   # FIPER's action-chunk entropy of the B STAC samples: bits over a grid of 0.03 x the demo paths' range (FIPER's)

@@ -57,13 +57,13 @@ ray:
   num_gpus_per_worker: 0   # GPUs per rollout worker with compute.device cuda (0.125: 8 workers share a GPU)
 
 scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the paper's)
-  logpZO: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3}
-  logpO: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, mode: one_step, probes: 4, ode_steps: 8}
-  RND: {hidden: 256, embed_dim: 64, epochs: 30, batch_size: 256, lr: 1.0e-3}
+  logpZO: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
+  logpO: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, mode: one_step, probes: 4, ode_steps: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
+  RND: {arch: mlp, hidden: 256, embed_dim: 64, epochs: 30, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32}}
   RND_OE: {target: [256, 512, 1024], predictor: [256, 512, 1024, 512, 256], out_dim: 128, epochs: 100, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's training; CPU-sized nets (FIPER's: params-paper.yaml)
-  CFM: {hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, consistency: 1.0, path_points: 8}
-  DER: {hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu}
-  NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0}
+  CFM: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, consistency: 1.0, consistency_style: velocity, delta: 0.05, path_points: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
+  DER: {arch: mlp, covariance: diagonal, hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
+  NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0, flow: maf, budget: log_n}
   SPARC: {fs: 20.0, dims: [0, 1, 2]}
   STAC: {units: env}      # compare sampled chunks in env units (the authors') or normalized
   ACE: {cell_fraction: 0.03}   # FIPER's action-chunk entropy of the B STAC samples: bits over a grid of 0.03 x the demo paths' range (FIPER's)

@@ -84,6 +84,26 @@ def _clean(x):
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
 
 
+def seed_data(dec: pl.DataFrame, sc: pl.DataFrame) -> list[SeedData]:
+    """One method's decisions and scores of one condition (one regime and modulation) as the
+    bootstrap's per-split-seed inputs."""
+    per_seed = []
+    for (seed,), g in dec.sort("split_seed", "episode_id").group_by(["split_seed"], maintain_order=True):
+        curves = _curves(sc, seed)
+        per_seed.append(
+            SeedData(
+                g["failed"].to_numpy(),
+                g["flagged"].to_numpy(),
+                g["flag_t_env"].to_numpy(),
+                g["length"].to_numpy(),
+                g["max_score"].to_numpy(),
+                [curves.get(int(e), np.zeros(0)) for e in g["episode_id"]],
+                float(g["reference_step"][0]),
+            )
+        )
+    return per_seed
+
+
 def setting_uncertainty(inp: ReportInputs, task: str, policy: str, cond: str) -> tuple[dict, dict]:
     """Bootstrap replicates and 95 % CIs of every method of one setting (ID-only band, main
     modulation, main alpha), paired across methods: see pipeline/evaluation/bootstrap.py."""
@@ -95,22 +115,7 @@ def setting_uncertainty(inp: ReportInputs, task: str, policy: str, cond: str) ->
         dec = dec.filter(
             (pl.col("regime") == ID_ONLY) & (pl.col("modulation") == inp.modulation) & (pl.col("condition") == cond)
         )
-        sc = inp.scores[(task, policy, m)].filter(pl.col("condition") == cond)
-        per_seed = []
-        for (seed,), g in dec.sort("split_seed", "episode_id").group_by(["split_seed"], maintain_order=True):
-            curves = _curves(sc, seed)
-            per_seed.append(
-                SeedData(
-                    g["failed"].to_numpy(),
-                    g["flagged"].to_numpy(),
-                    g["flag_t_env"].to_numpy(),
-                    g["length"].to_numpy(),
-                    g["max_score"].to_numpy(),
-                    [curves.get(int(e), np.zeros(0)) for e in g["episode_id"]],
-                    float(g["reference_step"][0]),
-                )
-            )
-        data[m] = per_seed
+        data[m] = seed_data(dec, inp.scores[(task, policy, m)].filter(pl.col("condition") == cond))
     return bootstrap_setting(data, inp.n_boot)
 
 

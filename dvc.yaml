@@ -197,6 +197,7 @@ stages:
       - pipeline/scores/__init__.py
       - pipeline/scores/base.py
       - pipeline/scores/flows.py
+      - pipeline/scores/unets.py
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
@@ -240,6 +241,7 @@ stages:
       - pipeline/scores/__init__.py
       - pipeline/scores/base.py
       - pipeline/scores/flows.py
+      - pipeline/scores/unets.py
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py
@@ -322,6 +324,7 @@ stages:
       - pipeline/scores/__init__.py
       - pipeline/scores/base.py
       - pipeline/scores/flows.py
+      - pipeline/scores/unets.py
       - pipeline/sim/__init__.py
       - pipeline/sim/tasks.py
       - pipeline/stages/__init__.py

@@ -5,7 +5,8 @@ the same rollouts and evaluated on the same splits; per condition, balanced accu
 time-matched AUROC with 95 % stratified bootstrap CIs, the paired difference authors - ours
 with its CI, and the fit and score wall times (this machine, one run each, nothing else
 running beside it is assumed). Training hyperparameters (epochs, batch, lr) stay the
-profile's for both, so the difference is the nets'.
+profile's for both, so the difference is the nets', unless --authors-epochs gives the
+authors' variant fewer epochs (their UNets cost ~50x an MLP's step on a CPU).
 
 Run in a project after `dvc repro` (reads params.yaml, data/features, data/rollouts,
 data/splits and models/policy; writes nothing but --out):
@@ -59,7 +60,9 @@ def fit_and_score(name: str, hp: dict, seed: int, task: str, policy: str, condit
     store = EpisodeStore(paths.features(task, policy))
     saved = read_json(paths.policy(task, policy) / "normalizer.json", "train-policy")
     t0 = time.perf_counter()
-    model.fit(store.read("obs"), store.read("action"), action_norm={**saved["action"], "paths": saved.get("action_paths")})
+    model.fit(
+        store.read("obs"), store.read("action"), action_norm={**saved["action"], "paths": saved.get("action_paths")}
+    )
     t1 = time.perf_counter()
     scores = pl.concat([score_store(model, EpisodeStore(paths.rollouts(task, policy, c)), c) for c in conditions])
     return scores, t1 - t0, time.perf_counter() - t1
@@ -71,6 +74,12 @@ def main() -> None:
     ap.add_argument("--policy", default="flow")
     ap.add_argument("--methods", nargs="+", default=list(LEARNED), choices=LEARNED)
     ap.add_argument("--n-boot", type=int, default=1000)
+    ap.add_argument(
+        "--authors-epochs",
+        type=int,
+        default=None,
+        help="epochs for the authors' variant (default: the profile's); their UNets cost ~50x an MLP step on a CPU",
+    )
     ap.add_argument("--out", default=None, help="also write the rows as CSV")
     args = ap.parse_args()
     p = load_params("params.yaml", ["seed", "conditions", "scores", "conformal"])
@@ -80,7 +89,10 @@ def main() -> None:
     splits = load_splits(paths.splits(t, pol))
     rows = []
     for name in args.methods:
-        variants = {"ours": p["scores"][name], "authors": authors_variant(name, p["scores"][name])}
+        theirs = authors_variant(name, p["scores"][name])
+        if args.authors_epochs:
+            theirs["epochs"] = args.authors_epochs
+        variants = {"ours": p["scores"][name], "authors": theirs}
         data, point, times = {c: {} for c in conditions}, {}, {}
         for label, hp in variants.items():
             scores, fit_s, score_s = fit_and_score(name, hp, int(p["seed"]), t, pol, conditions)
@@ -89,9 +101,13 @@ def main() -> None:
             main = (pl.col("regime") == ID_ONLY) & (pl.col("modulation") == cfg.modulations[0])
             dec, table = dec.filter(main), table.filter(main & (pl.col("alpha") == cfg.alpha))
             for c in conditions:  # the point estimate: the mean over split seeds, as the report's
-                point[label, c] = table.filter(pl.col("condition") == c).select(pl.col(list(METRICS)).mean()).row(0, named=True)
+                point[label, c] = (
+                    table.filter(pl.col("condition") == c).select(pl.col(list(METRICS)).mean()).row(0, named=True)
+                )
             for c in conditions:
-                data[c][label] = seed_data(dec.filter(pl.col("condition") == c), scores.filter(pl.col("condition") == c))
+                data[c][label] = seed_data(
+                    dec.filter(pl.col("condition") == c), scores.filter(pl.col("condition") == c)
+                )
             print(f"{name} {label}: fit {fit_s:.1f} s, score {score_s:.1f} s", flush=True)
         for c in conditions:
             reps, ci = bootstrap_setting(data[c], args.n_boot)

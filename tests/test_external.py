@@ -17,6 +17,8 @@ from pipeline.stages import embed_demos, evaluate, report, rollouts, score, spli
 from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import ROOT
 
+# one xdist worker for the module, so its module-scoped project is built once
+pytestmark = pytest.mark.xdist_group("external")
 METHODS = ["logpZO", "RND", "STAC", "ACE", "duration"]
 
 

@@ -1,8 +1,8 @@
 """Ctrl-C (SIGINT to the process group, as a terminal sends it) stops the simulation stages
 within seconds with exit 130 and a message naming the checkpoints; the rerun resumes from
-them. For the rollouts (both backends) the resumed store is compared with an uninterrupted
-run's; the demos' resume is compared in bytes in process (tests/stages/test_collect_demos.py,
-which also checks that only the attempts after the checkpoints run again), so here it is only
+them. For the rollouts (both backends; the Ray run resumes on the process pool, which its
+checkpoints allow) the resumed store is compared with an uninterrupted run's; the demos'
+resume is compared in bytes in process (tests/stages/test_collect_demos.py, which also checks that only the attempts after the checkpoints run again), so here it is only
 checked to finish whole. Two workers, so the pool is real."""
 
 import os
@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import policy_project, run_env
@@ -123,6 +124,8 @@ def test_ctrl_c_exits_130_names_checkpoints_and_resumes(tmp_path, stage, uninter
     kept = sorted((tmp_path / "run" / partial).glob("chunk-*.zarr"))
     assert kept  # what was finished is kept
 
+    if BACKEND.get(stage) == "ray":  # a Ray run's checkpoints resume on the process pool (the same bytes)
+        (tmp_path / "run" / "params.yaml").write_text(yaml.safe_dump(params_for("rollouts")))
     again = _cli(tmp_path / "run", args)
     assert again.wait(timeout=600) == 0, again.communicate()[1][-2000:]
     assert not (tmp_path / "run" / partial).exists()

@@ -85,7 +85,12 @@ class ConditionalUnet1D(nn.Module):
                 )
             )
         mid = down_dims[-1]
-        self.mid = nn.ModuleList([CondResBlock(mid, mid, cdim, kernel_size, film_scale), CondResBlock(mid, mid, cdim, kernel_size, film_scale)])
+        self.mid = nn.ModuleList(
+            [
+                CondResBlock(mid, mid, cdim, kernel_size, film_scale),
+                CondResBlock(mid, mid, cdim, kernel_size, film_scale),
+            ]
+        )
         self.up = nn.ModuleList()
         # every up level upsamples, undoing the len(down_dims) - 1 downsamples
         for a, b in reversed(pairs[1:]):

@@ -40,8 +40,12 @@ from pipeline.stores.schema import ROLLOUT_EPISODES, rollout_row
 
 
 def _fingerprint(spec: RolloutSpec, cfg: RolloutsConfig, n: int) -> str:
+    """What the checkpoints' episodes depend on. Not the backend: Ray and the process pool give
+    the same bytes (tests/test_ray_backend.py), so a run interrupted on one resumes on the other."""
     parts = [
-        json.dumps({"spec": repr(spec), "cfg": cfg.model_dump(), "n": n}, sort_keys=True, default=str),
+        json.dumps(
+            {"spec": repr(spec), "cfg": cfg.model_dump(exclude={"backend"}), "n": n}, sort_keys=True, default=str
+        ),
         (Path(spec.policy_dir) / "model.pt").read_bytes(),
     ]
     if spec.monitor_dir:  # a method's detector.json, or a fusion's fusion.json and its methods' files

@@ -1,7 +1,7 @@
 """CFM (the paper's): the curvature of the learned observation-to-noise flow. A flow f on O is
 trained with the Consistency-FM objective (flow matching plus a consistency term, ours on
-velocities or the authors' on endpoints: pipeline/scores/flows.py), which makes the learned flow straight, i.e. its velocity constant,
-where training observations lie. The score integrates the learned flow from x_0 = O (s = 0)
+velocities or the authors' on endpoints: pipeline/scores/flows.py), which makes the learned
+flow straight, i.e. its velocity constant, where training observations lie. The score integrates the learned flow from x_0 = O (s = 0)
 to s = 1 with `path_points` Euler steps and returns the empirical variance of the velocity
 along that path, summed over dims: high for unfamiliar O, whose flow bends."""
 
@@ -21,7 +21,9 @@ class CFMConfig(FlowConfig):
         description="velocity (ours: v(s) = v(s + delta), weight fixed) or endpoint (the authors': "
         "f(s) = f(s + delta) with f = x + (1 - s) v, adaptive weight)"
     )
-    delta: float = Field(gt=0, lt=1, description="the time offset of the consistency pair (ours 0.05, the authors' 5e-3)")
+    delta: float = Field(
+        gt=0, lt=1, description="the time offset of the consistency pair (ours 0.05, the authors' 5e-3)"
+    )
     path_points: int = Field(ge=2, description="Euler steps along the learned flow; the velocity is sampled at each")
 
 

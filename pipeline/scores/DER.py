@@ -46,7 +46,9 @@ class DERConfig(TrainedConfig):
 
     def model_post_init(self, _) -> None:
         if self.arch == "unet" and self.covariance == "diagonal":
-            raise ValueError("arch unet is built with the authors' full covariance: set covariance: full (or arch: mlp)")
+            raise ValueError(
+                "arch unet is built with the authors' full covariance: set covariance: full (or arch: mlp)"
+            )
 
 
 class NIWHead(nn.Module):

@@ -74,11 +74,41 @@ def _quiet_robosuite() -> None:
             pass
 
 
+def _lighter_env_open() -> None:
+    """Two pieces of robosuite's env construction that change nothing this project computes,
+    skipped (~2 s of every env open, i.e. of every worker and test that opens one):
+    - `RobotModel.set_mujoco_model()` compiles each robot's MJCF on its own (its meshes parsed
+      again) into `mujoco_model`, which nothing reads; the env's model is compiled from the full
+      XML as before;
+    - the offscreen render context is built with multisampling, which `_fast_render` then frees
+      and rebuilds without: it is built without it from the start.
+    Frames and states are byte-identical with and without (tests/sim/test_env.py)."""
+    from robosuite.models.robots.robot_model import RobotModel
+    from robosuite.utils.binding_utils import MjRenderContext
+
+    if getattr(RobotModel.set_mujoco_model, "_light", False):
+        return
+
+    def set_mujoco_model(self, mujoco_model=None):
+        self.mujoco_model = mujoco_model
+
+    build = MjRenderContext._set_mujoco_context_and_buffers
+
+    def set_context_and_buffers(self):
+        self.model._model.vis.quality.offsamples = 0
+        build(self)
+
+    set_mujoco_model._light = True
+    RobotModel.set_mujoco_model = set_mujoco_model
+    MjRenderContext._set_mujoco_context_and_buffers = set_context_and_buffers
+
+
 class TaskEnv(BaseTaskEnv):
     """One robosuite task with seeded resets, on-demand frames and privileged state."""
 
     def __init__(self, cfg: EnvConfig):
         _quiet_robosuite()
+        _lighter_env_open()
         import logging
 
         import mujoco

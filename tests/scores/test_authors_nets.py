@@ -106,7 +106,10 @@ def test_the_full_niw_nll_is_the_student_t_predictive():
         dof = float(nu[i]) - p + 1
         shape = (L[i] @ L[i].T).numpy() * (float(kappa[i]) + 1) / (float(kappa[i]) * dof)
         want.append(-multivariate_t(loc=mu[i].numpy(), shape=shape, df=dof).logpdf(y[i].numpy()))
-    got = [float(niw_full_nll(y[i : i + 1], mu[i : i + 1], L[i : i + 1], kappa[i : i + 1], nu[i : i + 1], 0.0)) for i in range(n)]
+    got = [
+        float(niw_full_nll(y[i : i + 1], mu[i : i + 1], L[i : i + 1], kappa[i : i + 1], nu[i : i + 1], 0.0))
+        for i in range(n)
+    ]
     np.testing.assert_allclose(got, want, rtol=1e-10)
     psi = torch.rand(n, p, generator=g, dtype=torch.float64) + 0.3
     np.testing.assert_allclose(
@@ -170,6 +173,8 @@ def test_bad_architecture_params_are_refused(name, over, message):
 
 
 def test_a_chunk_the_unet_cannot_halve_is_refused():
-    hp = method_hparams("RND", **{**FAST, "epochs": 1}, arch="unet", unet={"down_dims": [8, 8, 8], "kernel_size": 3, "time_dim": 8})
+    hp = method_hparams(
+        "RND", **{**FAST, "epochs": 1}, arch="unet", unet={"down_dims": [8, 8, 8], "kernel_size": 3, "time_dim": 8}
+    )
     with pytest.raises(PipelineError, match="multiple of 4, got H = 6"):
         make_method("RND", **hp).fit(np.zeros((4, 5), np.float32), np.zeros((4, 6, 2), np.float32))

@@ -2,8 +2,9 @@
 within seconds with exit 130 and a message naming the checkpoints; the rerun resumes from
 them. For the rollouts (both backends; the Ray run resumes on the process pool, which its
 checkpoints allow) the resumed store is compared with an uninterrupted run's; the demos'
-resume is compared in bytes in process (tests/stages/test_collect_demos.py, which also checks that only the attempts after the checkpoints run again), so here it is only
-checked to finish whole. Two workers, so the pool is real."""
+resume is compared in bytes in process (tests/stages/test_collect_demos.py, which also
+checks that only the attempts after the checkpoints run again), so here it is only checked
+to finish whole. Two workers, so the pool is real."""
 
 import os
 import signal

@@ -1,9 +1,10 @@
 """CFM (the paper's): the curvature of the learned observation-to-noise flow. A flow f on O is
 trained with the Consistency-FM objective (flow matching plus a consistency term, ours on
 velocities or the authors' on endpoints: pipeline/scores/flows.py), which makes the learned
-flow straight, i.e. its velocity constant, where training observations lie. The score integrates the learned flow from x_0 = O (s = 0)
-to s = 1 with `path_points` Euler steps and returns the empirical variance of the velocity
-along that path, summed over dims: high for unfamiliar O, whose flow bends."""
+flow straight, i.e. its velocity constant, where training observations lie. The score
+integrates the learned flow from x_0 = O (s = 0) to s = 1 with `path_points` Euler steps and
+returns the empirical variance of the velocity along that path, summed over dims: high for
+unfamiliar O, whose flow bends."""
 
 from __future__ import annotations
 

@@ -16,6 +16,7 @@ from pipeline.calibration.conformal import (
     functional_band,
     min_width_set,
     pad_curves,
+    step_band,
 )
 from pipeline.core.errors import PipelineError
 
@@ -132,6 +133,32 @@ def test_constant_band_round_trip_and_dispatch():
     with pytest.raises(PipelineError, match="unknown threshold shape"):
         band_from_dict({"threshold": [1.0], "alphas": [0.1]})
     assert band_key("id_only", "ood", "tfunc") == "id_only/ood/tfunc"
+
+
+def test_step_band_by_hand():
+    """Per call the rank quantile over the successes still running there; a call with fewer
+    than min_active of them holds the previous threshold, and past the end the last holds."""
+    curves = [np.array([1.0, 5.0, 2.0]), np.array([3.0, 4.0]), np.array([2.0, 6.0, 9.0, 7.0]), np.array([4.0])]
+    b = step_band(curves, [0.2, 0.5], min_active=2, n_mean=1)
+    # call 0: {1, 3, 2, 4}: alpha 0.2 -> rank ceil(5 * 0.8) = 4 -> 4; 0.5 -> rank 3 -> 3
+    # call 1: {5, 4, 6}: rank ceil(4 * 0.8) = 4 > 3 -> inf; rank 2 -> 5
+    # call 2: {2, 9}: rank 3 > 2 -> inf; rank ceil(1.5) = 2 -> 9
+    # call 3: {7}: one success running < min_active 2 -> call 2's thresholds held
+    np.testing.assert_array_equal(b.thresholds, [[4, np.inf, np.inf, np.inf], [3, 5, 9, 9]])
+    np.testing.assert_array_equal(b.h, [4.0, 3.0])  # the lowest threshold: where it can flag
+    np.testing.assert_array_equal(b.upper_curves(6)[1], [3, 5, 9, 9, 9, 9])
+    assert (b.n_mean, b.n_width, b.kind) == (1, 3, "step")
+    again = band_from_dict(b.to_dict())
+    assert again.to_dict() == b.to_dict()
+    np.testing.assert_array_equal(again.upper(0.5), b.upper(0.5))
+    # recalibration pools the new successes' curves with the stored ones
+    more = again.add_successes([np.array([0.0, 0.0, 0.0, 0.0])])
+    # alpha 0.5: call 0 {0..4} rank 3 -> 2; call 1 {0, 4, 5, 6} rank 3 -> 5; call 2 {0, 2, 9} rank 2 -> 2;
+    # call 3 {0, 7}: two running now, rank 2 -> 7
+    np.testing.assert_array_equal(more.thresholds[1], [2, 5, 2, 7])
+    assert more.n_width == 5
+    with pytest.raises(PipelineError, match="no calibration successes"):
+        step_band([np.zeros(0)], [0.1])
 
 
 @pytest.mark.parametrize(

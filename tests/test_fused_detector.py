@@ -60,10 +60,10 @@ def test_round_trip_reproduces_offline_fused_decisions(tmp_path, rule, window):
     assert d.flagged and d.invalid  # fail closed
 
 
-@pytest.mark.parametrize("threshold, rule", [("peak", "and"), ("functional", "or")])
+@pytest.mark.parametrize("threshold, rule", [("peak", "and"), ("step", "and"), ("functional", "or")])
 def test_a_fiper_fusion_online_equals_offline(tmp_path, threshold, rule):
-    """FIPER's style: each component's raw score summed over the window, thresholded (peak or
-    band), normalised; the online detector's scores and first alarms are the offline ones."""
+    """FIPER's style: each component's raw score summed over the window, thresholded (peak,
+    per step or band), normalised; the online detector's scores and first alarms are the offline ones."""
     from pipeline.calibration.fusion import combine, normalised
     from pipeline.evaluation.fusion import fiper_transform
 

@@ -297,10 +297,90 @@ class ConstantBand:
         )
 
 
-THRESHOLD_SHAPES = {"functional": FunctionalBand, "constant": ConstantBand}
+@dataclass
+class StepBand:
+    """FIPER's per-step threshold: at call k, the conformal quantile of the calibration
+    successes' scores at call k, over the successes still running there (mean and width sets
+    pooled). A call with fewer than `min_active` of them holds the previous threshold, and past
+    the last calibrated call the last one holds. Its guarantee is per call (a success's score at
+    call k exceeds it with probability at most alpha), not per episode as the band's is, so over
+    whole episodes its false-positive rate can exceed alpha."""
+
+    thresholds: np.ndarray  # [n_alpha, K]
+    alphas: np.ndarray  # [n_alpha]
+    n_mean: int
+    n_width: int
+    split_seed: int | None = None
+    transform: CurveTransform = CurveTransform()
+    curves: np.ndarray | None = None  # [N, K] the calibration curves, NaN past their ends (for `add_successes`)
+    quantile: str = "rank"
+    min_active: int = 1
+
+    kind = "step"
+
+    @property
+    def h(self) -> np.ndarray:
+        """Per alpha, the lowest threshold over the calls: finite iff the threshold can flag somewhere."""
+        return self.thresholds.min(axis=1)
+
+    def upper_curves(self, length: int | None = None) -> np.ndarray:
+        k = self.thresholds.shape[1] if length is None else max(length, 1)
+        return np.stack([hold(row, k) for row in self.thresholds])
+
+    def upper(self, alpha: float) -> np.ndarray:
+        return self.thresholds[_alpha_index(self.alphas, alpha)]
+
+    def h_at(self, alpha: float) -> float:
+        return float(self.h[_alpha_index(self.alphas, alpha)])
+
+    def add_successes(self, curves: list[np.ndarray], max_width: int | None = None) -> StepBand:
+        """The thresholds recomputed with more successes' curves (pooled with the calibration
+        ones); `max_width` keeps only the most recent that many."""
+        if self.curves is None:
+            raise PipelineError("this threshold was stored without its calibration curves; re-run evaluate")
+        if max_width is not None and max_width < 1:
+            raise PipelineError(f"max_width must be >= 1, got {max_width}")
+        rows = [r[np.isfinite(r)] for r in self.curves] + [np.asarray(c, np.float64) for c in curves]
+        rows = rows[-max_width:] if max_width else rows
+        band = step_band(rows, self.alphas, self.quantile, self.min_active, n_mean=0, transform=self.transform)
+        band.split_seed = self.split_seed
+        return band
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "split_seed": self.split_seed,
+            "thresholds": [_finite_or_none(row) for row in self.thresholds],
+            "alphas": self.alphas.tolist(),
+            "n_mean": self.n_mean,
+            "n_width": self.n_width,
+            "curves": None if self.curves is None else [_finite_or_none(row) for row in self.curves],
+            "quantile": self.quantile,
+            "min_active": self.min_active,
+            "transform": self.transform.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> StepBand:
+        curves = d.get("curves")
+        return cls(
+            np.stack([_inf_for_none(row) for row in d["thresholds"]]),
+            np.asarray(d["alphas"], np.float64),
+            d["n_mean"],
+            d["n_width"],
+            d.get("split_seed"),
+            CurveTransform.from_dict(d.get("transform")),
+            None if curves is None else np.array([[np.nan if v is None else v for v in r] for r in curves], np.float64),
+            d.get("quantile", "rank"),
+            d.get("min_active", 1),
+        )
 
 
-def band_from_dict(d: dict) -> FunctionalBand | ConstantBand:
+THRESHOLD_SHAPES = {"functional": FunctionalBand, "constant": ConstantBand, "step": StepBand}
+Threshold = FunctionalBand | ConstantBand | StepBand  # what `calibrate` returns and a detector holds
+
+
+def band_from_dict(d: dict) -> Threshold:
     """Rebuild a band from its `to_dict` form; its `kind` says which class owns it."""
     kind = d.get("kind")
     if kind not in THRESHOLD_SHAPES:
@@ -533,4 +613,36 @@ def constant_band(
         quantile=quantile,
         statistic=statistic,
         transform=transform,
+    )
+
+
+def step_band(
+    curves: list[np.ndarray],
+    alphas,
+    quantile: str = "rank",
+    min_active: int = 1,
+    n_mean: int = 0,
+    transform: CurveTransform = CurveTransform(),
+) -> StepBand:
+    """FIPER's per-step threshold (StepBand) from the calibration successes' curves (already
+    through `transform`, mean and width sets pooled; `n_mean` of them from the mean set, for the
+    counts)."""
+    alphas = check_alphas(alphas)
+    rows = [np.asarray(c, np.float64) for c in curves if len(c)]
+    if not rows:
+        raise PipelineError("no calibration successes for the per-step threshold")
+    if min_active < 1:
+        raise PipelineError(f"min_active must be >= 1, got {min_active}")
+    padded = pad_curves(rows)
+    thresholds = np.empty((len(alphas), padded.shape[1]))
+    for k in range(padded.shape[1]):
+        at_k = padded[:, k][np.isfinite(padded[:, k])]
+        if len(at_k) < min_active and k > 0:
+            thresholds[:, k] = thresholds[:, k - 1]
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a late call with few successes: +inf there, by design
+            thresholds[:, k] = conformal_quantile(at_k, alphas, quantile)
+    return StepBand(
+        thresholds, alphas, int(n_mean), len(rows) - int(n_mean), None, transform, padded, quantile, min_active
     )

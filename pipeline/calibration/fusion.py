@@ -2,7 +2,8 @@
 
 Two styles. `fiper`, as FIPER's released code does it: each method's raw score is summed over
 the last w calls (w = `window`), thresholded on the calibration successes' windowed scores
-(`threshold` peak: one constant, the conformal quantile of each success's peak; functional:
+(`threshold` peak: one constant, the conformal quantile of each success's peak; step: per
+call, the conformal quantile of the successes' windowed scores at that call; functional:
 FAIL-Detect's band over the windowed curves), and divided by its threshold; `and` is the
 per-call minimum of the two normalised scores, `or` the maximum, and the alarm is a fused
 score above 1 (so `and` flags at call k when both windowed scores exceed their thresholds at
@@ -32,7 +33,7 @@ import warnings
 
 import numpy as np
 
-from pipeline.calibration.conformal import ConstantBand, FunctionalBand, hold
+from pipeline.calibration.conformal import FunctionalBand, Threshold, hold
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import validate
 from pipeline.core.schema import FusionConfig
@@ -84,7 +85,7 @@ def running_max(x: np.ndarray, window: int) -> np.ndarray:
     return out
 
 
-def exceedances(curves: np.ndarray, band: FunctionalBand | ConstantBand) -> np.ndarray:
+def exceedances(curves: np.ndarray, band: Threshold) -> np.ndarray:
     """[n_alpha, N, K]: curve k > the band's upper curve at call k (NaN padding never exceeds)."""
     curves = np.asarray(curves, dtype=np.float64)
     up = band.upper_curves(max(curves.shape[1], 1))[:, : curves.shape[1]]
@@ -92,7 +93,7 @@ def exceedances(curves: np.ndarray, band: FunctionalBand | ConstantBand) -> np.n
         return curves[None] > up[:, None, :]
 
 
-def conformal_level(curves: np.ndarray, band: FunctionalBand | ConstantBand, alpha: float) -> np.ndarray:
+def conformal_level(curves: np.ndarray, band: Threshold, alpha: float) -> np.ndarray:
     """[N, K]: the share of the band's calibration nonconformity scores (at `alpha`'s row) that
     each call's deviation exceeds; NaN where a curve is padding."""
     curves = np.asarray(curves, dtype=np.float64)
@@ -115,7 +116,7 @@ def conformal_level(curves: np.ndarray, band: FunctionalBand | ConstantBand, alp
     return np.where(np.isnan(z), np.nan, level)
 
 
-def conformal_level_at(value: float, k: int, band: FunctionalBand | ConstantBand, alpha: float) -> float:
+def conformal_level_at(value: float, k: int, band: Threshold, alpha: float) -> float:
     """`conformal_level` of one call's score at call k (the band held past its end), in O(1)
     of k with the same float operations, so the online detector equals the offline levels."""
     if isinstance(band, FunctionalBand):

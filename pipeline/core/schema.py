@@ -133,10 +133,10 @@ class FusionConfig(Strict):
         description="fiper: each score summed over the window, thresholded, divided by its threshold, then min (and) "
         "or max (or), an alarm above 1 (FIPER's code); flags: each method's own band, fired within the window"
     )
-    threshold: Literal["peak", "functional"] | None = Field(
+    threshold: Literal["peak", "step", "functional"] | None = Field(
         default=None,
-        description="style fiper: a constant threshold on the calibration successes' peak windowed scores (peak) "
-        "or FAIL-Detect's band over the windowed curves (functional)",
+        description="style fiper: a constant threshold on the calibration successes' peak windowed scores (peak), "
+        "their conformal quantile at each call (step), or FAIL-Detect's band over the windowed curves (functional)",
     )
 
     @field_validator("of")
@@ -147,7 +147,7 @@ class FusionConfig(Strict):
     @model_validator(mode="after")
     def _threshold(self) -> FusionConfig:
         if self.style == "fiper" and self.threshold is None:
-            raise ValueError("style fiper needs threshold: peak or functional")
+            raise ValueError("style fiper needs threshold: peak, step or functional")
         if self.style == "flags" and self.threshold is not None:
             raise ValueError("style flags thresholds each method by its own band: leave threshold out")
         return self

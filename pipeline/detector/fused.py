@@ -20,7 +20,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from pipeline.calibration.conformal import ConstantBand, FunctionalBand
+from pipeline.calibration.conformal import Threshold
 from pipeline.calibration.fusion import RULES, combine, conformal_level_at, normalised
 from pipeline.core.errors import PipelineError
 from pipeline.detector.single import META_FILE, Decision, FailureDetector, read_export, write_export
@@ -59,7 +59,7 @@ class FusedDetector:
         cls,
         name: str,
         models: dict[str, ScoreMethod],
-        bands: dict[str, FunctionalBand | ConstantBand],
+        bands: dict[str, Threshold],
         component_alpha: float,
         rule: str,
         window: int,

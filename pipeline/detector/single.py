@@ -26,7 +26,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from pipeline.calibration.conformal import ConstantBand, CurveTransform, FunctionalBand, band_from_dict
+from pipeline.calibration.conformal import CurveTransform, FunctionalBand, Threshold, band_from_dict
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import read_json
 from pipeline.scores.base import ScoreMethod
@@ -107,15 +107,13 @@ class FailureDetector:
         self.executed = int(meta["policy"]["action_horizon"])
         self.transform = CurveTransform.from_dict(self.meta.get("calibration", {}).get("transform"))
         band = self.meta.get("band")
-        self.band: FunctionalBand | ConstantBand | None = band_from_dict(band) if band is not None else None
+        self.band: Threshold | None = band_from_dict(band) if band is not None else None
         self.added = 0  # successes added since calibration (`add_success`)
         self.reset()
 
     # -- construction ----------------------------------------------------------------
     @classmethod
-    def from_band(
-        cls, model: ScoreMethod, band: FunctionalBand | ConstantBand, alpha: float, meta: dict[str, Any]
-    ) -> FailureDetector:
+    def from_band(cls, model: ScoreMethod, band: Threshold, alpha: float, meta: dict[str, Any]) -> FailureDetector:
         """The detector of `model` thresholded by `band` at one of its calibrated alphas."""
         threshold = band.upper(alpha)
         h = band.h_at(alpha)

@@ -11,14 +11,14 @@ import numpy as np
 import polars as pl
 
 from pipeline.calibration.conformal import (
-    ConstantBand,
     CurveTransform,
-    FunctionalBand,
+    Threshold,
     band_key,
     constant_band,
     first_exceedance,
     functional_band,
     pad_curves,
+    step_band,
 )
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import validate
@@ -67,15 +67,20 @@ def calibrate(
     modulation: str,
     cfg: ConformalConfig,
     transform: CurveTransform | None = None,
-) -> FunctionalBand | ConstantBand:
+) -> Threshold:
     """The band a threshold shape calls for, from the calibration successes' curves (already
     through `transform`; None: a method's own, `curve_transform`): "constant" on their final
-    scores, "peak" on their maxima (FIPER's), "functional" FAIL-Detect's band."""
+    scores, "peak" on their maxima (FIPER's), "step" per call (FIPER's per-step quantile),
+    "functional" FAIL-Detect's band."""
     if shape in ("constant", "peak"):
         pick = (lambda c: c[-1]) if shape == "constant" else np.max
         scores = np.array([pick(c) for c in cal_mean + cal_width if len(c)])
         stat = "final" if shape == "constant" else "max"
         return constant_band(scores, alphas, cfg.quantile, len(cal_mean), stat, transform or CurveTransform())
+    if shape == "step":
+        curves = [c for c in cal_mean + cal_width if len(c)]
+        n_mean = sum(1 for c in cal_mean if len(c))
+        return step_band(curves, alphas, cfg.quantile, cfg.min_active, n_mean, transform or CurveTransform())
     if shape == "functional":
         band = functional_band(
             pad_curves(cal_mean),
@@ -89,7 +94,7 @@ def calibrate(
         )
         band.transform = transform or curve_transform(shape, cfg)
         return band
-    raise PipelineError(f"unknown threshold kind {shape!r} (known: functional, constant, peak)")
+    raise PipelineError(f"unknown threshold kind {shape!r} (known: functional, constant, peak, step)")
 
 
 def decide(
@@ -100,7 +105,7 @@ def decide(
     alphas: np.ndarray,
     modulation: str,
     cfg: ConformalConfig,
-) -> tuple[np.ndarray, FunctionalBand | ConstantBand]:
+) -> tuple[np.ndarray, Threshold]:
     """First flagged call per test curve per alpha ([n_alpha, N], -1 if never) and the band."""
     tests = pad_curves(test)
     band = calibrate(shape, cal_mean, cal_width, alphas, modulation, cfg)

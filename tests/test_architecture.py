@@ -62,7 +62,7 @@ def test_the_check_catches_a_name(tmp_path):
 def test_the_registry_finds_every_method_file_and_only_those():
     files = {p.stem for p in (PKG / "scores").glob("*.py") if not p.stem.startswith("_")}
     helpers = files - set(METHOD_NAMES)
-    assert helpers == {"base", "flows"}, helpers
+    assert helpers == {"base", "flows", "unets"}, helpers
     for name in METHOD_NAMES:
         cls = get_method(name)
         assert cls.name == name and cls.family in FAMILIES, (name, cls.family)

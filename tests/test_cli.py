@@ -83,5 +83,6 @@ def test_score_hparam_typo_exits_2_naming_the_key(tmp_path):
         cwd=tmp_path,
     )
     assert r.returncode == 2, r.stderr
-    assert "params scores.RND: unknown key 'hiden' (allowed: epochs, batch_size, lr, arch, hidden, embed_dim, unet)" in r.stderr
+    allowed = "epochs, batch_size, lr, arch, hidden, embed_dim, unet"
+    assert f"params scores.RND: unknown key 'hiden' (allowed: {allowed})" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "models").exists()

@@ -13,13 +13,12 @@ from tests.policy.test_model import tiny_policy
 from tests.test_detector import CFG, calibration_curves, fitted, meta
 
 
-@pytest.mark.parametrize("rule, window", [("and", 3), ("or", 1)])
-def test_round_trip_reproduces_offline_fused_decisions(tmp_path, rule, window):
-    cfg = CFG.model_copy(update={"transform": "symlog", "smooth": 2})
-    tf = CurveTransform("symlog", 2)
+def two_methods_and_episodes(seed: int):
+    """A tiny policy, logpZO and CFM fitted on its features, an rng seeded `seed` and five
+    episodes of (O, A) from it at growing scales (the later ones off the training data)."""
     policy = tiny_policy()
     models = {"logpZO": fitted("logpZO", policy.obs_dim), "CFM": fitted("CFM", policy.obs_dim, seed=1)}
-    rng = np.random.default_rng(5)
+    rng = np.random.default_rng(seed)
     episodes = [
         (
             rng.normal(size=(n, policy.obs_dim)).astype(np.float32) * scale,
@@ -27,6 +26,14 @@ def test_round_trip_reproduces_offline_fused_decisions(tmp_path, rule, window):
         )
         for n, scale in ((4, 0.5), (9, 1.0), (12, 4.0), (15, 8.0), (20, 1.5))
     ]
+    return policy, models, rng, episodes
+
+
+@pytest.mark.parametrize("rule, window", [("and", 3), ("or", 1)])
+def test_round_trip_reproduces_offline_fused_decisions(tmp_path, rule, window):
+    cfg = CFG.model_copy(update={"transform": "symlog", "smooth": 2})
+    tf = CurveTransform("symlog", 2)
+    policy, models, rng, episodes = two_methods_and_episodes(5)
     bands, tests, levels, over = {}, {}, {}, {}
     for m, model in models.items():
         curves = [tf.apply(model.score(o, a)) for o, a in episodes]
@@ -69,16 +76,7 @@ def test_a_fiper_fusion_online_equals_offline(tmp_path, threshold, rule):
 
     window, alpha = 3, 0.2
     tf = fiper_transform(window)
-    policy = tiny_policy()
-    models = {"logpZO": fitted("logpZO", policy.obs_dim), "CFM": fitted("CFM", policy.obs_dim, seed=1)}
-    rng = np.random.default_rng(6)
-    episodes = [
-        (
-            rng.normal(size=(n, policy.obs_dim)).astype(np.float32) * scale,
-            rng.normal(size=(n, 16, 7)).astype(np.float32) * scale,
-        )
-        for n, scale in ((4, 0.5), (9, 1.0), (12, 4.0), (15, 8.0), (20, 1.5))
-    ]
+    policy, models, rng, episodes = two_methods_and_episodes(6)
     bands, ratios = {}, {}
     for m, model in models.items():
         curves = [tf.apply(model.score(o, a)) for o, a in episodes]

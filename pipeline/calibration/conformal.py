@@ -312,7 +312,7 @@ class StepBand:
     n_width: int
     split_seed: int | None = None
     transform: CurveTransform = CurveTransform()
-    curves: np.ndarray | None = None  # [N, K] the calibration curves, NaN past their ends (for `add_successes`)
+    curves: list[np.ndarray] | None = None  # the calibration curves, each its own length (for `add_successes`)
     quantile: str = "rank"
     min_active: int = 1
 
@@ -340,7 +340,7 @@ class StepBand:
             raise PipelineError("this threshold was stored without its calibration curves; re-run evaluate")
         if max_width is not None and max_width < 1:
             raise PipelineError(f"max_width must be >= 1, got {max_width}")
-        rows = [r[np.isfinite(r)] for r in self.curves] + [np.asarray(c, np.float64) for c in curves]
+        rows = list(self.curves) + [np.asarray(c, np.float64) for c in curves]
         rows = rows[-max_width:] if max_width else rows
         band = step_band(rows, self.alphas, self.quantile, self.min_active, n_mean=0, transform=self.transform)
         band.split_seed = self.split_seed
@@ -354,7 +354,7 @@ class StepBand:
             "alphas": self.alphas.tolist(),
             "n_mean": self.n_mean,
             "n_width": self.n_width,
-            "curves": None if self.curves is None else [_finite_or_none(row) for row in self.curves],
+            "curves": None if self.curves is None else [c.tolist() for c in self.curves],
             "quantile": self.quantile,
             "min_active": self.min_active,
             "transform": self.transform.to_dict(),
@@ -370,7 +370,7 @@ class StepBand:
             d["n_width"],
             d.get("split_seed"),
             CurveTransform.from_dict(d.get("transform")),
-            None if curves is None else np.array([[np.nan if v is None else v for v in r] for r in curves], np.float64),
+            None if curves is None else [np.asarray(c, np.float64) for c in curves],
             d.get("quantile", "rank"),
             d.get("min_active", 1),
         )
@@ -644,5 +644,5 @@ def step_band(
             warnings.simplefilter("ignore")  # a late call with few successes: +inf there, by design
             thresholds[:, k] = conformal_quantile(at_k, alphas, quantile)
     return StepBand(
-        thresholds, alphas, int(n_mean), len(rows) - int(n_mean), None, transform, padded, quantile, min_active
+        thresholds, alphas, int(n_mean), len(rows) - int(n_mean), None, transform, rows, quantile, min_active
     )

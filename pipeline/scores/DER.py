@@ -30,7 +30,7 @@ from pydantic import Field
 from torch import nn
 
 from pipeline.scores.base import ScoreMethod, Standardizer, TrainedConfig, flat_actions, mlp, train_loop
-from pipeline.scores.unets import ObsUNet, ObsUNetConfig
+from pipeline.scores.unets import ObsUNet, ObsUNetConfig, pad_obs
 
 
 class DERConfig(TrainedConfig):
@@ -78,8 +78,7 @@ class UNetBody(nn.Module):
         self.dim = self.net.dim
 
     def forward(self, x):
-        x = torch.cat([x, x.new_zeros(len(x), self.dim - x.shape[1])], dim=1)
-        return self.net(x, x.new_zeros(len(x)))
+        return self.net(pad_obs(x, self.dim), x.new_zeros(len(x)))
 
 
 class FullNIWHead(nn.Module):

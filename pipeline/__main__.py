@@ -1,16 +1,27 @@
-"""`python -m pipeline`: runs the CLI under a fixed PYTHONHASHSEED.
+"""`python -m pipeline`: every stage starts here, so what makes its bytes the same everywhere is
+set here, before numpy, torch or MuJoCo are imported, by re-executing once with:
 
-Python randomizes str hashes per process, and one result was found to depend on it: NatPN's
-trained model from `train-score` differed under PYTHONHASHSEED=5 from seeds 0-4 (same code,
-data and params; the cause inside the training path is not yet found). Re-executing once with
-the hash seed pinned makes every stage, and the workers it spawns, deterministic given the
-params' seed. Set PYTHONHASHSEED yourself to choose another value."""
+- PYTHONHASHSEED fixed (0 unless you set it): Python randomizes str hashes per process, and
+  NatPN's trained model was once found to depend on it;
+- the CPU dispatchers of torch, oneDNN, MKL, OpenBLAS, numpy and llvmpipe capped at x86-64-v3
+  and their thread pools fixed (pipeline/core/portable.py), so dvc.lock's bytes do not depend on
+  the CPU. A CPU below that level is refused with one line (exit 2); FAIL_DETECT_UNPINNED=1
+  opts out, and the outputs then say so. `doctor` runs on any CPU and says where it stands."""
 
 import os
 import sys
 
-if "PYTHONHASHSEED" not in os.environ:
-    os.environ["PYTHONHASHSEED"] = "0"
+from pipeline.core import portable
+
+updates = {} if "PYTHONHASHSEED" in os.environ else {"PYTHONHASHSEED": "0"}
+if not portable.unpinned():
+    why = portable.refusal(portable.read_cpu())
+    if why and sys.argv[1:2] != ["doctor"]:
+        print(f"error: {why}", file=sys.stderr)
+        sys.exit(2)
+    updates |= portable.needs_reexec()
+if updates:
+    os.environ.update(updates)
     os.execv(sys.executable, [sys.executable, "-m", "pipeline", *sys.argv[1:]])
 
 from pipeline.cli import main  # noqa: E402

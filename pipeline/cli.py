@@ -96,6 +96,17 @@ def export_demos(
     _run("export_demos", task=task, fmt=fmt, out=out, params=params)
 
 
+@app.command("doctor")
+def doctor(
+    probes: bool = typer.Option(True, "--probes/--no-probes", help="run the kernel probes (~30 s)"),
+) -> None:
+    """Can this machine reproduce dvc.lock byte for byte? The CPU, the pinned levels, the versions,
+    the kernel probes against their reference; exit 0 when every check passes, 1 otherwise."""
+    from pipeline.core.doctor import run
+
+    raise typer.Exit(code=run(probes, echo=typer.echo))
+
+
 def main(argv: list[str] | None = None) -> None:
     app(args=argv if argv is not None else sys.argv[1:], prog_name="pipeline")
 

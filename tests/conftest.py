@@ -9,12 +9,15 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.core import portable  # noqa: E402  (imports no numerical library)
+
 os.environ.setdefault("MUJOCO_GL", "egl")
-# `make test` runs two pytest workers on 2 cores, so the suite is bound by CPU time, not by
-# waiting: one torch thread per process where a stage does not set its own (compute.threads;
-# two threads took 57 CPU-s where one took 37 for 300 smoke training steps), and OpenMP threads
-# that sleep, not spin, while they wait (bytes depend on neither in these tests)
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+# Tests that call a stage in-process compute at the level `python -m pipeline` pins (numpy and
+# torch read these when they load, which is after this file); one OpenMP/BLAS thread per
+# process, which also suits `make test`'s two workers on 2 cores.
+if not portable.unpinned():
+    os.environ.update(portable.pinned_environment())
+# OpenMP threads that sleep, not spin, while they wait (bytes do not depend on it)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent

@@ -16,6 +16,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 from torch import nn
 
+from pipeline.core import portable
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import damaged, load_torch, read_json
 from pipeline.core.params import validate
@@ -189,7 +190,14 @@ class ScoreMethod:
     def save(self, directory: Path | str) -> None:
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
-        meta = {"name": self.name, "seed": self.seed, "hparams": self.hparams, "dims": self.dims, "state": self.state}
+        meta = {
+            "name": self.name,
+            "seed": self.seed,
+            "hparams": self.hparams,
+            "dims": self.dims,
+            "state": self.state,
+            "cpu_level": portable.record(),  # which CPU level computed the weights
+        }
         (d / "score.json").write_text(json.dumps(meta, indent=1))
         device = self.device
         self.to("cpu")  # saved weights are CPU tensors whatever the device (a no-op on the CPU)

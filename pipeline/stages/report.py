@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 
 from pipeline.calibration.fusion import load_fusions
-from pipeline.core import paths
+from pipeline.core import paths, portable
 from pipeline.core.io import atomic_path, read_json, read_parquet, write_text_atomic
 from pipeline.core.params import load_params, validate
 from pipeline.core.progress import console
@@ -98,5 +98,6 @@ def run(params: Path = Path("params.yaml")) -> None:
         for name in OUTPUTS:
             with atomic_path(reports / name) as tmp:
                 os.replace(Path(staging) / name, tmp)
+    metrics["cpu_level"] = portable.record()  # pipeline/core/portable.py
     write_text_atomic(paths.metrics(), json.dumps(metrics, indent=1, sort_keys=True) + "\n")
     console.print(f"[green]report -> {reports / 'index.html'}, {reports / 'figures'}, {paths.metrics()}")

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.chunks.entropy import path_reference
-from pipeline.core import paths
+from pipeline.core import paths, portable
 from pipeline.core.device import describe
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path, write_text_atomic
@@ -98,6 +98,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
         "final_loss": result.curve[-1]["loss"] if result.curve else None,
         "demos": store.n_episodes,
         "parameters": sum(x.numel() for x in result.policy.parameters()),
+        "cpu_level": portable.record(),  # which CPU level computed the weights
     }
     with atomic_path(out) as tmp:
         result.policy.save(tmp)
@@ -105,6 +106,11 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
     with atomic_path(paths.train_curve(task, policy)) as tmp:
         _write_curve(tmp, result.curve)
-    timing = {"train_seconds": round(result.seconds, 1), "threads": threads, "device": describe(device)}
+    timing = {
+        "train_seconds": round(result.seconds, 1),
+        "threads": threads,
+        "device": describe(device),
+        "cpu": portable.read_cpu().model,
+    }
     write_text_atomic(paths.train_timing(task, policy), json.dumps(timing, indent=2) + "\n")
     console.print(f"[green]{task}-{policy}: {summary}, {timing['train_seconds']} s -> {out}")

@@ -23,6 +23,7 @@ import polars as pl
 import zarr
 from zarr.codecs import Crc32cCodec, ZstdCodec
 
+from pipeline.core import portable
 from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path, damaged
 from pipeline.stores.schema import FRAME_EPISODES
@@ -55,8 +56,8 @@ class EpisodeStoreWriter:
         self.chunk_len = chunk_len
         self.ends: list[int] = []
         self.rows: list[dict[str, Any]] = []
-        if attrs:
-            self.root.attrs.update(attrs)
+        # which CPU level computed these episodes (pipeline/core/portable.py)
+        self.root.attrs.update({"cpu_level": portable.record(), **(attrs or {})})
 
     @property
     def n_steps(self) -> int:

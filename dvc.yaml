@@ -10,7 +10,18 @@ stages:
       deps:
         - data/robomimic
         - pipeline/__init__.py
-        - pipeline/core
+        - pipeline/__main__.py
+        - pipeline/core/__init__.py
+        - pipeline/core/device.py
+        - pipeline/core/errors.py
+        - pipeline/core/io.py
+        - pipeline/core/params.py
+        - pipeline/core/paths.py
+        - pipeline/core/portable.py
+        - pipeline/core/progress.py
+        - pipeline/core/schema.py
+        - pipeline/core/seeds.py
+        - pipeline/core/task_schema.py
         - pipeline/dag.py
         - pipeline/parallel
         - pipeline/sim/__init__.py
@@ -49,9 +60,20 @@ stages:
       - data/demos/${item.task}.zarr
       - data/external
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/portable.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
+      - pipeline/core/seeds.py
+      - pipeline/core/task_schema.py
       - pipeline/dag.py
       - pipeline/policy
       - pipeline/sim/__init__.py
@@ -86,8 +108,19 @@ stages:
       - models/policy/${item.task}-${item.policy}
       - data/external
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/chunks
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/portable.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
+      - pipeline/core/seeds.py
+      - pipeline/core/task_schema.py
       - pipeline/dag.py
       - pipeline/parallel
       - pipeline/policy/__init__.py
@@ -143,9 +176,20 @@ stages:
       - models/policy/${item.task}-${item.policy}
       - data/external
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/portable.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
+      - pipeline/core/seeds.py
+      - pipeline/core/task_schema.py
       - pipeline/dag.py
       - pipeline/policy/__init__.py
       - pipeline/policy/dataset.py
@@ -178,6 +222,7 @@ stages:
       - models/policy/${item.task}-${item.policy}
       - data/features/${item.task}-${item.policy}.zarr
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
@@ -187,6 +232,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/params.py
       - pipeline/core/paths.py
+      - pipeline/core/portable.py
       - pipeline/core/progress.py
       - pipeline/core/schema.py
       - pipeline/dag.py
@@ -222,6 +268,7 @@ stages:
       - models/scores/${item.task}-${item.policy}-${item.method}
       - data/rollouts
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
@@ -231,6 +278,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/params.py
       - pipeline/core/paths.py
+      - pipeline/core/portable.py
       - pipeline/core/progress.py
       - pipeline/core/schema.py
       - pipeline/dag.py
@@ -264,6 +312,7 @@ stages:
     deps:
       - data/rollouts
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/calibration/__init__.py
       - pipeline/calibration/splits.py
       - pipeline/core/__init__.py
@@ -272,6 +321,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/params.py
       - pipeline/core/paths.py
+      - pipeline/core/portable.py
       - pipeline/core/progress.py
       - pipeline/core/schema.py
       - pipeline/dag.py
@@ -301,13 +351,24 @@ stages:
       - models/scores/${item.task}-${item.policy}-${item.method}
       - models/policy/${item.task}-${item.policy}
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/calibration/__init__.py
       - pipeline/calibration/conformal.py
       - pipeline/calibration/fusion.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/portable.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
+      - pipeline/core/seeds.py
+      - pipeline/core/task_schema.py
       - pipeline/dag.py
       - pipeline/detector
       - pipeline/evaluation/__init__.py
@@ -356,13 +417,24 @@ stages:
       - models/scores/${item.task}-${item.policy}-${item.fusion.of[1]}
       - models/policy/${item.task}-${item.policy}
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/calibration/__init__.py
       - pipeline/calibration/conformal.py
       - pipeline/calibration/fusion.py
       - pipeline/chunks/__init__.py
       - pipeline/chunks/entropy.py
       - pipeline/chunks/mmd.py
-      - pipeline/core
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/portable.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
+      - pipeline/core/seeds.py
+      - pipeline/core/task_schema.py
       - pipeline/dag.py
       - pipeline/detector
       - pipeline/evaluation/__init__.py
@@ -408,6 +480,7 @@ stages:
       - data/splits
       - data/rollouts
       - pipeline/__init__.py
+      - pipeline/__main__.py
       - pipeline/calibration/__init__.py
       - pipeline/calibration/conformal.py
       - pipeline/calibration/fusion.py
@@ -420,6 +493,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/params.py
       - pipeline/core/paths.py
+      - pipeline/core/portable.py
       - pipeline/core/progress.py
       - pipeline/core/schema.py
       - pipeline/dag.py

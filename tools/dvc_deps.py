@@ -2,8 +2,9 @@
 `--check` exits 1 when they are stale.
 
 A stage's code deps are the project files its process imports (function-level imports
-included), starting at its stage module, plus the score method's own module for a stage that
-fans out over methods (the registry imports it by name) or every method's module for a stage
+included), starting at its stage module and at `pipeline/__main__.py` (every stage runs
+through it, and it pins the CPU level; its CLI import is not followed), plus the score
+method's own module for a stage that fans out over methods (the registry imports it by name) or every method's module for a stage
 without that axis that reaches the registry. A subpackage whose files are all needed is named
 as one folder, so dvc.yaml stays short and a new file there is tracked without an edit."""
 
@@ -42,6 +43,9 @@ def imports_of(path: Path) -> set[str]:
     return out
 
 
+ENTRY = "pipeline.__main__"
+
+
 def closure(start: list[str]) -> set[str]:
     """Project-relative files reached from the modules `start`, packages' __init__ included."""
     seen: set[Path] = set()
@@ -52,7 +56,9 @@ def closure(start: list[str]) -> set[str]:
             f = module_file(".".join(parts[:i]))
             if f is not None and f not in seen:
                 seen.add(f)
-                todo += sorted(imports_of(f))
+                todo += sorted(
+                    m for m in imports_of(f) if not (f.name == "__main__.py" and m.startswith("pipeline.cli"))
+                )
     return {f.relative_to(ROOT).as_posix() for f in seen}
 
 
@@ -65,7 +71,9 @@ def method_names() -> list[str]:
 
 def needed(module: str, fans_over_methods: bool) -> dict[str | None, set[str]]:
     """The import closure per method (key None for a stage without the method axis)."""
-    start = [f"pipeline.stages.{module}"]
+    # every stage runs through `python -m pipeline`, whose __main__ pins the CPU level and the
+    # hash seed (pipeline/core/portable.py): both decide bytes. (The CLI's parsing does not.)
+    start = [f"pipeline.stages.{module}", ENTRY]
     if fans_over_methods:
         return {m: closure(start + [f"pipeline.scores.{m}"]) for m in method_names()}
     need = closure(start)

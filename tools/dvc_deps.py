@@ -5,8 +5,9 @@ A stage's code deps are the project files its process imports (function-level im
 included), starting at its stage module and at `pipeline/__main__.py` (every stage runs
 through it, and it pins the CPU level; its CLI import is not followed), plus the score
 method's own module for a stage that fans out over methods (the registry imports it by
-name) or every method's module for a stage without that axis that reaches the registry. A subpackage whose files are all needed is named
-as one folder, so dvc.yaml stays short and a new file there is tracked without an edit."""
+name) or every method's module for a stage without that axis that reaches the registry. A
+subpackage whose files are all needed is named as one folder, so dvc.yaml stays short and a
+new file there is tracked without an edit."""
 
 from __future__ import annotations
 

@@ -23,6 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from pipeline.core import portable  # noqa: E402
+from pipeline.core.kernel_probes import probe_env  # noqa: E402
 
 
 def _policy(threads: int):
@@ -126,18 +127,11 @@ WORK = {"train": work_train, "render": work_render, "rollout": work_rollout, "sc
 UNITS = {"train": "s/step", "render": "s/frame pair", "rollout": "s/episode", "score": "s"}
 
 
-def _env_for(mode: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in portable.PINS}
-    env.setdefault("MUJOCO_GL", "egl")
-    env.setdefault("PYOPENGL_PLATFORM", "egl")
-    if mode == "pinned":
-        env.update(portable.pinned_environment())
-    return env
-
-
 def measure(work: str, mode: str) -> float:
+    gl = {k: os.environ.get(k, "egl") for k in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    env = probe_env(gl, pinned=mode == "pinned")
     out = subprocess.run(
-        [sys.executable, __file__, "--child", work], env=_env_for(mode), capture_output=True, text=True, check=True
+        [sys.executable, __file__, "--child", work], env=env, capture_output=True, text=True, check=True
     )
     return float(out.stdout.strip().splitlines()[-1])
 

@@ -65,8 +65,7 @@ def run_chain(root: Path, extra: dict[str, str]) -> dict[str, str]:
     the md5 of every output file but the timings."""
     root.mkdir(parents=True)
     (root / "params.yaml").write_text(yaml.safe_dump(tiny_params(), sort_keys=False))
-    env = {k: v for k, v in run_env().items() if k not in portable.PINS and k != portable.OPT_OUT}
-    env.update(extra, PYTHONPATH=str(ROOT))
+    env = kernel_probes.probe_env({**extra, "PYTHONPATH": str(ROOT)}, pinned=False, base=run_env())
     for args in CHAIN:
         r = subprocess.run([sys.executable, "-m", "pipeline", *args], cwd=root, env=env, capture_output=True, text=True)
         assert r.returncode == 0, f"{args[0]}: {r.stdout[-2000:]}{r.stderr[-2000:]}"

@@ -188,18 +188,21 @@ def probe_robosuite_can() -> str:
 PROBES = {name.removeprefix("probe_"): fn for name, fn in globals().items() if name.startswith("probe_")}
 
 
-def _child_env(extra: dict[str, str], pinned: bool) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in portable.controlled_variables()}
+def probe_env(extra: dict[str, str], pinned: bool, base=None) -> dict[str, str]:
+    """`base` (this process's environment) without any pin or the opt-out, plus `extra`, plus the
+    pins when `pinned`: the environment a child that must choose its own kernels starts in."""
+    drop = {*portable.PINS, portable.OPT_OUT}
+    env = {k: v for k, v in (os.environ if base is None else base).items() if k not in drop}
     env.update(extra)
     if pinned:
-        env.update(portable.pinned_environment())
+        env.update(portable.PINS)
     return env
 
 
 def run_probe(name: str, extra: dict[str, str], pinned: bool = False) -> str:
     out = subprocess.run(
         [sys.executable, "-m", "pipeline.core.kernel_probes", "--child", name],
-        env=_child_env(extra, pinned),
+        env=probe_env(extra, pinned),
         capture_output=True,
         text=True,
     )

@@ -8,6 +8,7 @@ pins of `python -m pipeline`), and its saved files and scores are compared byte 
 from __future__ import annotations
 
 import hashlib
+import json
 import subprocess
 import sys
 
@@ -15,7 +16,7 @@ from pipeline.core import portable
 from tests.conftest import ROOT, method_hparams, run_env
 
 FIT = """
-import hashlib, sys
+import hashlib, json, sys
 import numpy as np, torch
 from pathlib import Path
 from pipeline.scores import make_method
@@ -23,7 +24,7 @@ torch.set_num_threads(2)
 rng = np.random.default_rng(0)
 o = (rng.normal(size=(800, 24)) @ rng.normal(size=(24, 24))).astype(np.float32)
 a = rng.uniform(-1, 1, size=(800, 16, 7)).astype(np.float32)
-m = make_method("NatPN", seed=0, **eval(sys.argv[1])).fit(o, a)
+m = make_method("NatPN", seed=0, **json.loads(sys.argv[1])).fit(o, a)
 m.save(Path(sys.argv[2]))
 print(hashlib.md5(m.score(o[:200], a[:200]).tobytes()).hexdigest())
 """
@@ -34,7 +35,7 @@ def _fit(tmp_path, hash_seed: int) -> tuple[str, dict[str, str]]:
     out = tmp_path / f"natpn-{hash_seed}"
     env = {**run_env(), **portable.pinned_environment(), "PYTHONHASHSEED": str(hash_seed)}
     r = subprocess.run(
-        [sys.executable, "-c", FIT, repr(hp), str(out)], cwd=ROOT, env=env, capture_output=True, text=True
+        [sys.executable, "-c", FIT, json.dumps(hp), str(out)], cwd=ROOT, env=env, capture_output=True, text=True
     )
     assert r.returncode == 0, r.stderr[-2000:]
     files = {f.name: hashlib.md5(f.read_bytes()).hexdigest() for f in sorted(out.iterdir())}

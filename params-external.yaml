@@ -16,6 +16,7 @@ sim:
 
 demos:
   n: 2                     # collect-demos still runs (train-policy depends on it); an external policy ignores them
+  seed: 0                  # the demo set's own seed (training seeds share it; 0-9)
   workers: 2
   noise: {lift: 0.07, can: 0.06, square: 0.03, transport: 0.05, tool_hang: 0.02, pusht: 0.015}
   max_attempts_factor: 2.0

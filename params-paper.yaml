@@ -19,6 +19,7 @@ sim:
 
 demos:
   n: 200
+  seed: 0                  # the demo set's own seed (training seeds share it; 0-9)
   workers: 16
   noise: {lift: 0.07, can: 0.06, square: 0.03, transport: 0.05, tool_hang: 0.02, pusht: 0.015}
   max_attempts_factor: 2.0

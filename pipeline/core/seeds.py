@@ -3,4 +3,16 @@ initial state and each condition's episodes are reproducible on their own: episo
 condition always starts from seed `ROLLOUT_SEED_BASE[condition] + i`."""
 
 DEMO_SEED_BASE = 0
+DEMO_SEEDS_PER_DRAW = 10_000  # demos.seed = k: attempt i starts from DEMO_SEED_BASE + k * 10_000 + i
+MAX_DEMO_DRAW = (100_000 - DEMO_SEED_BASE) // DEMO_SEEDS_PER_DRAW - 1  # below the first rollout seed
+
+
+def demo_seed(draw: int, attempt: int) -> int:
+    """The reset seed of demo attempt `attempt` in demo draw `draw` (`demos.seed`). The demos do
+    not depend on the training seed (`seed`), so training seeds share one demo set."""
+    if not 0 <= attempt < DEMO_SEEDS_PER_DRAW:
+        raise ValueError(f"demo attempt {attempt} is outside [0, {DEMO_SEEDS_PER_DRAW})")
+    return DEMO_SEED_BASE + draw * DEMO_SEEDS_PER_DRAW + attempt
+
+
 ROLLOUT_SEED_BASE = {"id": 100_000, "ood": 200_000, "light": 300_000, "object": 400_000}

@@ -21,7 +21,7 @@ from pydantic import (
 )
 
 from pipeline.core.schema import Strict, known_keys
-from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.core.seeds import MAX_DEMO_DRAW, ROLLOUT_SEED_BASE
 from pipeline.sim import TASKS
 from pipeline.sim.tasks import TASK_SPECS, all_cameras
 
@@ -61,6 +61,12 @@ class RobomimicSource(Strict):
 
 class DemosConfig(Strict):
     n: int = Field(ge=1, description="successful demos to keep per task")
+    seed: int = Field(
+        0,
+        ge=0,
+        le=MAX_DEMO_DRAW,
+        description="which demo set: its own seed, not the training seed's, so training seeds share the demos",
+    )
     workers: int = Field(ge=1, le=64)
     noise: dict[str, float]
     max_attempts_factor: float = Field(ge=1.0, description="give up after n * factor episodes")

@@ -22,6 +22,7 @@ import numpy as np
 from pipeline.core.errors import PipelineError
 from pipeline.sim import TASKS
 from pipeline.sim.env_base import BaseTaskEnv
+from pipeline.sim.fast_control import install as install_fast_control
 from pipeline.sim.tasks import spec
 
 DEFAULT_MAX_STEPS = 400  # robomimic horizon of the one-arm tasks
@@ -36,6 +37,9 @@ class EnvConfig:
     max_steps: int = DEFAULT_MAX_STEPS
     cameras: tuple[str, ...] | None = None
     success_coverage: float = 0.95  # Push-T only: goal coverage counted as success (gym-pusht's threshold)
+    lean: bool = (
+        True  # robosuite only: byte-identical fast path (control substeps, unread observables off); False: stock
+    )
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -103,6 +107,25 @@ def _lighter_env_open() -> None:
     MjRenderContext._set_mujoco_context_and_buffers = set_context_and_buffers
 
 
+def _observe_only(env, keep: tuple[str, ...]) -> None:
+    """Turn off every observable outside `keep`. robosuite updates each observable at every
+    substep (27 for can, of which the pipeline reads 4); a disabled one is neither computed nor
+    returned, and no sensor reads another's value here, so the kept ones are unchanged."""
+    missing = [k for k in keep if k not in env._observables]
+    if missing:
+        raise PipelineError(f"robosuite's {type(env).__name__} has no observable {missing[0]!r}")
+    for name in env._observables:
+        if name not in keep:
+            env.modify_observable(name, "enabled", False)
+    kept = [obs for obs in env._observables.values() if obs.is_enabled()]
+
+    def update_observables(force: bool = False) -> None:  # robosuite's loop, minus the no-op calls
+        for obs in kept:
+            obs.update(timestep=env.model_timestep, obs_cache=env._obs_cache, force=force)
+
+    env._update_observables = update_observables
+
+
 class TaskEnv(BaseTaskEnv):
     """One robosuite task with seeded resets, on-demand frames and privileged state."""
 
@@ -137,6 +160,10 @@ class TaskEnv(BaseTaskEnv):
         )
         self.sim = self.env.sim
         self._mujoco = mujoco
+        self.control = None
+        if cfg.lean:
+            self.control = install_fast_control(self.env)
+            _observe_only(self.env, self.spec.observed)
         self.obs: dict[str, np.ndarray] = {}
         self._fast_render()
         self._closed = False

@@ -45,6 +45,14 @@ class TaskSpec:
     bump: CameraBumpDefault
     env_kwargs: tuple[tuple[str, object], ...] = ()
     backend: str = "robosuite"
+    object_obs: tuple[str, ...] = ()  # the object observables the scripted expert reads (env.obs)
+
+    @property
+    def observed(self) -> tuple[str, ...]:
+        """Every robosuite observable the pipeline reads: proprio (`TaskEnv.proprio`) and the
+        expert's object positions; the others are switched off (pipeline/sim/env.py)."""
+        arms = tuple(f"robot{r}_{k}" for r in range(len(self.robots)) for k in ("eef_pos", "eef_quat", "gripper_qpos"))
+        return arms + self.object_obs
 
     @property
     def figure_camera(self) -> str:
@@ -77,8 +85,22 @@ _AGENTVIEW = ("agentview", "robot0_eye_in_hand")
 # The paper: "10 cm at the first step after t = 50 (t = 15 for can)". The project moves agentview
 # up (z) for the one-arm tasks; the authors' code moves shouldercamera0 and sideview along x.
 TASK_SPECS: dict[str, TaskSpec] = {
-    "lift": TaskSpec("Lift", ("Panda",), _AGENTVIEW, 400, CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 50)),
-    "can": TaskSpec("PickPlaceCan", ("Panda",), _AGENTVIEW, 400, CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 15)),
+    "lift": TaskSpec(
+        "Lift",
+        ("Panda",),
+        _AGENTVIEW,
+        400,
+        CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 50),
+        object_obs=("cube_pos",),
+    ),
+    "can": TaskSpec(
+        "PickPlaceCan",
+        ("Panda",),
+        _AGENTVIEW,
+        400,
+        CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 15),
+        object_obs=("Can_pos",),
+    ),
     "square": TaskSpec(
         "NutAssemblySquare", ("Panda",), _AGENTVIEW, 400, CameraBumpDefault("agentview", (0.0, 0.0, 0.10), 50)
     ),

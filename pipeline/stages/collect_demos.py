@@ -18,7 +18,7 @@ from pipeline.core import paths
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import check_choice, load_params, validate
 from pipeline.core.progress import console, progress
-from pipeline.core.seeds import DEMO_SEED_BASE
+from pipeline.core.seeds import DEMO_SEEDS_PER_DRAW, demo_seed
 from pipeline.core.task_schema import DemosConfig, SimConfig
 from pipeline.dag import spec
 from pipeline.parallel.workers import load_backend
@@ -192,17 +192,25 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
         return import_robomimic(task, demos, env_cfg, paths.demos(task))
     make_expert(task)  # a task without a scripted expert fails here, before any worker starts
     max_attempts = int(demos.n * demos.max_attempts_factor)
+    if max_attempts > DEMO_SEEDS_PER_DRAW:
+        raise PipelineError(
+            f"demos.n * demos.max_attempts_factor = {max_attempts} attempts; a demo draw (demos.seed) "
+            f"holds {DEMO_SEEDS_PER_DRAW} reset seeds"
+        )
     noise = demos.noise_for(task)
     out = paths.demos(task)
     ck = Checkpoints(
         out,
         fingerprint(
-            json.dumps({"env": repr(env_cfg), "noise": noise, "n": demos.n, "attempts": max_attempts}, sort_keys=True)
+            json.dumps(
+                {"env": repr(env_cfg), "noise": noise, "n": demos.n, "attempts": max_attempts, "draw": demos.seed},
+                sort_keys=True,
+            )
         ),
     )
     tally = _finished_prefix(ck, max_attempts, demos.n)
     start = tally.done * CHUNK
-    seeds = [DEMO_SEED_BASE + i for i in range(start, max_attempts)] if tally.kept < demos.n else []
+    seeds = [demo_seed(demos.seed, i) for i in range(start, max_attempts)] if tally.kept < demos.n else []
     t0 = time.perf_counter()
     try:
         _collect(task, env_cfg, seeds, start, max_attempts, noise, demos, backend, ck, tally)

@@ -30,6 +30,7 @@ stages:
         - pipeline/sim/env_base.py
         - pipeline/sim/expert_base.py
         - pipeline/sim/experts.py
+        - pipeline/sim/fast_control.py
         - pipeline/sim/pusht_env.py
         - pipeline/sim/pusht_expert.py
         - pipeline/sim/replay.py
@@ -135,6 +136,7 @@ stages:
       - pipeline/sim/__init__.py
       - pipeline/sim/env.py
       - pipeline/sim/env_base.py
+      - pipeline/sim/fast_control.py
       - pipeline/sim/perturbations.py
       - pipeline/sim/pusht_env.py
       - pipeline/sim/tasks.py

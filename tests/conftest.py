@@ -16,7 +16,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # torch read these when they load, which is after this file); one OpenMP/BLAS thread per
 # process, which also suits `make test`'s two workers on 2 cores.
 if not portable.unpinned():
-    os.environ.update(portable.pinned_environment())
+    os.environ.update(portable.PINS)
 # OpenMP threads that sleep, not spin, while they wait (bytes do not depend on it)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 ROOT = Path(__file__).resolve().parents[1]

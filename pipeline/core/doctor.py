@@ -36,7 +36,7 @@ def checks(run_probes: bool = True, echo=print) -> list[Check]:
         now = os.environ.get(key)
         state = "in force" if now == value else f"NOT in force (now {now!r})"
         echo(f"           {key}={value}  {state}")
-    drift = [k for k, v in portable.PINS.items() if os.environ.get(k) != v]
+    drift = portable.not_in_force()
     out.append(Check("pins", not drift, "all in force" if not drift else f"not in force: {', '.join(drift)}"))
 
     ref = kernel_probes.read_reference()

@@ -4,12 +4,12 @@ torch (ATen's vectorised kernels, oneDNN's convolutions, MKL's BLAS), numpy's uf
 (numpy's and scipy's BLAS) and llvmpipe (MuJoCo's renderer) each pick their kernels from the CPU
 they find, and kernels of different vector widths round differently. `python -m pipeline` caps
 each of them at one level, x86-64-v3 (AVX2 + FMA, every x86-64 CPU since ~2013-2015), before any
-of them is imported (`pinned_environment`), refuses to run on a CPU below that level, and writes
+of them is imported (`PINS`), refuses to run on a CPU below that level, and writes
 which level was in force into the outputs (`record`). `FAIL_DETECT_UNPINNED=1` opts out: the
 libraries then choose for themselves and the outputs say "unpinned" with the CPU's name.
 
 The variables and the probes that show each one matters: docs/DESIGN.md, "The same bytes on
-every x86-64 CPU"; `python -m tools.isa_probes` re-measures them.
+every x86-64 CPU"; `python -m pipeline.core.kernel_probes` re-measures them.
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ LEVEL = "x86-64-v3"
 REQUIRED_FLAGS = ("sse4_2", "avx", "avx2", "fma", "f16c", "bmi2")
 OPT_OUT = "FAIL_DETECT_UNPINNED"
 
-# numpy 1.26 dispatches these above AVX2; disabling one the CPU lacks is a no-op.
-_NUMPY_ABOVE_AVX2 = "AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL AVX512_SPR"
+# what numpy 1.26 dispatches above AVX2 (its __cpu_dispatch__); disabling one the CPU lacks is a no-op.
+_NUMPY_ABOVE_AVX2 = "AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL"
 
 PINS: dict[str, str] = {
     "ATEN_CPU_CAPABILITY": "avx2",  # ATen's vectorised kernels (default / avx2 / avx512)
@@ -46,14 +46,6 @@ PINS: dict[str, str] = {
     "OPENBLAS_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
 }
-
-
-def controlled_variables() -> tuple[str, ...]:
-    return tuple(PINS)
-
-
-def pinned_environment() -> dict[str, str]:
-    return dict(PINS)
 
 
 def unpinned(environ=os.environ) -> bool:
@@ -118,11 +110,16 @@ def refusal(cpu: CPU) -> str | None:
     )
 
 
+def not_in_force(environ=os.environ) -> list[str]:
+    """The pinned variables `environ` does not hold at their pinned values."""
+    return sorted(k for k, v in PINS.items() if environ.get(k) != v)
+
+
 def needs_reexec(environ=os.environ) -> dict[str, str]:
     """The variables to set before the libraries load (empty when already in force or opted out)."""
     if unpinned(environ):
         return {}
-    return {k: v for k, v in PINS.items() if environ.get(k) != v}
+    return {k: PINS[k] for k in not_in_force(environ)}
 
 
 def record(environ=os.environ, cpu: CPU | None = None) -> dict:
@@ -131,9 +128,7 @@ def record(environ=os.environ, cpu: CPU | None = None) -> dict:
     if unpinned(environ):
         cpu = cpu or read_cpu()
         return {"level": "unpinned", "cpu": cpu.model, "avx512": cpu.has_avx512}
-    in_force = {k: environ.get(k) for k in PINS}
-    if in_force != PINS:
-        # A stage run in-process (a test, a notebook) without `python -m pipeline`.
-        drift = sorted(k for k in PINS if in_force[k] != PINS[k])
+    drift = not_in_force(environ)
+    if drift:  # a stage run in-process (a test, a notebook) without `python -m pipeline`
         return {"level": "partial", "not_set": drift}
     return {"level": LEVEL, "variables": dict(sorted(PINS.items()))}

@@ -61,11 +61,13 @@ def _new_policy(kind: str, cfg: PolicyConfig, cameras: list[str], data: DemoWind
 
 
 def _ema_update(ema: Policy, policy: Policy, decay: float, step: int) -> None:
-    """Warm EMA: early on follow the weights closely (diffusion_policy's power schedule)."""
+    """Warm EMA: early on follow the weights closely (diffusion_policy's power schedule). One
+    multi-tensor kernel per operation instead of two per parameter; the same numbers."""
     with torch.no_grad():
         d = min(decay, (1 + step) / (10 + step))
-        for pe, p in zip(ema.parameters(), policy.parameters()):
-            pe.mul_(d).add_(p.detach(), alpha=1 - d)
+        averaged = list(ema.parameters())
+        torch._foreach_mul_(averaged, d)
+        torch._foreach_add_(averaged, [p.detach() for p in policy.parameters()], alpha=1 - d)
 
 
 def _check_finite(loss: float, step: int, epoch: int, lr: float) -> None:
@@ -100,7 +102,8 @@ def train_policy(
     cameras = list(cameras) if cameras is not None else _cameras(store, cfg)
     data = DemoWindows(store, cameras, cfg.obs_horizon, cfg.pred_horizon)
     policy, ema, actions_norm = _new_policy(kind, cfg, cameras, data, action_paths, device)
-    opt = torch.optim.AdamW(policy.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    # foreach: the multi-tensor kernels (torch's default on GPUs only); the same numbers on the CPU
+    opt = torch.optim.AdamW(policy.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, foreach=True)
     steps_per_epoch = max(1, len(data) // tc.batch_size)
     total = min(tc.epochs * steps_per_epoch, tc.max_steps) if tc.max_steps else tc.epochs * steps_per_epoch
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_lambda(min(tc.warmup_steps, total // 2), total))
@@ -119,7 +122,7 @@ def train_policy(
                 )
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
-                torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
+                torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0, foreach=True)
                 opt.step()
                 sched.step()
                 _ema_update(ema, policy, tc.ema_decay, step)

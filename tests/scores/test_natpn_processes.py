@@ -33,7 +33,7 @@ print(hashlib.md5(m.score(o[:200], a[:200]).tobytes()).hexdigest())
 def _fit(tmp_path, hash_seed: int) -> tuple[str, dict[str, str]]:
     hp = method_hparams("NatPN", epochs=2, clusters=16)
     out = tmp_path / f"natpn-{hash_seed}"
-    env = {**run_env(), **portable.pinned_environment(), "PYTHONHASHSEED": str(hash_seed)}
+    env = {**run_env(), **portable.PINS, "PYTHONHASHSEED": str(hash_seed)}
     r = subprocess.run(
         [sys.executable, "-c", FIT, json.dumps(hp), str(out)], cwd=ROOT, env=env, capture_output=True, text=True
     )

@@ -78,7 +78,7 @@ class RND_OE(ScoreMethod):
 
     def _train(self, x: torch.Tensor, train: torch.Tensor, val: torch.Tensor, gen: torch.Generator):
         cfg, pred = self.cfg, self.nets["predictor"]
-        opt = torch.optim.AdamW(pred.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        opt = torch.optim.AdamW(pred.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, foreach=True)
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs, eta_min=cfg.min_lr)
         history, best, best_state, waited = [], 0, copy.deepcopy(pred.state_dict()), 0
         for epoch in range(cfg.epochs):

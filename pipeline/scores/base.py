@@ -284,7 +284,7 @@ def train_loop(params, loss_fn, n: int, cfg: TrainedConfig, seed: int, weight_de
     """Minibatch AdamW over `n` samples; `loss_fn(idx, generator) -> loss`. Returns epoch losses."""
     epochs, batch, lr = cfg.epochs, cfg.batch_size, cfg.lr
     gen = torch.Generator().manual_seed(seed)
-    opt = torch.optim.AdamW(list(params), lr=lr, weight_decay=weight_decay)
+    opt = torch.optim.AdamW(list(params), lr=lr, weight_decay=weight_decay, foreach=True)  # multi-tensor kernels
     history = []
     for _ in range(epochs):
         perm = torch.randperm(n, generator=gen)

@@ -62,6 +62,7 @@ test: setup install-ray
 
 # benchmarks print ratios measured in one run; rollout/latency ones need `make repro` first
 bench: setup
+	$(PY) benchmarks/physics_speed.py
 	$(PY) benchmarks/render_throughput.py
 	$(PY) benchmarks/rollout_throughput.py
 	$(PY) benchmarks/latency.py

@@ -53,7 +53,7 @@ def test_bad_yaml_and_bad_values(tmp_path):
     r = cli("collect-demos", "--task", "lift", "--params", str(typo))
     assert (
         r.returncode == 2
-        and "params demos: unknown key 'nn' (allowed: n, workers, noise, max_attempts_factor, source, robomimic, "
+        and "params demos: unknown key 'nn' (allowed: n, seed, workers, noise, max_attempts_factor, source, robomimic, "
         "replay_tolerance)"
         in r.stderr
     )

@@ -63,6 +63,7 @@ test: setup install-ray
 # benchmarks print ratios measured in one run; rollout/latency ones need `make repro` first
 bench: setup
 	$(PY) benchmarks/physics_speed.py
+	$(PY) benchmarks/stage_startup.py
 	$(PY) benchmarks/render_throughput.py
 	$(PY) benchmarks/rollout_throughput.py
 	$(PY) benchmarks/latency.py

@@ -28,13 +28,53 @@ sys.path.insert(0, str(ROOT))
 from pipeline.sim.env import EnvConfig, TaskEnv  # noqa: E402
 
 
-def _steps(env: TaskEnv, n: int, seed: int) -> tuple[float, bytes]:
-    rng = np.random.default_rng(seed)
-    env.reset(seed)
+def _best_of(repeats: int, timed) -> dict[bool, float]:
+    """Best seconds of `timed(lean, r)` for stock (False) and lean (True), alternating within each
+    repeat; repeat 0 warms numba's, MuJoCo's and torch's caches and is not counted."""
+    best = {False: np.inf, True: np.inf}
+    for r in range(repeats + 1):
+        for lean in (False, True):
+            dt = timed(lean, r)
+            if r:
+                best[lean] = min(best[lean], dt)
+    return best
+
+
+def _elapsed(work, *args) -> float:
     t0 = time.perf_counter()
-    for _ in range(n):
-        env.step(rng.uniform(-1, 1, env.action_dim))
-    return time.perf_counter() - t0, env.state().tobytes()
+    work(*args)
+    return time.perf_counter() - t0
+
+
+def _pair(task: str) -> dict[bool, TaskEnv]:
+    return {lean: TaskEnv(EnvConfig(task=task, image_size=64, lean=lean)) for lean in (False, True)}
+
+
+def _line(label: str, best: dict[bool, float]) -> str:
+    return f"   {label}: stock {best[False]:5.2f} s, lean {best[True]:5.2f} s, ratio {best[False] / best[True]:.2f}"
+
+
+def _physics_task(task: str, steps: int, repeats: int) -> dict[bool, float]:
+    envs, stock_state = _pair(task), {}
+
+    def timed(lean: bool, r: int) -> float:
+        env, rng = envs[lean], np.random.default_rng(r)
+        env.reset(r)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(rng.uniform(-1, 1, env.action_dim))
+        dt = time.perf_counter() - t0
+        state = env.state().tobytes()
+        if not lean:
+            stock_state[r] = state
+        elif state != stock_state[r]:
+            raise SystemExit(f"{task}: lean and stock states differ after {steps} steps (seed {r})")
+        return dt
+
+    best = _best_of(repeats, timed)
+    for env in envs.values():
+        env.close()
+    return best
 
 
 def physics(tasks: list[str], steps: int, repeats: int) -> list[float]:
@@ -42,18 +82,7 @@ def physics(tasks: list[str], steps: int, repeats: int) -> list[float]:
     print(f"1. physics: {steps} env steps of random actions, no rendering, best of {repeats}")
     print(f"   {'task':10s} {'stock steps/s':>14s} {'lean steps/s':>13s} {'ratio':>6s}")
     for task in tasks:
-        envs = {lean: TaskEnv(EnvConfig(task=task, image_size=64, lean=lean)) for lean in (False, True)}
-        best = {False: np.inf, True: np.inf}
-        for r in range(repeats + 1):  # repeat 0 warms numba's and MuJoCo's caches
-            states = {}
-            for lean in (False, True):
-                dt, states[lean] = _steps(envs[lean], steps, seed=r)
-                if r:
-                    best[lean] = min(best[lean], dt)
-            if states[False] != states[True]:
-                raise SystemExit(f"{task}: lean and stock states differ after {steps} steps (seed {r})")
-        for env in envs.values():
-            env.close()
+        best = _physics_task(task, steps, repeats)
         ratio = best[False] / best[True]
         ratios.append(ratio)
         print(f"   {task:10s} {steps / best[False]:14.1f} {steps / best[True]:13.1f} {ratio:6.2f}")
@@ -64,17 +93,9 @@ def episodes(repeats: int) -> None:
     from pipeline.sim.collect import expert_episode
 
     print(f"2. per episode (can, image size 64, both cameras rendered), best of {repeats}")
-    envs = {lean: TaskEnv(EnvConfig(task="can", image_size=64, lean=lean)) for lean in (False, True)}
-    best = {False: np.inf, True: np.inf}
-    for r in range(repeats + 1):
-        for lean in (False, True):
-            t0 = time.perf_counter()
-            expert_episode(envs[lean], seed=r, noise=0.06)
-            if r:
-                best[lean] = min(best[lean], time.perf_counter() - t0)
-    print(
-        f"   scripted demo : stock {best[False]:5.2f} s, lean {best[True]:5.2f} s, ratio {best[False] / best[True]:.2f}"
-    )
+    envs = _pair("can")
+    best = _best_of(repeats, lambda lean, r: _elapsed(expert_episode, envs[lean], r, 0.06))
+    print(_line("scripted demo ", best))
     rollout(envs, repeats)
     for env in envs.values():
         env.close()
@@ -97,19 +118,12 @@ def rollout(envs: dict, repeats: int) -> None:
     policy = Policy.load(policy_dir)
     trace_for_inference(policy)
     grid = PathGrid.sized(policy.action_paths, 0.03)  # as the rollouts stage sizes ACE's grid
-    best = {False: np.inf, True: np.inf}
-    for r in range(repeats + 1):
-        for lean in (False, True):
-            env = envs[lean]
-            env.cfg.max_steps = 250  # the default profile's rollout horizon for can
-            spec = RolloutSpec("can", str(policy_dir), env.cfg, False, 8, "env", None, ace_grid=grid)
-            t0 = time.perf_counter()
-            run_episode(env, policy, spec, 100_000 + r, False)
-            if r:
-                best[lean] = min(best[lean], time.perf_counter() - t0)
-    print(
-        f"   policy rollout: stock {best[False]:5.2f} s, lean {best[True]:5.2f} s, ratio {best[False] / best[True]:.2f}"
-    )
+    specs = {}
+    for lean, env in envs.items():
+        env.cfg.max_steps = 250  # the default profile's rollout horizon for can
+        specs[lean] = RolloutSpec("can", str(policy_dir), env.cfg, False, 8, "env", None, ace_grid=grid)
+    best = _best_of(repeats, lambda lean, r: _elapsed(run_episode, envs[lean], policy, specs[lean], 100_000 + r, False))
+    print(_line("policy rollout", best))
 
 
 def main() -> None:

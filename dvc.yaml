@@ -31,6 +31,7 @@ stages:
         - pipeline/sim/expert_base.py
         - pipeline/sim/experts.py
         - pipeline/sim/fast_control.py
+        - pipeline/sim/light_meshes.py
         - pipeline/sim/pusht_env.py
         - pipeline/sim/pusht_expert.py
         - pipeline/sim/replay.py
@@ -137,6 +138,7 @@ stages:
       - pipeline/sim/env.py
       - pipeline/sim/env_base.py
       - pipeline/sim/fast_control.py
+      - pipeline/sim/light_meshes.py
       - pipeline/sim/perturbations.py
       - pipeline/sim/pusht_env.py
       - pipeline/sim/tasks.py

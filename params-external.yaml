@@ -13,6 +13,7 @@ compute:
 sim:
   image_size: 48
   max_steps: {lift: 120, can: 400, square: 400, transport: 700, tool_hang: 700, pusht: 300}
+  mesh_detail: 0.1
 
 demos:
   n: 2                     # collect-demos still runs (train-policy depends on it); an external policy ignores them

@@ -16,6 +16,7 @@ compute:
 sim:
   image_size: 84
   max_steps: {lift: 400, can: 400, square: 400, transport: 700, tool_hang: 700, pusht: 300}
+  mesh_detail: 1.0   # robosuite's full visual meshes
 
 demos:
   n: 200

@@ -62,7 +62,7 @@ scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the pap
   logpZO: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
   logpO: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, mode: one_step, probes: 4, ode_steps: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
   RND: {arch: mlp, hidden: 256, embed_dim: 64, epochs: 30, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32}}
-  RND_OE: {target: [256, 512, 1024], predictor: [256, 512, 1024, 512, 256], out_dim: 128, epochs: 100, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's training; CPU-sized nets (FIPER's: params-paper.yaml)
+  RND_OE: {target: [256, 512, 1024], predictor: [256, 512, 1024, 512, 256], out_dim: 128, epochs: 30, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's training; CPU-sized nets (FIPER's: params-paper.yaml)
   CFM: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, consistency: 1.0, consistency_style: velocity, delta: 0.05, path_points: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
   DER: {arch: mlp, covariance: diagonal, hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
   NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0, flow: maf, budget: log_n}

@@ -12,6 +12,7 @@ compute:
 sim:
   image_size: 64          # 84 in the paper; 64 is ~2.5x cheaper to render and train on 2 cores
   max_steps: {lift: 400, can: 400, square: 400, transport: 700, tool_hang: 700, pusht: 300}
+  mesh_detail: 0.1   # robosuite visual-only meshes keep 10 % of their faces: frames ~2.5x cheaper on the CPU, physics unchanged (1: robosuite's)
 
 demos:
   n: 50
@@ -34,7 +35,7 @@ policy:
   unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
   flow: {sample_steps: 5, train: {}}
   diffusion: {train_steps: 100, sample_steps: 5, sampler: ddim, prediction: sample, clip_sample: true, train: {}}   # predicting the clean chunk: 0.73 ID success on 30 rollouts where epsilon gave 0.13 at this budget; 5 DDIM steps = the flow's 5 Euler steps (docs/DESIGN.md)
-  train: {epochs: 16, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}
+  train: {epochs: 12, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}   # 1,560 steps (16 until issue 36: the 30-minute budget on the AMD)
 
 rollouts:
   n: {id: 100, ood: 100}   # add `light` to `conditions` (and here) for the lighting shift
@@ -61,7 +62,7 @@ scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the pap
   logpZO: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
   logpO: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, mode: one_step, probes: 4, ode_steps: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
   RND: {arch: mlp, hidden: 256, embed_dim: 64, epochs: 30, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32}}
-  RND_OE: {target: [256, 512, 1024], predictor: [256, 512, 1024, 512, 256], out_dim: 128, epochs: 100, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's training; CPU-sized nets (FIPER's: params-paper.yaml)
+  RND_OE: {target: [256, 512, 1024], predictor: [256, 512, 1024, 512, 256], out_dim: 128, epochs: 30, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's training; CPU-sized nets (FIPER's: params-paper.yaml)
   CFM: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, consistency: 1.0, consistency_style: velocity, delta: 0.05, path_points: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
   DER: {arch: mlp, covariance: diagonal, hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
   NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0, flow: maf, budget: log_n}

@@ -57,6 +57,12 @@ def test_bad_yaml_and_bad_values(tmp_path):
         "replay_tolerance)"
         in r.stderr
     )
+    for detail in (0, 1.5):  # sim.mesh_detail: a share of faces, (0, 1]
+        mesh = tmp_path / f"mesh{detail}.yaml"
+        with_detail = sim.replace("image_size: 84", f"image_size: 84, mesh_detail: {detail}")
+        mesh.write_text(with_detail + "demos: {" + demos + "}\n")
+        r = cli("collect-demos", "--task", "lift", "--params", str(mesh))
+        assert r.returncode == 2 and "sim.mesh_detail" in r.stderr and "Traceback" not in r.stderr, r.stderr
     missing = tmp_path / "missing.yaml"
     missing.write_text(sim + "demos: {n: 3, workers: 1, noise: {lift: 0.07}}\n")
     r = cli("collect-demos", "--task", "lift", "--params", str(missing))

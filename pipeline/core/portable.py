@@ -24,8 +24,9 @@ LEVEL = "x86-64-v3"
 REQUIRED_FLAGS = ("sse4_2", "avx", "avx2", "fma", "f16c", "bmi2")
 OPT_OUT = "FAIL_DETECT_UNPINNED"
 
-# what numpy 1.26 dispatches above AVX2 (its __cpu_dispatch__); disabling one the CPU lacks is a no-op.
-_NUMPY_ABOVE_AVX2 = "AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL AVX512_SPR"
+# what numpy 1.26 dispatches above AVX2 (its __cpu_dispatch__); disabling one the CPU lacks is a no-op,
+# naming one numpy does not dispatch is a warning in every process (AVX512_SPR was one).
+_NUMPY_ABOVE_AVX2 = "AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL"
 
 PINS: dict[str, str] = {
     "ATEN_CPU_CAPABILITY": "avx2",  # ATen's vectorised kernels (default / avx2 / avx512)

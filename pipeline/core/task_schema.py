@@ -29,6 +29,8 @@ from pipeline.sim.tasks import TASK_SPECS, all_cameras
 class SimConfig(Strict):
     image_size: int = Field(ge=16, le=512)
     max_steps: dict[str, PositiveInt]
+    # the share of faces kept in robosuite's visual-only meshes (frames only; pipeline/sim/light_meshes.py)
+    mesh_detail: float = Field(default=1.0, gt=0, le=1)
 
     @field_validator("max_steps")
     @classmethod

@@ -126,6 +126,7 @@ def env_config(task: str, sim: SimConfig, cfg: RolloutsConfig, policy_cameras: l
         max_steps=cfg.max_steps.get(task, sim.steps_for(task)),
         cameras=tuple(dict.fromkeys([task_spec(task).figure_camera, *policy_cameras])),
         success_coverage=cfg.success_coverage,
+        mesh_detail=sim.mesh_detail,
     )
 
 

@@ -20,7 +20,7 @@ os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe: read when the GL drive
 import numpy as np
 
 from pipeline.core.errors import PipelineError
-from pipeline.sim import TASKS
+from pipeline.sim import TASKS, light_meshes
 from pipeline.sim.env_base import BaseTaskEnv
 from pipeline.sim.fast_control import install as install_fast_control
 from pipeline.sim.tasks import spec
@@ -37,9 +37,11 @@ class EnvConfig:
     max_steps: int = DEFAULT_MAX_STEPS
     cameras: tuple[str, ...] | None = None
     success_coverage: float = 0.95  # Push-T only: goal coverage counted as success (gym-pusht's threshold)
-    lean: bool = (
-        True  # robosuite only: byte-identical fast path (control substeps, unread observables off); False: stock
-    )
+    # robosuite only: the byte-identical fast path (control substeps, unread observables off); False: stock
+    lean: bool = True
+    # robosuite only: the share of faces kept in the visual-only meshes (1: robosuite's meshes;
+    # pipeline/sim/light_meshes.py): frames only, never physics
+    mesh_detail: float = 1.0
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -57,6 +59,8 @@ class EnvConfig:
             raise PipelineError(f"max_steps must be >= 1, got {self.max_steps}")
         if not 0 < self.success_coverage <= 1:
             raise PipelineError(f"success_coverage must be in (0, 1], got {self.success_coverage}")
+        if not 0 < self.mesh_detail <= 1:
+            raise PipelineError(f"sim.mesh_detail must be in (0, 1], got {self.mesh_detail}")
 
 
 def _quiet_robosuite() -> None:
@@ -166,7 +170,17 @@ class TaskEnv(BaseTaskEnv):
             _observe_only(self.env, self.spec.observed)
         self.obs: dict[str, np.ndarray] = {}
         self._fast_render()
+        if cfg.mesh_detail < 1:
+            self._lighter_meshes(cfg.mesh_detail)
         self._closed = False
+
+    def _lighter_meshes(self, detail: float) -> None:
+        model = self.sim.model._model
+        light_meshes.simplify(model, detail)
+        ctx = self.sim._render_context_offscreen
+        if ctx is not None:  # its meshes were uploaded when it was built
+            ctx.gl_ctx.make_current()
+            light_meshes.upload(model, ctx.con)
 
     def _fast_render(self) -> None:
         ctx = self.sim._render_context_offscreen

@@ -40,6 +40,7 @@ class _Arm:
     controller (robosuite looks each up by name at every substep)."""
 
     ctl: object
+    model: object  # mujoco.MjModel
     data: object  # mujoco.MjData
     ref_id: int
     center_id: int
@@ -59,8 +60,8 @@ class _Arm:
         self.site_xpos, self.site_xmat, self.d_qpos, self.d_qvel = d.site_xpos, d.site_xmat, d.qpos, d.qvel
         self.qM, self.qfrc_bias, self.ctrl = d.qM, d.qfrc_bias, d.ctrl
 
-    def substep(self, model, opspace, orientation_error, nullspace_torques) -> None:
-        c, data, qvel, dof = self.ctl, self.data, self.d_qvel, self.qvel
+    def substep(self, opspace, orientation_error, nullspace_torques) -> None:
+        c, model, data, qvel, dof = self.ctl, self.model, self.data, self.d_qvel, self.qvel
         # CompositeController.update_state: the arm's base pose (the controller's origin)
         c.origin_pos = np.array(self.site_xpos[self.center_id])
         c.origin_ori = np.array(self.site_xmat[self.center_id].reshape([3, 3]))
@@ -112,10 +113,13 @@ class _Gripper:
     qpos: slice | np.ndarray
     qvel: slice | np.ndarray
 
-    def substep(self, model, *_) -> None:
+    def __post_init__(self) -> None:
+        self.d_qpos, self.d_qvel = self.data.qpos, self.data.qvel  # views, as _Arm's
+
+    def substep(self, *_) -> None:
         c = self.ctl
-        c.joint_pos = np.array(self.data.qpos[self.qpos])
-        c.joint_vel = np.array(self.data.qvel[self.qvel])
+        c.joint_pos = np.array(self.d_qpos[self.qpos])
+        c.joint_vel = np.array(self.d_qvel[self.qvel])
         c.new_update = True
 
 
@@ -168,6 +172,7 @@ class FastControl:
                 parts.append(
                     _Arm(
                         ctl=ctl,
+                        model=model,
                         data=data,
                         ref_id=sim.model.site_name2id(ctl.ref_name),
                         center_id=sim.model.site_name2id(f"{ctl.naming_prefix}{ctl.part_name}_center"),
@@ -179,8 +184,6 @@ class FastControl:
                     )
                 )
         self._parts = parts
-        self._model = model
-        self._key = self._identity()
 
     def _identity(self) -> tuple:
         sim = self.env.sim
@@ -190,11 +193,17 @@ class FastControl:
     def pre_action(self, action, policy_step: bool = False) -> None:
         if policy_step:
             self._stock(action, policy_step)
-            if self._key != self._identity():
-                self._plan()
+            if self._key != self._identity():  # a reset reloaded the controllers: check and plan again
+                self._key = self._identity()
+                self.supported, self.reason = self._check()
+                if self.supported:
+                    self._plan()
+            return
+        if not self.supported:
+            self._stock(action, policy_step)
             return
         for part in self._parts:
-            part.substep(self._model, *self._numba)
+            part.substep(*self._numba)
 
 
 def _unsupported(robot, part: str, ctl) -> str:
@@ -225,6 +234,7 @@ def install(env) -> FastControl:
     fast = FastControl(env)
     if fast.supported:
         fast._plan()
+        fast._key = fast._identity()
         env._pre_action = fast.pre_action
     return fast
 

@@ -183,7 +183,9 @@ def run(task: str, params: Path = Path("params.yaml")) -> None:
     sim = validate(SimConfig, p["sim"], "sim")
     demos = validate(DemosConfig, p["demos"], "demos")
     backend = load_backend(p)
-    env_cfg = EnvConfig(task=task, image_size=sim.image_size, max_steps=sim.steps_for(task))
+    env_cfg = EnvConfig(
+        task=task, image_size=sim.image_size, max_steps=sim.steps_for(task), mesh_detail=sim.mesh_detail
+    )
     try:
         source = demos.source_for(task)
     except ValueError as exc:

@@ -45,7 +45,7 @@ def run(task: str, fmt: str, out: Path, params: Path = Path("params.yaml")) -> N
         raise PipelineError(f"{paths.demos(task)} holds imported demos (no reset seeds): export the original file")
     robots = task_spec(task).robots
     size = int(store.read(f"{task_spec(task).cameras[0]}_image", 0, 1).shape[1])
-    env = TaskEnv(EnvConfig(task=task, image_size=size, max_steps=sim.steps_for(task)))
+    env = TaskEnv(EnvConfig(task=task, image_size=size, max_steps=sim.steps_for(task), mesh_detail=sim.mesh_detail))
     demos = []
     keys = [k for k in store.keys if k.endswith("_image")]
     for i, seed in enumerate(seeds):

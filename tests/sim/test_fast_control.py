@@ -79,3 +79,19 @@ def test_unsupported_controller_keeps_stock(lift_env):
     finally:
         arm.input_ref_frame = saved
     assert FastControl(lift_env.env).supported
+
+
+def test_reset_rechecks_the_reloaded_controllers(lift_env, monkeypatch):
+    """A reset reloads the controllers; the path checks them again and keeps stock robosuite
+    for every substep when they are no longer covered."""
+    from pipeline.sim import fast_control
+
+    fast = lift_env.control
+    monkeypatch.setattr(fast_control, "_unsupported", lambda *a: "not covered (test)")
+    lift_env.reset(1)
+    lift_env.step(np.zeros(lift_env.action_dim))  # the policy step notices the new controllers
+    assert not fast.supported and fast.reason == "not covered (test)"
+    monkeypatch.undo()
+    lift_env.reset(2)
+    lift_env.step(np.zeros(lift_env.action_dim))
+    assert fast.supported, fast.reason

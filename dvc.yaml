@@ -57,7 +57,8 @@ stages:
     matrix:
       task: ${tasks}
       policy: ${policies}
-    cmd: python -m pipeline train-policy --task ${item.task} --policy ${item.policy}
+      seed: ${seeds}
+    cmd: python -m pipeline train-policy --task ${item.task} --policy ${item.policy} --seed ${item.seed}
     deps:
       - data/demos/${item.task}.zarr
       - data/external
@@ -88,15 +89,14 @@ stages:
       - pipeline/stores/episodes.py
       - pipeline/stores/schema.py
     params:
-      - seed
       - compute
       - policy
     outs:
-      - models/policy/${item.task}-${item.policy}
+      - models/policy/s${item.seed}/${item.task}-${item.policy}
     metrics:
-      - reports/timings/train-policy-${item.task}-${item.policy}.json
+      - reports/timings/s${item.seed}/train-policy-${item.task}-${item.policy}.json
     plots:
-      - reports/train/${item.task}-${item.policy}.csv:
+      - reports/train/s${item.seed}/${item.task}-${item.policy}.csv:
           x: step
           y: loss
 
@@ -105,9 +105,10 @@ stages:
       task: ${tasks}
       policy: ${policies}
       condition: ${conditions}
-    cmd: python -m pipeline rollouts --task ${item.task} --policy ${item.policy} --condition ${item.condition}
+      seed: ${seeds}
+    cmd: python -m pipeline rollouts --task ${item.task} --policy ${item.policy} --condition ${item.condition} --seed ${item.seed}
     deps:
-      - models/policy/${item.task}-${item.policy}
+      - models/policy/s${item.seed}/${item.task}-${item.policy}
       - data/external
       - pipeline/__init__.py
       - pipeline/__main__.py
@@ -168,16 +169,17 @@ stages:
       - scores.STAC.units
       - scores.ACE.cell_fraction
     outs:
-      - data/rollouts/${item.task}-${item.policy}-${item.condition}.zarr
+      - data/rollouts/s${item.seed}/${item.task}-${item.policy}-${item.condition}.zarr
 
   embed-demos:
     matrix:
       task: ${tasks}
       policy: ${policies}
-    cmd: python -m pipeline embed-demos --task ${item.task} --policy ${item.policy}
+      seed: ${seeds}
+    cmd: python -m pipeline embed-demos --task ${item.task} --policy ${item.policy} --seed ${item.seed}
     deps:
       - data/demos/${item.task}.zarr
-      - models/policy/${item.task}-${item.policy}
+      - models/policy/s${item.seed}/${item.task}-${item.policy}
       - data/external
       - pipeline/__init__.py
       - pipeline/__main__.py
@@ -214,17 +216,18 @@ stages:
     params:
       - compute
     outs:
-      - data/features/${item.task}-${item.policy}.zarr
+      - data/features/s${item.seed}/${item.task}-${item.policy}.zarr
 
   train-score:
     matrix:
       task: ${tasks}
       policy: ${policies}
       method: ${methods}
-    cmd: python -m pipeline train-score --task ${item.task} --policy ${item.policy} --method ${item.method}
+      seed: ${seeds}
+    cmd: python -m pipeline train-score --task ${item.task} --policy ${item.policy} --method ${item.method} --seed ${item.seed}
     deps:
-      - models/policy/${item.task}-${item.policy}
-      - data/features/${item.task}-${item.policy}.zarr
+      - models/policy/s${item.seed}/${item.task}-${item.policy}
+      - data/features/s${item.seed}/${item.task}-${item.policy}.zarr
       - pipeline/__init__.py
       - pipeline/__main__.py
       - pipeline/chunks/__init__.py
@@ -256,21 +259,21 @@ stages:
       - pipeline/stores/episodes.py
       - pipeline/stores/schema.py
     params:
-      - seed
       - compute
       - scores.${item.method}
     outs:
-      - models/scores/${item.task}-${item.policy}-${item.method}
+      - models/scores/s${item.seed}/${item.task}-${item.policy}-${item.method}
 
   score:
     matrix:
       task: ${tasks}
       policy: ${policies}
       method: ${methods}
-    cmd: python -m pipeline score --task ${item.task} --policy ${item.policy} --method ${item.method}
+      seed: ${seeds}
+    cmd: python -m pipeline score --task ${item.task} --policy ${item.policy} --method ${item.method} --seed ${item.seed}
     deps:
-      - models/scores/${item.task}-${item.policy}-${item.method}
-      - data/rollouts
+      - models/scores/s${item.seed}/${item.task}-${item.policy}-${item.method}
+      - data/rollouts/s${item.seed}
       - pipeline/__init__.py
       - pipeline/__main__.py
       - pipeline/chunks/__init__.py
@@ -306,15 +309,16 @@ stages:
       - compute
       - conditions
     outs:
-      - data/scores/${item.task}-${item.policy}-${item.method}.parquet
+      - data/scores/s${item.seed}/${item.task}-${item.policy}-${item.method}.parquet
 
   split:
     matrix:
       task: ${tasks}
       policy: ${policies}
-    cmd: python -m pipeline split --task ${item.task} --policy ${item.policy}
+      seed: ${seeds}
+    cmd: python -m pipeline split --task ${item.task} --policy ${item.policy} --seed ${item.seed}
     deps:
-      - data/rollouts
+      - data/rollouts/s${item.seed}
       - pipeline/__init__.py
       - pipeline/__main__.py
       - pipeline/calibration/__init__.py
@@ -341,19 +345,20 @@ stages:
       - conditions
       - calibration
     outs:
-      - data/splits/${item.task}-${item.policy}.parquet
+      - data/splits/s${item.seed}/${item.task}-${item.policy}.parquet
 
   evaluate:
     matrix:
       task: ${tasks}
       policy: ${policies}
       method: ${methods}
-    cmd: python -m pipeline evaluate --task ${item.task} --policy ${item.policy} --method ${item.method}
+      seed: ${seeds}
+    cmd: python -m pipeline evaluate --task ${item.task} --policy ${item.policy} --method ${item.method} --seed ${item.seed}
     deps:
-      - data/scores/${item.task}-${item.policy}-${item.method}.parquet
-      - data/splits/${item.task}-${item.policy}.parquet
-      - models/scores/${item.task}-${item.policy}-${item.method}
-      - models/policy/${item.task}-${item.policy}
+      - data/scores/s${item.seed}/${item.task}-${item.policy}-${item.method}.parquet
+      - data/splits/s${item.seed}/${item.task}-${item.policy}.parquet
+      - models/scores/s${item.seed}/${item.task}-${item.policy}-${item.method}
+      - models/policy/s${item.seed}/${item.task}-${item.policy}
       - pipeline/__init__.py
       - pipeline/__main__.py
       - pipeline/calibration/__init__.py
@@ -402,24 +407,25 @@ stages:
       - calibration.split_seeds
       - report.main_modulation
     outs:
-      - reports/eval/${item.task}-${item.policy}-${item.method}.parquet
-      - reports/bands/${item.task}-${item.policy}-${item.method}.json
-      - reports/decisions/${item.task}-${item.policy}-${item.method}.parquet
-      - models/detectors/${item.task}-${item.policy}-${item.method}
+      - reports/eval/s${item.seed}/${item.task}-${item.policy}-${item.method}.parquet
+      - reports/bands/s${item.seed}/${item.task}-${item.policy}-${item.method}.json
+      - reports/decisions/s${item.seed}/${item.task}-${item.policy}-${item.method}.parquet
+      - models/detectors/s${item.seed}/${item.task}-${item.policy}-${item.method}
 
   evaluate-fusion:
     matrix:
       task: ${tasks}
       policy: ${policies}
       fusion: ${fusions}
-    cmd: python -m pipeline evaluate-fusion --task ${item.task} --policy ${item.policy} --fusion ${item.fusion.name}
+      seed: ${seeds}
+    cmd: python -m pipeline evaluate-fusion --task ${item.task} --policy ${item.policy} --fusion ${item.fusion.name} --seed ${item.seed}
     deps:
-      - data/scores/${item.task}-${item.policy}-${item.fusion.of[0]}.parquet
-      - data/scores/${item.task}-${item.policy}-${item.fusion.of[1]}.parquet
-      - data/splits/${item.task}-${item.policy}.parquet
-      - models/scores/${item.task}-${item.policy}-${item.fusion.of[0]}
-      - models/scores/${item.task}-${item.policy}-${item.fusion.of[1]}
-      - models/policy/${item.task}-${item.policy}
+      - data/scores/s${item.seed}/${item.task}-${item.policy}-${item.fusion.of[0]}.parquet
+      - data/scores/s${item.seed}/${item.task}-${item.policy}-${item.fusion.of[1]}.parquet
+      - data/splits/s${item.seed}/${item.task}-${item.policy}.parquet
+      - models/scores/s${item.seed}/${item.task}-${item.policy}-${item.fusion.of[0]}
+      - models/scores/s${item.seed}/${item.task}-${item.policy}-${item.fusion.of[1]}
+      - models/policy/s${item.seed}/${item.task}-${item.policy}
       - pipeline/__init__.py
       - pipeline/__main__.py
       - pipeline/calibration/__init__.py
@@ -467,15 +473,75 @@ stages:
       - methods
       - fusions
     outs:
-      - reports/eval/${item.task}-${item.policy}-${item.fusion.name}.parquet
-      - reports/bands/${item.task}-${item.policy}-${item.fusion.name}.json
-      - reports/decisions/${item.task}-${item.policy}-${item.fusion.name}.parquet
-      - reports/fused/${item.task}-${item.policy}-${item.fusion.name}.parquet
-      - models/detectors/${item.task}-${item.policy}-${item.fusion.name}
+      - reports/eval/s${item.seed}/${item.task}-${item.policy}-${item.fusion.name}.parquet
+      - reports/bands/s${item.seed}/${item.task}-${item.policy}-${item.fusion.name}.json
+      - reports/decisions/s${item.seed}/${item.task}-${item.policy}-${item.fusion.name}.parquet
+      - reports/fused/s${item.seed}/${item.task}-${item.policy}-${item.fusion.name}.parquet
+      - models/detectors/s${item.seed}/${item.task}-${item.policy}-${item.fusion.name}
+
+  across-seeds:
+    cmd: python -m pipeline across-seeds
+    deps:
+      - reports/eval
+      - reports/decisions
+      - reports/fused
+      - data/scores
+      - pipeline/__init__.py
+      - pipeline/__main__.py
+      - pipeline/calibration/__init__.py
+      - pipeline/calibration/conformal.py
+      - pipeline/calibration/fusion.py
+      - pipeline/chunks/__init__.py
+      - pipeline/chunks/entropy.py
+      - pipeline/chunks/mmd.py
+      - pipeline/core/__init__.py
+      - pipeline/core/device.py
+      - pipeline/core/errors.py
+      - pipeline/core/io.py
+      - pipeline/core/params.py
+      - pipeline/core/paths.py
+      - pipeline/core/portable.py
+      - pipeline/core/progress.py
+      - pipeline/core/schema.py
+      - pipeline/core/seeds.py
+      - pipeline/dag.py
+      - pipeline/evaluation/__init__.py
+      - pipeline/evaluation/across_seeds.py
+      - pipeline/evaluation/bootstrap.py
+      - pipeline/evaluation/calibration_size.py
+      - pipeline/evaluation/claims.py
+      - pipeline/evaluation/metrics.py
+      - pipeline/evaluation/recalibration.py
+      - pipeline/evaluation/study.py
+      - pipeline/evaluation/table.py
+      - pipeline/policy/__init__.py
+      - pipeline/policy/heads.py
+      - pipeline/policy/unet.py
+      - pipeline/report
+      - pipeline/scores
+      - pipeline/sim/__init__.py
+      - pipeline/sim/tasks.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/across_seeds.py
+      - pipeline/stores/__init__.py
+      - pipeline/stores/schema.py
+      - pipeline/stores/tables.py
+    params:
+      - seeds
+      - tasks
+      - policies
+      - conditions
+      - methods
+      - fusions
+      - conformal
+      - report.main_modulation
+    outs:
+      - reports/claims.json
 
   report:
     cmd: python -m pipeline report
     deps:
+      - reports/claims.json
       - reports/eval
       - reports/bands
       - reports/decisions
@@ -500,6 +566,7 @@ stages:
       - pipeline/core/portable.py
       - pipeline/core/progress.py
       - pipeline/core/schema.py
+      - pipeline/core/seeds.py
       - pipeline/dag.py
       - pipeline/evaluation/__init__.py
       - pipeline/evaluation/bootstrap.py
@@ -521,6 +588,7 @@ stages:
       - pipeline/stores/schema.py
       - pipeline/stores/tables.py
     params:
+      - seeds
       - tasks
       - policies
       - conditions

@@ -1,6 +1,6 @@
 # Bring your own rollouts: a policy we did not train, evaluated from its logged calls (pipeline/sources/external.py).
 # python examples/external_policy.py --task lift   (writes data/external/lift/), then: cp params-external.yaml params.yaml && dvc repro
-seed: 0
+seeds: [0]   # training seeds: each trains its own policy, rollouts, scores and evaluation (s<N>/ folders); the demos are shared
 tasks: [lift]
 policies: [external]   # data/external/<task>/: policy.json, demos.npz, rollouts-<condition>.npz
 conditions: [id, ood]

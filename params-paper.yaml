@@ -3,7 +3,7 @@
 # many cores; on the 2-core CPU it would take days (see README, "Profiles").
 #   cp params-paper.yaml params.yaml && dvc repro
 # or, leaving params.yaml alone:  dvc exp run -S ... (one -S per key below that differs)
-seed: 0
+seeds: [0]   # training seeds: each trains its own policy, rollouts, scores and evaluation (s<N>/ folders); the demos are shared
 tasks: [can, square, transport, tool_hang]   # tool_hang has no scripted expert: its demos come from robomimic (demos below)
 policies: [flow, diffusion]
 conditions: [id, ood]

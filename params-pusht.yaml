@@ -1,6 +1,6 @@
 # Push-T profile (2 cores, no GPU): gym-pusht's 2-D pushing task, flow-matching policy, 300 ID +
 # 300 OOD rollouts. Run it with `cp params-pusht.yaml params.yaml && dvc repro` (README, "Push-T").
-seed: 0
+seeds: [0]   # training seeds: each trains its own policy, rollouts, scores and evaluation (s<N>/ folders); the demos are shared
 tasks: [pusht]
 policies: [flow]
 conditions: [id, ood]

@@ -2,7 +2,7 @@
 # is trained just long enough (1,000 steps) to succeed on lift more often than not (9 of 16 ID
 # rollouts, measured 2026-12-19; 11 of 16 at 1,500 steps), so that calibration finds enough
 # successes for a finite band at alpha = 0.4 and Stage II runs.
-seed: 0
+seeds: [0]   # training seeds: each trains its own policy, rollouts, scores and evaluation (s<N>/ folders); the demos are shared
 tasks: [lift]
 policies: [flow]
 conditions: [id, ood]

@@ -1,5 +1,5 @@
 # Default CPU profile (2 cores, no GPU): the can task, flow-matching policy.
-seed: 0
+seeds: [0]   # training seeds: each trains its own policy, rollouts, scores and evaluation (s<N>/ folders); the demos are shared
 tasks: [can]
 policies: [flow]
 conditions: [id, ood]

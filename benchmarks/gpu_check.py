@@ -119,7 +119,7 @@ def main() -> int:
     try:
         for i, d in enumerate(devices):
             times[f"{d}#{i}"], demos = run_device(work / f"{d}-{i}", d, profile(d, args.steps, args.rollouts), demos)
-        diffs = probe_agreement(work / f"{devices[0]}-0" / "models/policy/lift-flow", devices)
+        diffs = probe_agreement(work / f"{devices[0]}-0" / "models/policy/s0/lift-flow", devices)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     names = list(times)

@@ -22,7 +22,7 @@ PathFn = Callable[..., object]
 class StageSpec:
     name: str  # the CLI command and the dvc.yaml stage
     module: str  # pipeline.stages.<module>.run(<axes>, params=...) runs it
-    axes: tuple[str, ...]  # fan-out; the CLI takes one --<axis> option per entry
+    axes: tuple[str, ...]  # fan-out; the CLI takes one --<axis> option per entry (`seed`: the training seed)
     params: tuple[str, ...]  # declared params keys, dotted; `{method}`, `{condition}`: that axis's value
     help: str
     inputs: tuple[PathFn, ...] = ()  # artifacts read (each a function of the axes it names)
@@ -39,27 +39,33 @@ class StageSpec:
         return keys
 
 
-def _rollouts_all(task, policy, **_):
+def _rollouts_all(task, policy, seed=None, **_):
     """The stages that read every condition's rollouts (`conditions` is a list, which a DVC
     matrix cannot expand into deps) depend on the whole rollouts folder: DVC then orders them
     after every rollouts stage and re-runs them when any condition's rollouts change (an extra
-    condition such as `object` included). The price: another task's or policy's new rollouts
-    re-run them too."""
-    return (paths.rollouts(task, policy, "id").parent,)
+    condition such as `object` included). The folder is the training seed's, so a new seed's
+    rollouts re-run nothing of the other seeds; the price: another task's or policy's new
+    rollouts of the same seed re-run them too."""
+    return (paths.rollouts(task, policy, "id", seed=seed).parent,)
 
 
 def _under_fusion_name(artifact: paths.Artifact) -> PathFn:
     """A method-named artifact (eval table, bands, decisions, detector) under a fusion's name."""
-    return lambda task, policy, fusion, **_: artifact(task, policy, method=fusion)
+    return lambda task, policy, fusion, seed=None, **_: artifact(task, policy, method=fusion, seed=seed)
 
 
 def _components(artifact: paths.Artifact) -> PathFn:
     """`artifact` of both methods a fusion combines, in dvc.yaml's matrix terms: the fusion axis
     is `${item.fusion.name}` there and its methods `${item.fusion.of[0]}`, `${item.fusion.of[1]}`
     (only tests/test_dvc_yaml.py resolves these; the stage reads the methods from params)."""
-    return lambda task, policy, fusion, **_: tuple(
-        artifact(task, policy, method=fusion.replace(".name}", f".of[{i}]}}")) for i in (0, 1)
+    return lambda task, policy, fusion, seed=None, **_: tuple(
+        artifact(task, policy, method=fusion.replace(".name}", f".of[{i}]}}"), seed=seed) for i in (0, 1)
     )
+
+
+def _folders(*folders: str) -> tuple[paths.Artifact, ...]:
+    """Whole artifact folders (every training seed's files in them) as one stage's inputs."""
+    return tuple(paths.Artifact(*folder.rsplit("/", 1)) for folder in folders)
 
 
 STAGES: tuple[StageSpec, ...] = (
@@ -75,9 +81,9 @@ STAGES: tuple[StageSpec, ...] = (
     StageSpec(
         "train-policy",
         "train_policy",
-        ("task", "policy"),
-        ("seed", "compute", "policy"),
-        "Train a flow or diffusion policy on the demos -> models/policy/<task>-<policy>/.",
+        ("task", "policy", "seed"),
+        ("compute", "policy"),
+        "Train a flow or diffusion policy on the demos -> models/policy/s<seed>/<task>-<policy>/.",
         inputs=(paths.demos, paths.external_files),
         outputs=(paths.policy,),
         metrics=(paths.train_timing,),
@@ -86,7 +92,7 @@ STAGES: tuple[StageSpec, ...] = (
     StageSpec(
         "rollouts",
         "rollouts",
-        ("task", "policy", "condition"),
+        ("task", "policy", "condition", "seed"),
         # key level: the monitor's keys (rollouts.monitor, stop_on_detection, monitor_n) never re-run
         # rollouts, and one condition's count (rollouts.n.<condition>) re-runs that condition only
         (
@@ -106,14 +112,14 @@ STAGES: tuple[StageSpec, ...] = (
             "scores.STAC.units",
             "scores.ACE.cell_fraction",
         ),
-        "Closed-loop rollouts (id, or a shift such as ood) -> data/rollouts/<task>-<policy>-<condition>.zarr.",
+        "Closed-loop rollouts (id, or a shift such as ood) -> data/rollouts/s<seed>/<task>-<policy>-<condition>.zarr.",
         inputs=(paths.policy, paths.external_files),
         outputs=(paths.rollouts,),
     ),
     StageSpec(
         "monitor",
         "monitor",
-        ("task", "policy", "condition"),
+        ("task", "policy", "condition", "seed"),
         (
             "sim",
             "compute.device",
@@ -125,62 +131,62 @@ STAGES: tuple[StageSpec, ...] = (
             "fusions",
         ),
         "Rollouts with the rollouts.monitor detector running online (a command, not a DVC stage) "
-        "-> data/monitor/<task>-<policy>-<condition>.zarr.",
+        "-> data/monitor/s<seed>/<task>-<policy>-<condition>.zarr.",
         dvc=False,
     ),
     StageSpec(
         "embed-demos",
         "embed_demos",
-        ("task", "policy"),
+        ("task", "policy", "seed"),
         ("compute",),
-        "Demo windows through the policy encoder -> data/features/<task>-<policy>.zarr.",
+        "Demo windows through the policy encoder -> data/features/s<seed>/<task>-<policy>.zarr.",
         inputs=(paths.demos, paths.policy, paths.external_files),
         outputs=(paths.features,),
     ),
     StageSpec(
         "train-score",
         "train_score",
-        ("task", "policy", "method"),
-        ("seed", "compute", "scores.{method}"),
-        "Fit one score method on successful demo features -> models/scores/<task>-<policy>-<method>/.",
+        ("task", "policy", "method", "seed"),
+        ("compute", "scores.{method}"),
+        "Fit one score method on successful demo features -> models/scores/s<seed>/<task>-<policy>-<method>/.",
         inputs=(paths.features, paths.policy),
         outputs=(paths.score_model,),
     ),
     StageSpec(
         "score",
         "score",
-        ("task", "policy", "method"),
+        ("task", "policy", "method", "seed"),
         ("compute", "conditions"),
-        "Score every rollout call -> data/scores/<task>-<policy>-<method>.parquet.",
+        "Score every rollout call -> data/scores/s<seed>/<task>-<policy>-<method>.parquet.",
         inputs=(paths.score_model, _rollouts_all),
         outputs=(paths.scores,),
     ),
     StageSpec(
         "split",
         "split",
-        ("task", "policy"),
+        ("task", "policy", "seed"),
         ("conditions", "calibration"),
-        "Calibration roles per split seed -> data/splits/<task>-<policy>.parquet.",
+        "Calibration roles per split seed -> data/splits/s<seed>/<task>-<policy>.parquet.",
         inputs=(_rollouts_all,),
         outputs=(paths.splits,),
     ),
     StageSpec(
         "evaluate",
         "evaluate",
-        ("task", "policy", "method"),
+        ("task", "policy", "method", "seed"),
         ("conformal", "calibration.split_seeds", "report.main_modulation"),
-        "Conformal decisions and metrics -> reports/eval/<task>-<policy>-<method>.parquet, the bands, "
-        "and the runtime detector models/detectors/<task>-<policy>-<method>/.",
+        "Conformal decisions and metrics -> reports/eval/s<seed>/<task>-<policy>-<method>.parquet, the bands, "
+        "and the runtime detector models/detectors/s<seed>/<task>-<policy>-<method>/.",
         inputs=(paths.scores, paths.splits, paths.score_model, paths.policy),
         outputs=(paths.evaluation, paths.bands, paths.decisions, paths.detector),
     ),
     StageSpec(
         "evaluate-fusion",
         "evaluate_fusion",
-        ("task", "policy", "fusion"),
+        ("task", "policy", "fusion", "seed"),
         ("conformal", "calibration.split_seeds", "report.main_modulation", "methods", "fusions"),
         "Two methods' bands combined (params fusions) -> the fusion's eval table, bands, decisions, "
-        "fused scores reports/fused/<task>-<policy>-<fusion>.parquet and detector "
+        "fused scores reports/fused/s<seed>/<task>-<policy>-<fusion>.parquet and detector "
         "models/detectors/<task>-<policy>-<fusion>/.",
         inputs=(_components(paths.scores), paths.splits, _components(paths.score_model), paths.policy),
         outputs=(
@@ -192,24 +198,33 @@ STAGES: tuple[StageSpec, ...] = (
         ),
     ),
     StageSpec(
+        "across-seeds",
+        "across_seeds",
+        (),
+        ("seeds", "tasks", "policies", "conditions", "methods", "fusions", "conformal", "report.main_modulation"),
+        "Every task-policy's results across the training seeds and the paper's claims decided on them "
+        "-> reports/claims.json.",
+        # every seed's folder: the stage reads the files params name inside them (never a glob)
+        inputs=_folders("reports/eval", "reports/decisions", "reports/fused", "data/scores"),
+        outputs=(paths.claims,),
+    ),
+    StageSpec(
         "report",
         "report",
         (),
-        ("tasks", "policies", "conditions", "methods", "fusions", "calibration", "conformal", "report"),
+        ("seeds", "tasks", "policies", "conditions", "methods", "fusions", "calibration", "conformal", "report"),
         "Figures, tables and HTML -> reports/index.html, reports/figures/, reports/metrics.json.",
         # the report reads the files params name inside these folders (never a glob)
-        inputs=tuple(
-            paths.Artifact(folder, name)
-            for folder, name in (
-                ("reports", "eval"),
-                ("reports", "bands"),
-                ("reports", "decisions"),
-                ("reports", "fused"),
-                ("data", "scores"),
-                ("data", "splits"),
-                ("data", "rollouts"),
-            )
-        ),
+        inputs=_folders(
+            "reports/eval",
+            "reports/bands",
+            "reports/decisions",
+            "reports/fused",
+            "data/scores",
+            "data/splits",
+            "data/rollouts",
+        )
+        + (paths.claims,),
         outputs=tuple(paths.Artifact("reports", name) for name in ("index.html", "figures", "pdf")),
         metrics=(paths.metrics,),
         plots=tuple(
@@ -227,6 +242,7 @@ def spec(name: str) -> StageSpec:
 def resolve(fn: PathFn, **axes: str) -> list[object]:
     """Call a table path function with the axes it names; tuples (several paths) are flattened."""
     if isinstance(fn, paths.Artifact):
-        return [fn(**{k: v for k, v in axes.items() if k in fn.axes})]
+        seed = {"seed": axes["seed"]} if fn.per_seed and "seed" in axes else {}
+        return [fn(**{k: v for k, v in axes.items() if k in fn.axes}, **seed)]
     out = fn(**axes)
     return list(out) if isinstance(out, tuple) else [out]

@@ -84,7 +84,7 @@ def policy_project(root: Path, params: dict, policy: Path) -> Path:
 
     root.mkdir(parents=True, exist_ok=True)
     (root / "params.yaml").write_text(yaml.safe_dump(params))
-    shutil.copytree(policy, root / "models/policy/lift-flow")
+    shutil.copytree(policy, root / "models/policy/s0/lift-flow")
     return root
 
 

@@ -15,7 +15,10 @@ PKG = ROOT / "pipeline"
 # code that must not know any method by name: it reads `uses`, `threshold`, `streams`, ...
 CONSUMERS = sorted(
     [p for d in ("evaluation", "detector", "report", "calibration") for p in (PKG / d).rglob("*.py")]
-    + [PKG / "stages" / f for f in ("evaluate.py", "evaluate_fusion.py", "report.py", "score.py", "split.py")]
+    + [
+        PKG / "stages" / f
+        for f in ("evaluate.py", "evaluate_fusion.py", "report.py", "score.py", "split.py", "across_seeds.py")
+    ]
 )
 
 

@@ -23,6 +23,8 @@ STAGE = {
     "collect-demos": ["collect-demos", "--task", "can"],
     "train-policy": ["train-policy", "--task", "can", "--policy", "diffusion"],
     "report": ["report"],
+    "across-seeds": ["across-seeds"],
+    "evaluate-seed-x": ["evaluate", "--task", "can", "--policy", "flow", "--method", "logpZO", "--seed", "x"],
     "evaluate-fusion": ["evaluate-fusion", "--task", "can", "--policy", "flow", "--fusion", "F"],
     "export-demos": ["export-demos", "--task", "can", "--format", "hdf", "out.hdf5"],
     "export-demos-txt": ["export-demos", "--task", "can", "out.txt"],
@@ -148,8 +150,17 @@ CASES = [
     ("report", "report.recalibration_bin", 0, "report.recalibration_bin"),
     ("report", "report.recalibration_max_width", 0, "report.recalibration_max_width"),
     ("monitor", "rollouts.monitor_recalibrate", True, "needs rollouts.stop_on_detection: false"),
-    ("export-demos", "seed", 0, "unknown format 'hdf'"),
-    ("export-demos-txt", "seed", 0, "the output must be an .hdf5 file"),
+    ("export-demos", "seeds", [0], "unknown format 'hdf'"),
+    ("export-demos-txt", "seeds", [0], "the output must be an .hdf5 file"),
+    ("across-seeds", "seeds", [], "params seeds must be a non-empty list of training seeds"),
+    ("across-seeds", "seeds", 3, "params seeds must be a non-empty list of training seeds"),
+    ("across-seeds", "seeds", [0, 1, 0], "training seed 0 is listed twice"),
+    ("across-seeds", "seeds", [0, -1], "every training seed must be a non-negative integer, got -1"),
+    ("report", "seeds", [0, 1.5], "every training seed must be a non-negative integer, got 1.5"),
+    ("across-seeds", "report.main_modulation", "tfunc2", "unknown report.main_modulation 'tfunc2'"),
+    ("evaluate-seed-x", "seeds", [0], "--seed must be a non-negative integer"),
+    ("rollouts", "sim.mesh_detail", 0, "sim.mesh_detail"),
+    ("collect-demos", "sim.mesh_detail", 1.5, "sim.mesh_detail"),
 ]
 if not torch.cuda.is_available():  # on a GPU machine these are valid settings
     CASES += [
@@ -158,12 +169,21 @@ if not torch.cuda.is_available():  # on a GPU machine these are valid settings
     ]
 
 
+def test_the_old_seed_key_names_its_replacement(tmp_path):
+    p = yaml.safe_load((ROOT / "params.yaml").read_text())
+    del p["seeds"]
+    p["seed"] = 3
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(p))
+    r = cli_in_process(STAGE["train-policy"], tmp_path)
+    assert r.returncode == 2 and "`seed: 3` is now `seeds: [3]`" in r.stderr, r.stderr
+
+
 @pytest.mark.parametrize("stage, key, value, message", CASES, ids=[f"{c[1]}={c[2]!r}" for c in CASES])
 def test_bad_param_exits_2_naming_it_and_touches_nothing(tmp_path, stage, key, value, message):
     p = yaml.safe_load((ROOT / "params.yaml").read_text())
     edit(p, key, value)
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(p))
-    existing = tmp_path / "data/rollouts/can-flow-id.zarr/episodes.parquet"  # a stand-in earlier output
+    existing = tmp_path / "data/rollouts/s0/can-flow-id.zarr/episodes.parquet"  # a stand-in earlier output
     existing.parent.mkdir(parents=True)
     existing.write_bytes(b"an earlier output")
     before = {f: hashlib.sha256(f.read_bytes()).hexdigest() for f in tmp_path.rglob("*") if f.is_file()}

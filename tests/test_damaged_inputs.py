@@ -75,7 +75,7 @@ def edit_params(**dotted):
     return apply
 
 
-ROLL = "data/rollouts/lift-flow-id.zarr"
+ROLL = "data/rollouts/s0/lift-flow-id.zarr"
 EVAL = ["evaluate", "--task", "lift", "--policy", "flow", "--method", "logpZO"]
 SCORE = ["score", "--task", "lift", "--policy", "flow", "--method", "logpZO"]
 TRAIN = ["train-score", "--task", "lift", "--policy", "flow", "--method"]
@@ -100,43 +100,51 @@ CASES = {
         "the manifest records",
     ),
     "truncated features chunk": (
-        lambda r: truncate(r / chunk("data/features/lift-flow.zarr")),
+        lambda r: truncate(r / chunk("data/features/s0/lift-flow.zarr")),
         [*TRAIN, "RND"],
         "the manifest records",
     ),
-    "truncated scores parquet": (lambda r: truncate(r / "data/scores/lift-flow-logpZO.parquet"), EVAL, "cannot read"),
+    "truncated scores parquet": (
+        lambda r: truncate(r / "data/scores/s0/lift-flow-logpZO.parquet"),
+        EVAL,
+        "cannot read",
+    ),
     "NaN in scores": (
-        lambda r: nan_score(r / "data/scores/lift-flow-logpZO.parquet"),
+        lambda r: nan_score(r / "data/scores/s0/lift-flow-logpZO.parquet"),
         EVAL,
         "1 scores are NaN or infinite",
     ),
     "a test episode not scored": (
-        lambda r: drop_episode(r / "data/scores/lift-flow-logpZO.parquet"),
+        lambda r: drop_episode(r / "data/scores/s0/lift-flow-logpZO.parquet"),
         EVAL,
         "have no scores",
     ),
-    "null role in splits": (lambda r: null_role(r / "data/splits/lift-flow.parquet"), EVAL, "missing values in role"),
-    "truncated splits parquet": (lambda r: truncate(r / "data/splits/lift-flow.parquet"), EVAL, "cannot read"),
-    "corrupt score nets.pt": (lambda r: truncate(r / "models/scores/lift-flow-logpZO/nets.pt"), EVAL, "nets.pt"),
-    "corrupt score.json": (lambda r: truncate(r / "models/scores/lift-flow-logpZO/score.json"), SCORE, "score.json"),
+    "null role in splits": (
+        lambda r: null_role(r / "data/splits/s0/lift-flow.parquet"),
+        EVAL,
+        "missing values in role",
+    ),
+    "truncated splits parquet": (lambda r: truncate(r / "data/splits/s0/lift-flow.parquet"), EVAL, "cannot read"),
+    "corrupt score nets.pt": (lambda r: truncate(r / "models/scores/s0/lift-flow-logpZO/nets.pt"), EVAL, "nets.pt"),
+    "corrupt score.json": (lambda r: truncate(r / "models/scores/s0/lift-flow-logpZO/score.json"), SCORE, "score.json"),
     "missing score model": (
-        lambda r: shutil.rmtree(r / "models/scores/lift-flow-logpZO"),
+        lambda r: shutil.rmtree(r / "models/scores/s0/lift-flow-logpZO"),
         EVAL,
         "no trained score model",
     ),
     "corrupt policy model.pt": (
-        lambda r: truncate(r / "models/policy/lift-flow/model.pt"),
+        lambda r: truncate(r / "models/policy/s0/lift-flow/model.pt"),
         ["rollouts", "--task", "lift", "--policy", "flow", "--condition", "id"],
         "model.pt",
     ),
     "corrupt policy model.pt (evaluate)": (
-        lambda r: truncate(r / "models/policy/lift-flow/model.pt"),
+        lambda r: truncate(r / "models/policy/s0/lift-flow/model.pt"),
         EVAL,
         "model.pt",
     ),
-    "missing policy": (lambda r: shutil.rmtree(r / "models/policy/lift-flow"), EVAL, "no trained policy"),
+    "missing policy": (lambda r: shutil.rmtree(r / "models/policy/s0/lift-flow"), EVAL, "no trained policy"),
     "corrupt policy config.json": (
-        lambda r: truncate(r / "models/policy/lift-flow/config.json"),
+        lambda r: truncate(r / "models/policy/s0/lift-flow/config.json"),
         ["embed-demos", "--task", "lift", "--policy", "flow"],
         "config.json",
     ),
@@ -154,9 +162,9 @@ CASES = {
         "scores.SPARC.dims",
     ),
     "missing scores file": (
-        lambda r: (r / "data/scores/lift-flow-logpZO.parquet").unlink(),
+        lambda r: (r / "data/scores/s0/lift-flow-logpZO.parquet").unlink(),
         EVAL,
-        "missing input data/scores/lift-flow-logpZO.parquet",
+        "missing input data/scores/s0/lift-flow-logpZO.parquet",
     ),
 }
 

@@ -176,7 +176,7 @@ def test_mismatched_encoder_is_refused(tmp_path):
 @pytest.mark.slow
 def test_monitor_online_decisions_equal_offline(tmp_path):
     policy = tiny_policy().eval()
-    policy.save(tmp_path / "models/policy/lift-flow")
+    policy.save(tmp_path / "models/policy/s0/lift-flow")
     params = {
         **PARAMS,
         "methods": ["logpZO"],
@@ -196,7 +196,7 @@ def test_monitor_online_decisions_equal_offline(tmp_path):
 
 def check_monitor(tmp_path, policy, params):
     rollouts.run("lift", "flow", "id", tmp_path / "params.yaml")
-    offline_store = EpisodeStore(tmp_path / "data/rollouts/lift-flow-id.zarr")
+    offline_store = EpisodeStore(tmp_path / "data/rollouts/s0/lift-flow-id.zarr")
     model = fitted("logpZO", policy.obs_dim)
     curves = [model.score(offline_store.episode(i, "obs"), offline_store.episode(i, "action")) for i in range(3)]
     rng = np.random.default_rng(0)
@@ -204,10 +204,10 @@ def check_monitor(tmp_path, policy, params):
     cal_mean, cal_width = calibration_curves(rng, 5, 6, level), calibration_curves(rng, 5, 30, level)
     first, band = decide("functional", cal_mean, cal_width, curves, ALPHAS, "tfunc", CFG)
     FailureDetector.from_band(model, band, 0.2, {**meta(policy), "task": "lift"}).save(
-        tmp_path / "models/detectors/lift-flow-logpZO"
+        tmp_path / "models/detectors/s0/lift-flow-logpZO"
     )
     monitor.run("lift", "flow", "id", tmp_path / "params.yaml")
-    online = EpisodeStore(tmp_path / "data/monitor/lift-flow-id.zarr")
+    online = EpisodeStore(tmp_path / "data/monitor/s0/lift-flow-id.zarr")
     for i in range(3):
         a, b = online.episode(i, "obs"), offline_store.episode(i, "obs")
         bad = np.nonzero((a != b).any(axis=1))[0]
@@ -221,7 +221,7 @@ def check_monitor(tmp_path, policy, params):
     params["rollouts"]["stop_on_detection"] = True
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
     monitor.run("lift", "flow", "id", tmp_path / "params.yaml")
-    stopped = EpisodeStore(tmp_path / "data/monitor/lift-flow-id.zarr")
+    stopped = EpisodeStore(tmp_path / "data/monitor/s0/lift-flow-id.zarr")
     for i in range(3):
         n_calls = len(stopped.episode(i, "t_env"))
         assert n_calls == (first[1][i] + 1 if first[1][i] >= 0 else len(curves[i]))

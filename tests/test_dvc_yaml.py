@@ -23,6 +23,7 @@ PLACEHOLDER = {
     "condition": "${item.condition}",
     "method": "${item.method}",
     "fusion": "${item.fusion.name}",
+    "seed": "${item.seed}",
 }
 DVC_STAGES = [s for s in dag.STAGES if s.dvc]
 
@@ -113,6 +114,18 @@ def test_every_table_stage_has_a_cli_command_with_its_axes():
         cmd = group.commands[spec.name]
         opts = {o for p in cmd.params for o in p.opts}
         assert opts == {f"--{a}" for a in spec.axes} | {"--params"}, spec.name
+
+
+def test_per_seed_stages_fan_out_over_seeds_and_the_demos_do_not():
+    """Everything downstream of a policy belongs to one training seed; the demos are shared."""
+    for spec in DVC_STAGES:
+        b = stages_yaml()[spec.name]
+        if "seed" in spec.axes:
+            assert b["matrix"]["seed"] == "${seeds}" and b["cmd"].endswith("--seed ${item.seed}"), spec.name
+            assert all("/s${item.seed}/" in o for o in entries(b.get("outs"))), spec.name
+        else:
+            assert "seed" not in b.get("matrix", {}), spec.name
+    assert "seed" not in dag.spec("collect-demos").axes
 
 
 CITED = re.compile(

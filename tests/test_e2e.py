@@ -3,18 +3,20 @@ calibrates a finite band (the smoke policy succeeds often enough), then: the exp
 against reports/eval, the monitor, offline `dvc plots show`, and the invalidation rules (alpha
 re-runs only evaluate and report; one method's hyperparameters re-run only that method's
 stages; a code edit re-runs exactly the stages that import it), and the shared-remote round
-trip (push, clone, pull: nothing to re-run)."""
+trip (push, clone, pull: nothing to re-run); then a two-seed study on the same build."""
 
 import itertools
 import json
 import shutil
 import subprocess
 
+import polars as pl
 import pytest
 import yaml
 
 from pipeline.stores.episodes import EpisodeStore
-from tests.conftest import VENV_BIN, dvc, run_env
+from pipeline.stores.schema import ID_ONLY
+from tests.conftest import VENV_BIN, cli_in_process, dvc, run_env
 from tests.test_plots_offline import REMOTE
 
 
@@ -28,13 +30,13 @@ def check_exported_detector(project, p):
 
     task, pol, alpha = p["tasks"][0], p["policies"][0], p["conformal"]["alpha"]
     for method in ("logpZO", "RND_OE"):  # STAC's streaming sum is checked in tests/test_detector.py
-        det = FailureDetector.load(project / f"models/detectors/{task}-{pol}-{method}")
+        det = FailureDetector.load(project / f"models/detectors/s0/{task}-{pol}-{method}")
         seed0 = det.meta["split_seed"]  # the first split seed that gave a band
         assert det.meta["alpha"] == alpha and seed0 in p["calibration"]["split_seeds"]
-        store = EpisodeStore(project / f"data/rollouts/{task}-{pol}-id.zarr")
-        splits = pl.read_parquet(project / f"data/splits/{task}-{pol}.parquet").filter(
+        store = EpisodeStore(project / f"data/rollouts/s0/{task}-{pol}-id.zarr")
+        splits = pl.read_parquet(project / f"data/splits/s0/{task}-{pol}.parquet").filter(
             (pl.col("split_seed") == seed0)
-            & (pl.col("regime") == "id_only")
+            & (pl.col("regime") == ID_ONLY)
             & (pl.col("condition") == "id")
             & (pl.col("role") == "test")
         )
@@ -47,9 +49,9 @@ def check_exported_detector(project, p):
             flagged.append(any(det.step(obs[k], act[k]).flagged for k in range(len(obs))))
             failed.append(not success)
         flagged, failed = np.array(flagged), np.array(failed)
-        row = pl.read_parquet(project / f"reports/eval/{task}-{pol}-{method}.parquet").filter(
+        row = pl.read_parquet(project / f"reports/eval/s0/{task}-{pol}-{method}.parquet").filter(
             (pl.col("split_seed") == seed0)
-            & (pl.col("regime") == "id_only")
+            & (pl.col("regime") == ID_ONLY)
             & (pl.col("condition") == "id")
             & (pl.col("modulation") == p["report"]["main_modulation"])
             & (pl.col("alpha") == alpha)
@@ -68,11 +70,11 @@ def check_calibrated(project, p):
 
     task, pol, alpha = p["tasks"][0], p["policies"][0], p["conformal"]["alpha"]
     for m in p["methods"]:
-        ev = pl.read_parquet(project / f"reports/eval/{task}-{pol}-{m}.parquet").filter(
+        ev = pl.read_parquet(project / f"reports/eval/s0/{task}-{pol}-{m}.parquet").filter(
             (pl.col("regime") == "id_only") & (pl.col("condition") == "id") & (pl.col("alpha") == alpha)
         )
         assert ev["h"].is_finite().any(), (m, ev.select("split_seed", "h", "n_mean", "n_width", "note"))
-        det = json.loads((project / f"models/detectors/{task}-{pol}-{m}/detector.json").read_text())
+        det = json.loads((project / f"models/detectors/s0/{task}-{pol}-{m}/detector.json").read_text())
         assert "unavailable" not in det and det["finite"], (m, det.get("unavailable"))
 
 
@@ -81,10 +83,10 @@ def check_code_edits_invalidate_their_stages(project):
     p = yaml.safe_load((project / "params.yaml").read_text())
     task, pol = p["tasks"][0], p["policies"][0]
     for rel, expect in (
-        ("pipeline/sim/perturbations.py", {f"rollouts@{task}-{pol}-{c}" for c in p["conditions"]}),
+        ("pipeline/sim/perturbations.py", {f"rollouts@{task}-{pol}-{c}-0" for c in p["conditions"]}),
         (
             "pipeline/scores/logpZO.py",
-            {f"score@{task}-{pol}-logpZO", f"train-score@{task}-{pol}-logpZO", f"evaluate@{task}-{pol}-logpZO"},
+            {f"score@{task}-{pol}-logpZO-0", f"train-score@{task}-{pol}-logpZO-0", f"evaluate@{task}-{pol}-logpZO-0"},
         ),
     ):
         path = project / rel
@@ -95,7 +97,8 @@ def check_code_edits_invalidate_their_stages(project):
         assert expect <= changed, (rel, changed)
         if rel.startswith("pipeline/scores"):  # (every fusion reads the method registry)
             assert all(
-                s.endswith("-logpZO") or s.startswith("evaluate-fusion@") or s == "report" for s in changed
+                s.endswith("-logpZO-0") or s.startswith("evaluate-fusion@") or s in ("across-seeds", "report")
+                for s in changed
             ), changed
         else:
             assert not any(s.startswith(("collect-demos", "train-policy", "embed-demos")) for s in changed), changed
@@ -136,9 +139,10 @@ def run_to_evaluate(project, params: dict, task: str, methods: list[str]) -> tup
             if not spec.dvc:
                 continue
             run = importlib.import_module(f"pipeline.stages.{spec.module}").run
-            for combo in itertools.product(*(values[a] for a in spec.axes)):
-                run(**dict(zip(spec.axes, combo)), params=project / "params.yaml")
-    meta = json.loads((project / f"models/policy/{task}-flow/config.json").read_text())
+            axes = [a for a in spec.axes if a != "seed"]  # seed 0: the stages resolve it themselves
+            for combo in itertools.product(*(values[a] for a in axes)):
+                run(**dict(zip(axes, combo)), params=project / "params.yaml")
+    meta = json.loads((project / f"models/policy/s0/{task}-flow/config.json").read_text())
     return EpisodeStore(project / f"data/demos/{task}.zarr"), meta
 
 
@@ -167,22 +171,22 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     for task in p["tasks"]:
         assert (project / f"data/demos/{task}.zarr/meta/episode_ends").exists()
         for pol in p["policies"]:
-            assert (project / f"models/policy/{task}-{pol}/model.pt").exists()
+            assert (project / f"models/policy/s0/{task}-{pol}/model.pt").exists()
             for cond in p["conditions"]:
-                assert (project / f"data/rollouts/{task}-{pol}-{cond}.zarr/episodes.parquet").exists()
+                assert (project / f"data/rollouts/s0/{task}-{pol}-{cond}.zarr/episodes.parquet").exists()
             for m in p["methods"]:
-                assert (project / f"reports/eval/{task}-{pol}-{m}.parquet").exists()
+                assert (project / f"reports/eval/s0/{task}-{pol}-{m}.parquet").exists()
     metrics = json.loads((project / "reports/metrics.json").read_text())
     fusions = [f["name"] for f in p["fusions"]]
     assert set(metrics[p["tasks"][0]][p["policies"][0]]["id"]) == set(p["methods"]) | set(fusions)
     for f in fusions:
-        assert (project / f"models/detectors/lift-flow-{f}/fusion.json").exists()
+        assert (project / f"models/detectors/s0/lift-flow-{f}/fusion.json").exists()
     assert (project / "reports/index.html").exists()
     check_calibrated(project, p)
     check_exported_detector(project, p)
     monitor = run_monitor(project, "ood")
     assert monitor.returncode == 0, monitor.stderr[-3000:]
-    monitored = EpisodeStore(project / "data/monitor/lift-flow-ood.zarr")
+    monitored = EpisodeStore(project / "data/monitor/s0/lift-flow-ood.zarr")
     assert monitored.n_episodes == p["rollouts"]["monitor_n"]["ood"] and "det_flag" in monitored.keys
     assert stale(project) == set()  # the monitor is not a DVC stage
     # (a fusion's monitor: tests/test_fused_detector.py, against its offline decisions)
@@ -199,7 +203,9 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     p["conformal"]["alpha"] = 0.5
     (project / "params.yaml").write_text(yaml.safe_dump(p))
     changed = stale(project)
-    assert changed and all(s.startswith(("evaluate@", "evaluate-fusion@")) or s == "report" for s in changed), changed
+    assert changed and all(
+        s.startswith(("evaluate@", "evaluate-fusion@")) or s in ("across-seeds", "report") for s in changed
+    ), changed
 
     p = yaml.safe_load(original)
     p["scores"]["RND_OE"]["epochs"] = 3
@@ -208,7 +214,8 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     # RND_OE's own stages (dvc status lists the first stale stage of a chain: the fusion that reads
     # RND_OE's scores re-run after them, when those scores change) and the report
     assert changed and all(
-        s.endswith("-RND_OE") or s == "report" or s == "evaluate-fusion@lift-flow-fusion0" for s in changed
+        s.endswith("-RND_OE-0") or s in ("across-seeds", "report") or s == "evaluate-fusion@lift-flow-fusion0-0"
+        for s in changed
     ), changed
     assert any(s.startswith("train-score@") for s in changed)
 
@@ -216,7 +223,7 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     p = yaml.safe_load(original)
     p["rollouts"]["n"]["ood"] += 1
     (project / "params.yaml").write_text(yaml.safe_dump(p))
-    assert stale(project) == {"rollouts@lift-flow-ood"}
+    assert stale(project) == {"rollouts@lift-flow-ood-0"}
 
     # the README's sweep workflow: experiments on a committed baseline, compared with exp show
     (project / "params.yaml").write_text(original)
@@ -234,3 +241,42 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     assert ran == {"report"}, ran
     shown = json.loads(dvc(project, "exp", "show", "--json"))
     assert "physical_examples" in json.dumps(shown)
+
+
+@pytest.mark.slow
+def test_a_two_seed_study_and_a_third_seed(smoke_copy):
+    """`seeds: [0, 1]` runs seed 1's chain beside seed 0's (the demos shared) and decides the
+    claims across both; listing a third seed makes only that seed's stages (and the two stages
+    that read every seed) stale."""
+    project = smoke_copy
+    p = yaml.safe_load((project / "params.yaml").read_text())
+    p["seeds"] = [0, 1]
+    (project / "params.yaml").write_text(yaml.safe_dump(p))
+    out = dvc(project, "repro")
+    ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage '")}
+    assert ran and all(s.endswith("-1") or s in ("across-seeds", "report") for s in ran), ran
+    assert not any(s.startswith("collect-demos") for s in ran)
+    claims = json.loads((project / "reports/claims.json").read_text())
+    setting = claims["settings"]["lift"]["flow"]
+    assert claims["seeds"] == [0, 1] and setting["n_seeds"] == 2
+    assert {c["verdict"] for c in setting["claims"]} <= {"supported", "contradicted", "undecided"}
+    per_seed = setting["methods"]["id"]["logpZO"]["balanced_accuracy"]["per_seed"]
+    assert len(per_seed) == 2
+    for s, value in zip((0, 1), per_seed):  # each seed's point value is its own eval table's
+        ev = pl.read_parquet(project / f"reports/eval/s{s}/lift-flow-logpZO.parquet").filter(
+            (pl.col("alpha") == p["conformal"]["alpha"])
+            & (pl.col("modulation") == p["report"]["main_modulation"])
+            & (pl.col("regime") == ID_ONLY)
+            & (pl.col("condition") == "id")
+        )
+        assert value == pytest.approx(ev["balanced_accuracy"].drop_nans().mean(), abs=1e-6)
+    html = (project / "reports/index.html").read_text()
+    assert html.index("decided across training seeds") < html.index("Training seed 0 in detail")
+    table = cli_in_process(["results"], project)
+    assert table.returncode == 0 and "| lift-flow |" in table.stdout and "dvc.lock md5" in table.stdout
+
+    p["seeds"] = [0, 1, 2]
+    (project / "params.yaml").write_text(yaml.safe_dump(p))
+    changed = stale(project)
+    assert changed and all(s.endswith("-2") or s in ("across-seeds", "report") for s in changed), changed
+    assert "train-policy@lift-flow-2" in changed

@@ -52,11 +52,13 @@ def test_pusht_tiny_repro(project):
     assert set(demos.keys) >= {"top_image", "action", "proprio", "state"}
     assert meta["action_dim"] == 2 and meta["proprio_dim"] == 2 and meta["cameras"] == ["top"]
     for cond in ("id", "ood", "object"):
-        store = EpisodeStore(project / f"data/rollouts/pusht-flow-{cond}.zarr")
+        store = EpisodeStore(project / f"data/rollouts/s0/pusht-flow-{cond}.zarr")
         assert store.n_episodes == 3 and store.read("action").shape[-1] == 2
         assert (store.episodes["length"] == 48).all()
         assert "top" in EpisodeStore(store.path / "frames").keys  # the figure camera
-    assert EpisodeStore(project / "data/rollouts/pusht-flow-ood.zarr").attrs["perturbation"]["name"] == "camera_bump"
-    assert EpisodeStore(project / "data/rollouts/pusht-flow-object.zarr").attrs["perturbation"]["name"] == "block_shift"
+    assert EpisodeStore(project / "data/rollouts/s0/pusht-flow-ood.zarr").attrs["perturbation"]["name"] == "camera_bump"
+    assert (
+        EpisodeStore(project / "data/rollouts/s0/pusht-flow-object.zarr").attrs["perturbation"]["name"] == "block_shift"
+    )
     for m in METHODS:
-        assert (project / f"reports/eval/pusht-flow-{m}.parquet").exists()
+        assert (project / f"reports/eval/s0/pusht-flow-{m}.parquet").exists()

@@ -54,12 +54,12 @@ def test_transport_tiny_repro(project):
     assert meta["action_dim"] == 14 and meta["proprio_dim"] == 18
     assert meta["cameras"] == ["shouldercamera0", "robot0_eye_in_hand", "robot1_eye_in_hand"]
     for cond in ("id", "ood"):
-        store = EpisodeStore(project / f"data/rollouts/transport-flow-{cond}.zarr")
+        store = EpisodeStore(project / f"data/rollouts/s0/transport-flow-{cond}.zarr")
         assert store.n_episodes == p["rollouts"]["n"][cond] and store.read("action").shape[-1] == 14
         assert (store.episodes["length"] == 64).all()
         frames = EpisodeStore(store.path / "frames")
         assert "shouldercamera0" in frames.keys  # the figure camera
-    ood = EpisodeStore(project / "data/rollouts/transport-flow-ood.zarr")
+    ood = EpisodeStore(project / "data/rollouts/s0/transport-flow-ood.zarr")
     assert ood.attrs["perturbation"]["name"] == "camera_bump"
     for m in METHODS:
-        assert (project / f"reports/eval/transport-flow-{m}.parquet").exists()
+        assert (project / f"reports/eval/s0/transport-flow-{m}.parquet").exists()

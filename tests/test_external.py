@@ -13,7 +13,17 @@ import yaml
 from pipeline.core import paths
 from pipeline.core.errors import PipelineError
 from pipeline.detector.single import FailureDetector
-from pipeline.stages import embed_demos, evaluate, report, rollouts, score, split, train_policy, train_score
+from pipeline.stages import (
+    across_seeds,
+    embed_demos,
+    evaluate,
+    report,
+    rollouts,
+    score,
+    split,
+    train_policy,
+    train_score,
+)
 from pipeline.stores.episodes import EpisodeStore
 from tests.conftest import ROOT
 
@@ -55,6 +65,7 @@ def project(tmp_path_factory):
         split.run("lift", "external", prm)
         for m in METHODS:
             evaluate.run("lift", "external", m, prm)
+        across_seeds.run(prm)
         report.run(prm)
     return root
 
@@ -66,15 +77,15 @@ def test_the_logged_policy_goes_through_every_stage(project):
     assert set(m["id"]) == set(METHODS)
     assert m["ood"]["logpZO"]["balanced_accuracy"] > 0.7  # its failures drift off the demos' embeddings
     assert m["ood"]["ACE"]["time_matched_auroc"] > 0.7  # ... and their sampled chunks spread
-    store = EpisodeStore(project / "data/rollouts/lift-external-id.zarr")
+    store = EpisodeStore(project / "data/rollouts/s0/lift-external-id.zarr")
     assert store.n_episodes == 60 and {"stac", "ace"} <= set(store.keys)
 
 
 def test_its_detector_needs_no_policy_and_reproduces_the_offline_decisions(project):
-    det = FailureDetector.load(project / "models/detectors/lift-external-logpZO")  # no policy=
+    det = FailureDetector.load(project / "models/detectors/s0/lift-external-logpZO")  # no policy=
     seed0 = det.meta["split_seed"]
-    store = EpisodeStore(project / "data/rollouts/lift-external-id.zarr")
-    sp = pl.read_parquet(project / "data/splits/lift-external.parquet").filter(
+    store = EpisodeStore(project / "data/rollouts/s0/lift-external-id.zarr")
+    sp = pl.read_parquet(project / "data/splits/s0/lift-external.parquet").filter(
         (pl.col("split_seed") == seed0)
         & (pl.col("regime") == "id_only")
         & (pl.col("condition") == "id")
@@ -88,7 +99,7 @@ def test_its_detector_needs_no_policy_and_reproduces_the_offline_decisions(proje
         obs, act = store.episode(i, "obs"), store.episode(i, "action")
         flagged.append(any(det.step(obs[k], act[k]).flagged for k in range(len(obs))))
     failed = ~sp["success"].to_numpy()
-    row = pl.read_parquet(project / "reports/eval/lift-external-logpZO.parquet").filter(
+    row = pl.read_parquet(project / "reports/eval/s0/lift-external-logpZO.parquet").filter(
         (pl.col("split_seed") == seed0)
         & (pl.col("regime") == "id_only")
         & (pl.col("condition") == "id")

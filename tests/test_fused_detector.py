@@ -123,7 +123,7 @@ def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
     from tests.stages.test_rollouts import PARAMS
 
     policy = tiny_policy().eval()
-    policy.save(tmp_path / "models/policy/lift-flow")
+    policy.save(tmp_path / "models/policy/s0/lift-flow")
     fusion = {"name": "pair", "of": ["logpZO", "CFM"], "rule": "or", "window": 2, "style": "fiper", "threshold": "peak"}
     params = {
         **PARAMS,
@@ -140,7 +140,7 @@ def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
     with paths.use_root(tmp_path):
         rollouts.run("lift", "flow", "id", tmp_path / "params.yaml")
-        store = EpisodeStore(tmp_path / "data/rollouts/lift-flow-id.zarr")
+        store = EpisodeStore(tmp_path / "data/rollouts/s0/lift-flow-id.zarr")
         models = {"logpZO": fitted("logpZO", policy.obs_dim), "CFM": fitted("CFM", policy.obs_dim, seed=1)}
         rng = np.random.default_rng(0)
         tf = fiper_transform(2)
@@ -156,10 +156,10 @@ def test_the_monitor_runs_a_fusion_online_with_its_offline_decisions(tmp_path):
         metas = {m: {**meta(policy), "task": "lift"} for m in models}
         fmeta = {"alpha": 0.2, "style": "fiper"}
         FusedDetector.from_bands("pair", models, bands, 0.1, "or", 2, metas, fmeta).save(
-            tmp_path / "models/detectors/lift-flow-pair"
+            tmp_path / "models/detectors/s0/lift-flow-pair"
         )
         monitor.run("lift", "flow", "id", tmp_path / "params.yaml")
-        online = EpisodeStore(tmp_path / "data/monitor/lift-flow-id.zarr")
+        online = EpisodeStore(tmp_path / "data/monitor/s0/lift-flow-id.zarr")
         for i in range(3):
             flags = online.episode(i, "det_flag")
             np.testing.assert_array_equal(flags, want[i, : len(flags)])

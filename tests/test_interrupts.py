@@ -53,8 +53,8 @@ PARAMS = {
 STAGES = {
     "rollouts": (
         ["rollouts", "--task", "lift", "--policy", "flow", "--condition", "id"],
-        "data/rollouts/.lift-flow-id.zarr.partial",
-        "data/rollouts/lift-flow-id.zarr",
+        "data/rollouts/s0/.lift-flow-id.zarr.partial",
+        "data/rollouts/s0/lift-flow-id.zarr",
     ),
     "collect-demos": (["collect-demos", "--task", "lift"], "data/demos/.lift.zarr.partial", "data/demos/lift.zarr"),
 }

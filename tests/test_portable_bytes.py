@@ -83,7 +83,7 @@ def test_pinned_chain_gives_the_same_bytes_under_lower_dispatchers(tmp_path):
     native = run_chain(tmp_path / "native", opt)
     level = "unpinned" if control else portable.LEVEL  # what the outputs say computed them
     assert zarr.open_group(str(tmp_path / "native/data/demos/lift.zarr"), mode="r").attrs["cpu_level"]["level"] == level
-    summary = json.loads((tmp_path / "native/models/policy/lift-flow/summary.json").read_text())
+    summary = json.loads((tmp_path / "native/models/policy/s0/lift-flow/summary.json").read_text())
     assert summary["cpu_level"]["level"] == level
     limited = run_chain(tmp_path / "limited", {**opt, **LIMITED})
     assert native.keys() == limited.keys()

@@ -142,7 +142,7 @@ def test_a_killed_ray_worker_is_retried_without_losing_or_repeating_an_episode(
         stop.set()
         killer.join()
     assert killed, "no Ray worker was seen running a job"
-    rel = "data/rollouts/lift-flow-ood.zarr"  # the retried episode's bytes, too, are the process pool's
+    rel = "data/rollouts/s0/lift-flow-ood.zarr"  # the retried episode's bytes, too, are the process pool's
     want, got = tree_digest(process_pool_run / rel), tree_digest(root / rel)
     assert want and got == want
 

@@ -1,11 +1,14 @@
 """Compare the outputs recorded in two dvc.lock files, path by path, by their hashes.
 
     python -m tools.compare_locks OLD.lock NEW.lock [--allow reports/timings/ ...] [--stages pusht report]
+        [--drop-segment s0]
 
 How a refactor is proven pure: run the profile from scratch on the old and the new code, then
 compare the locks. Prints how many outputs are the same, which differ and which exist in one
 lock only; exits 1 when an output differs that no `--allow` prefix covers (timing files, or
-the outputs of a method the change adds, are the usual allowances)."""
+the outputs of a method the change adds, are the usual allowances). `--drop-segment s0` reads
+NEW's paths without a `s0` folder (a lock from before the training-seed axis against one
+after it: `data/rollouts/can-flow-id.zarr` vs `data/rollouts/s0/can-flow-id.zarr`)."""
 
 from __future__ import annotations
 
@@ -17,15 +20,16 @@ from pathlib import Path
 import yaml
 
 
-def outputs(lock: dict, stages: list[str] | None = None) -> dict[str, str]:
+def outputs(lock: dict, stages: list[str] | None = None, drop: str | None = None) -> dict[str, str]:
     """Every out of every stage (of the stages whose name contains one of `stages`): path ->
-    its md5 (a folder's is the md5 of its listing)."""
+    its md5 (a folder's is the md5 of its listing); `drop`: a folder name removed from paths."""
     found = {}
     for name, body in (lock.get("stages") or {}).items():
         if stages and not any(s in name for s in stages):
             continue
         for out in body.get("outs", []):
-            found[out["path"]] = out.get("md5") or out.get("hash", "")
+            path = "/".join(part for part in out["path"].split("/") if part != drop)
+            found[path] = out.get("md5") or out.get("hash", "")
     return found
 
 
@@ -37,8 +41,8 @@ class Comparison:
     only_new: list[str] = field(default_factory=list)
 
 
-def compare(old: dict, new: dict, stages: list[str] | None = None) -> Comparison:
-    a, b = outputs(old, stages), outputs(new, stages)
+def compare(old: dict, new: dict, stages: list[str] | None = None, drop: str | None = None) -> Comparison:
+    a, b = outputs(old, stages), outputs(new, stages, drop)
     c = Comparison()
     for path in sorted(a.keys() | b.keys()):
         if path not in b:
@@ -60,8 +64,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("new", type=Path)
     ap.add_argument("--allow", nargs="*", default=[], help="path prefixes that may differ")
     ap.add_argument("--stages", nargs="*", default=None, help="compare only stages whose name contains one")
+    ap.add_argument("--drop-segment", default=None, help="a folder name dropped from NEW's paths (s0)")
     args = ap.parse_args(argv)
-    c = compare(*(yaml.safe_load(p.read_text()) for p in (args.old, args.new)), stages=args.stages)
+    locks = (yaml.safe_load(p.read_text()) for p in (args.old, args.new))
+    c = compare(*locks, stages=args.stages, drop=args.drop_segment)
     print(f"same {len(c.same)}, differ {len(c.differ)}, only old {len(c.only_old)}, only new {len(c.only_new)}")
     for label, paths in (("differ", c.differ), ("only old", c.only_old), ("only new", c.only_new)):
         for p in paths:

@@ -21,7 +21,7 @@ M = TypeVar("M", bound=BaseModel)
 # every top-level key a params file may hold (docs/DESIGN.md, "Params"): a misspelt section
 # would otherwise be ignored while the stage reads the correctly spelt one or fails far later
 TOP_LEVEL = (
-    "seed",
+    "seeds",
     "tasks",
     "policies",
     "conditions",
@@ -51,6 +51,11 @@ def read_yaml(path: Path | str) -> dict[str, Any]:
         raise PipelineError(f"{path} is not valid YAML: {first}") from None
     if not isinstance(data, dict):
         raise PipelineError(f"{path} must hold a mapping of params at the top level")
+    if "seed" in data and "seeds" not in data:
+        raise PipelineError(
+            f"{path}: `seed: {data['seed']}` is now `seeds: [{data['seed']}]`, "
+            "the list of training seeds a run fans out over"
+        )
     unknown = [k for k in data if k not in TOP_LEVEL]
     if unknown:
         raise PipelineError(f"{path}: unknown top-level key {unknown[0]!r} (allowed: {', '.join(TOP_LEVEL)})")

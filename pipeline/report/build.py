@@ -11,12 +11,14 @@ import numpy as np
 import polars as pl
 
 from pipeline.calibration.conformal import CurveTransform, band_from_dict, band_key, first_exceedance
+from pipeline.core import paths
 from pipeline.core.schema import ConformalConfig
 from pipeline.evaluation.bootstrap import CI_METRICS, SeedData, bootstrap_setting, paired_difference, significant
 from pipeline.evaluation.calibration_size import calibration_size_sweep, summarize_sweep
 from pipeline.evaluation.metrics import METRICS
 from pipeline.evaluation.recalibration import recalibration_stream, summarize_stream
-from pipeline.report import figures
+from pipeline.report import claims_section, figures
+from pipeline.report.claims_section import DASH
 from pipeline.report.ranking import control_of, headline, is_control, rank_methods
 from pipeline.scores import get_method
 from pipeline.sim.tasks import spec as task_spec
@@ -346,10 +348,12 @@ LATENCY_NOTE = (
 )
 
 
-def build(inp: ReportInputs, out: Path) -> dict:
-    """Write figures/, plots/, index.html and return metrics.json's content."""
+def build(inp: ReportInputs, out: Path, claims: dict | None = None) -> dict:
+    """Write figures/, plots/, index.html and return metrics.json's content; `claims`
+    (reports/claims.json) opens the page."""
     fig_dir, pdf_dir, plot_dir = out / "figures", out / "pdf", out / "plots"
     plot_dir.mkdir(parents=True, exist_ok=True)
+    first = claims_section.section(claims, fig_dir, pdf_dir) if claims is not None else ""
     page = _Page(topcount={m: [0, 0] for m in inp.methods})
     page.tables.append(_success_table(inp, plot_dir))
     for task in inp.tasks:
@@ -367,7 +371,7 @@ def build(inp: ReportInputs, out: Path) -> dict:
     top = top.sort("top1", "top3", descending=True, maintain_order=True)
     page.tables.append(_table("Top-1 / top-3 counts by balanced accuracy", top))
     page.tables.append(LATENCY_NOTE)
-    (out / "index.html").write_text(_page(inp, page.tables, page.sections))
+    (out / "index.html").write_text(_page(inp, page.tables, page.sections, first))
     return metrics_json(inp, page.uncertainty)
 
 
@@ -408,6 +412,7 @@ def _calibration_size_section(
         f"of which successes one calibrates on), and the share of +inf bands (never flags) with its "
         f"Wilson 95 % CI",
         summary,
+        folded=True,
     )
 
 
@@ -541,21 +546,33 @@ def _fig(title: str, src: str) -> str:
     return f'<section><h3>{html.escape(title)}</h3><img src="{html.escape(src)}" alt="{html.escape(title)}"></section>'
 
 
-def _table(title: str, df: pl.DataFrame) -> str:
+MISSING_NOTE = (
+    "— : no value: a rate with an empty denominator (no failure, or no flag, in that test set), "
+    "an interval with too few finite replicates, or a band that was +inf (too few width-set successes)."
+)
+
+
+def _table(title: str, df: pl.DataFrame, folded: bool = False) -> str:
+    """A table under its title; `folded` puts a long one inside <details> (its figure stays visible)."""
     if df.is_empty():
         return f"<h2>{html.escape(title)}</h2><p>(empty)</p>"
     head = "".join(f"<th>{html.escape(c)}</th>" for c in df.columns)
 
     def cell(v):
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            return DASH
         if isinstance(v, float):
-            return "nan" if not math.isfinite(v) else f"{v:.3f}"
+            return f"{v:.3f}"
         return html.escape(str(v))
 
     body = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in r) + "</tr>" for r in df.iter_rows())
-    return f"<h2>{html.escape(title)}</h2><table><tr>{head}</tr>{body}</table>"
+    table = f"<table><tr>{head}</tr>{body}</table>"
+    if folded:
+        return f"<details><summary><b>{html.escape(title)}</b> ({df.height} rows)</summary>{table}</details>"
+    return f"<h2>{html.escape(title)}</h2>{table}"
 
 
-def _page(inp: ReportInputs, tables: list[str], sections: list[str]) -> str:
+def _page(inp: ReportInputs, tables: list[str], sections: list[str], first: str = "") -> str:
     style = (
         "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}img{max-width:100%}"
         "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-size:12px}"
@@ -566,7 +583,10 @@ def _page(inp: ReportInputs, tables: list[str], sections: list[str]) -> str:
         f"<p>tasks: {', '.join(inp.tasks)}; policies: {', '.join(inp.policies)}; "
         f"conditions: {', '.join(inp.conditions)}; "
         f"main alpha = {inp.alpha}, modulation = {inp.modulation}, ID-only band unless noted.</p>"
+        + first
+        + f"<h2>Training seed {paths.current_seed()} in detail</h2>"
         + "".join(tables)
+        + f"<p><small>{html.escape(MISSING_NOTE)}</small></p>"
         + "<h2>Figures</h2>"
         + "".join(sections)
         + "</body></html>\n"

@@ -34,6 +34,11 @@ def headline(methods: list[str]) -> str | None:
     return marked[0] if marked else (methods[0] if methods else None)
 
 
+def claimed(methods: list[str], claim: str) -> list[str]:
+    """The methods of which the paper makes `claim` (their `paper_claim` attribute)."""
+    return [m for m in methods if m in REGISTRY and get_method(m).paper_claim == claim]
+
+
 def rank_methods(values: dict[str, float], higher_is_better: bool = True) -> dict[str, int]:
     """Dense rank (1 = best) of the methods with a finite value; ties share a rank."""
     finite = {m: v for m, v in values.items() if v is not None and math.isfinite(v)}

@@ -35,6 +35,7 @@ def cumulative_by_episode(values: np.ndarray, episode_index: np.ndarray) -> np.n
 class STAC(ScoreMethod):
     name = "STAC"
     family = "post-hoc"
+    paper_claim = "late"
     Config = STACConfig
     uses = "divergence"
     threshold = "constant"  # calibrated on the final cumulative score of calibration successes

@@ -101,6 +101,9 @@ class ScoreMethod:
     control: ClassVar[bool] = False  # a reference baseline (duration), not a detector: read others against it
     family: ClassVar[str] = ""  # the report's group of methods (pipeline/report/ranking.py FAMILIES)
     headline: ClassVar[bool] = False  # shown in the report's single-method figures
+    # what the FAIL-Detect paper claims of this method, decided by the across-seeds stage:
+    # "best" (logpZO or RND is the best score), "late" (STAC detects later than the headline)
+    paper_claim: ClassVar[str] = ""
 
     def __init__(self, seed: int = 0, **hparams: Any):
         self.seed = seed

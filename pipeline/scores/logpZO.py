@@ -11,6 +11,7 @@ from pipeline.scores.flows import FlowOnObs
 class LogpZO(FlowOnObs):
     name = "logpZO"
     family = "density"
+    paper_claim = "best"
     headline = True  # the paper's recommended score
 
     def _score(self, obs, actions, **_):

@@ -21,7 +21,8 @@ from pipeline.sources.robomimic import RobomimicDemo
 
 
 def load_model(env: TaskEnv, xml: str) -> None:
-    """Rebuild the env's simulation from an MJCF string, keeping our fast render settings."""
+    """Rebuild the env's simulation from an MJCF string, keeping our fast render settings and
+    light meshes (a new model has robosuite's full ones)."""
     try:
         env.env.reset_from_xml_string(xml)
     except Exception as exc:  # an XML from another robosuite version or with missing assets
@@ -30,6 +31,8 @@ def load_model(env: TaskEnv, xml: str) -> None:
     cam = env.cfg.cameras[0]
     env.sim.render(env.cfg.image_size, env.cfg.image_size, camera_name=cam)  # creates the offscreen context
     env._fast_render()
+    if env.cfg.mesh_detail < 1:
+        env._lighter_meshes(env.cfg.mesh_detail)
     env.perturbations = []
     env.t = 0
 

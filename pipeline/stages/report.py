@@ -11,10 +11,12 @@ from pathlib import Path
 
 from pipeline.calibration.fusion import load_fusions
 from pipeline.core import paths, portable
+from pipeline.core.errors import PipelineError
 from pipeline.core.io import atomic_path, read_json, read_parquet, write_text_atomic
 from pipeline.core.params import load_params, validate
 from pipeline.core.progress import console
 from pipeline.core.schema import CalibrationConfig, ConformalConfig, ReportConfig
+from pipeline.core.seeds import check_training_seeds
 from pipeline.dag import spec
 from pipeline.report.build import ReportInputs, ScoreStudies, build
 from pipeline.scores import METHOD_NAMES
@@ -90,11 +92,18 @@ def gather(p: dict) -> ReportInputs:
 def run(params: Path = Path("params.yaml")) -> None:
     os.environ["SOURCE_DATE_EPOCH"] = "0"
     p = load_params(params, SPEC.params_for())
-    inp = gather(p)
+    seeds = check_training_seeds(p["seeds"])
+    with paths.use_seed(seeds[0]):
+        inp = gather(p)  # (params validated first) the first seed's results, shown in detail
+    claims = read_json(paths.claims(), "across-seeds")
+    if claims.get("seeds") != seeds:
+        raise PipelineError(
+            f"{paths.claims()} covers seeds {claims.get('seeds')}, params seeds are {seeds}: re-run across-seeds"
+        )
     reports = paths.reports()
     reports.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=reports, prefix=".report-") as staging:
-        metrics = build(inp, Path(staging))
+    with paths.use_seed(seeds[0]), tempfile.TemporaryDirectory(dir=reports, prefix=".report-") as staging:
+        metrics = build(inp, Path(staging), claims)
         for name in OUTPUTS:
             with atomic_path(reports / name) as tmp:
                 os.replace(Path(staging) / name, tmp)

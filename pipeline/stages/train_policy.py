@@ -84,7 +84,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
         store,
         policy,
         cfg,
-        seed=int(p["seed"]),
+        seed=paths.current_seed(),
         threads=threads,
         label=f"{task}-{policy}",
         device=device,

@@ -24,7 +24,7 @@ def run(task: str, policy: str, method: str, params: Path = Path("params.yaml"))
     check_choice("policy", policy, KINDS)
     check_choice("method", method, METHOD_NAMES)
     p = load_params(params, SPEC.params_for(method=method))
-    model = make_method(method, seed=int(p["seed"]), **(p["scores"][method] or {}))  # validates the hparams
+    model = make_method(method, seed=paths.current_seed(), **(p["scores"][method] or {}))  # validates the hparams
     model.to(validate(ComputeConfig, p["compute"], "compute").apply())
     store = EpisodeStore(paths.features(task, policy), f"embed-demos --task {task} --policy {policy}")
     obs, act = store.read("obs"), store.read("action")

@@ -7,16 +7,27 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from pipeline.evaluation.study import decide
 from pipeline.report.build import build
 from tests.report.test_report import synthetic_inputs
+from tests.test_study import FAMILIES, PAPER, _study
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian chromium is not installed (make setup installs it)")
-def test_report_renders_in_headless_chromium(tmp_path):
-    build(synthetic_inputs(), tmp_path / "site")
-    shot = tmp_path / "shot.png"
+def synthetic_claims(n_seeds: int = 3) -> dict:
+    points, pools = _study(n_seeds)
+    setting = decide(points, pools, FAMILIES, alpha=0.05, n_boot=300, control="duration", **PAPER)
+    return {
+        "seeds": list(range(n_seeds)),
+        "alpha": 0.05,
+        "modulation": "tfunc",
+        "settings": {"lift": {"flow": setting}},
+    }
+
+
+def _chromium(tmp_path, *args) -> subprocess.CompletedProcess:
     cmd = [
         CHROMIUM,
         "--headless",
@@ -29,10 +40,24 @@ def test_report_renders_in_headless_chromium(tmp_path):
         "--disable-sync",
         f"--user-data-dir={tmp_path / 'profile'}",
         "--window-size=1200,1600",
-        f"--screenshot={shot}",
+        *args,
         (tmp_path / "site" / "index.html").as_uri(),
     ]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=120)
+    return subprocess.run(cmd, check=True, capture_output=True, timeout=120, text=True)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Debian chromium is not installed (make setup installs it)")
+def test_report_renders_in_headless_chromium_and_opens_with_the_claims(tmp_path):
+    build(synthetic_inputs(), tmp_path / "site", synthetic_claims())
+    shot = tmp_path / "shot.png"
+    _chromium(tmp_path, f"--screenshot={shot}")
+    dom = _chromium(tmp_path, "--dump-dom").stdout
+    first_h2 = dom.index("<h2>")
+    assert dom[first_h2:].startswith("<h2>The paper's claims, decided across training seeds</h2>")
+    # the claims table, then the across-seeds figure, before any per-seed table
+    assert first_h2 < dom.index("<table>") < dom.index('src="figures/seeds.png"') < dom.index("in detail</h2>")
+    assert "nan" not in dom.split("in detail</h2>")[0] and "None" not in dom
+    assert (tmp_path / "site" / "figures" / "seeds.png").stat().st_size > 5000
     img = np.asarray(Image.open(shot).convert("L"), dtype=float)
     assert img.shape[0] >= 1000 and img.shape[1] >= 1000
     assert img.std() > 10  # text, tables and figures, not a blank page

@@ -34,8 +34,8 @@ def both(root):  # noqa: F811
     rng = np.random.default_rng(0)
     make_method("STAC", units="env").fit(
         rng.normal(size=(4, 8)), rng.normal(size=(4, 16, 7)), action_norm=policy_norm
-    ).save(root / "models/scores/lift-flow-STAC")
-    golden_scores()["STAC"].write_parquet(root / "data/scores/lift-flow-STAC.parquet")
+    ).save(root / "models/scores/s0/lift-flow-STAC")
+    golden_scores()["STAC"].write_parquet(root / "data/scores/s0/lift-flow-STAC.parquet")
     return root
 
 

@@ -38,16 +38,16 @@ GOOD = {
 @pytest.fixture
 def root(tmp_path):
     policy = tiny_policy().eval()
-    policy.save(tmp_path / "models/policy/lift-flow")
+    policy.save(tmp_path / "models/policy/s0/lift-flow")
     rng = np.random.default_rng(0)
     model = make_method("logpZO", **method_hparams("logpZO", hidden=16, layers=1, epochs=1, batch_size=32))
     model.fit(rng.normal(size=(64, policy.obs_dim)).astype(np.float32), rng.normal(size=(64, 16, 7)).astype(np.float32))
-    model.save(tmp_path / "models/scores/lift-flow-logpZO")
+    model.save(tmp_path / "models/scores/s0/lift-flow-logpZO")
     curves = {**CAL_MEAN, **CAL_WIDTH, **{e: c for e, (c, _) in TEST.items()}}
-    (tmp_path / "data/scores").mkdir(parents=True)
-    scores_table(curves).write_parquet(tmp_path / "data/scores/lift-flow-logpZO.parquet")
-    (tmp_path / "data/splits").mkdir(parents=True)
-    splits_table().write_parquet(tmp_path / "data/splits/lift-flow.parquet")
+    (tmp_path / "data/scores/s0").mkdir(parents=True)
+    scores_table(curves).write_parquet(tmp_path / "data/scores/s0/lift-flow-logpZO.parquet")
+    (tmp_path / "data/splits/s0").mkdir(parents=True)
+    splits_table().write_parquet(tmp_path / "data/splits/s0/lift-flow.parquet")
     with paths.use_root(tmp_path):
         yield tmp_path
 
@@ -71,7 +71,7 @@ def tree_hashes(root) -> dict:
 
 def test_a_good_run_exports_a_calibrated_detector(root):
     run(root)
-    det = FailureDetector.load(root / "models/detectors/lift-flow-logpZO")
+    det = FailureDetector.load(root / "models/detectors/s0/lift-flow-logpZO")
     assert det.meta["calibration"]["h"] == 2.0 and det.meta["split_seed"] == 0
     assert len(det.meta["policy"]["weights_digest"]) == 64
 
@@ -97,9 +97,9 @@ def test_bad_params_leave_every_output_in_place(root, changes, message):
 @pytest.mark.parametrize(
     "missing, message",
     [
-        ("models/scores/lift-flow-logpZO", "no trained score model"),
-        ("models/policy/lift-flow", "no trained policy"),
-        ("data/scores/lift-flow-logpZO.parquet", "run the score stage"),
+        ("models/scores/s0/lift-flow-logpZO", "no trained score model"),
+        ("models/policy/s0/lift-flow", "no trained policy"),
+        ("data/scores/s0/lift-flow-logpZO.parquet", "run the score stage"),
     ],
 )
 def test_missing_inputs_leave_the_previous_detector(root, missing, message):
@@ -112,18 +112,18 @@ def test_missing_inputs_leave_the_previous_detector(root, missing, message):
     with pytest.raises(PipelineError, match=message):
         run(root)
     assert tree_hashes(root) == before
-    FailureDetector.load(root / "models/detectors/lift-flow-logpZO")  # still the working detector
+    FailureDetector.load(root / "models/detectors/s0/lift-flow-logpZO")  # still the working detector
 
 
 def test_too_few_successes_is_the_one_unavailable_case(root):
-    splits = pl.read_parquet(root / "data/splits/lift-flow.parquet")
+    splits = pl.read_parquet(root / "data/splits/s0/lift-flow.parquet")
     splits.with_columns(
         pl.when(pl.col("role") == "cal_mean").then(pl.lit("cal_unused")).otherwise(pl.col("role")).alias("role")
-    ).write_parquet(root / "data/splits/lift-flow.parquet")
+    ).write_parquet(root / "data/splits/s0/lift-flow.parquet")
     run(root)
     with pytest.raises(
         PipelineError,
         match=r"too few calibration successes for alpha=0.25: a band needs at least "
         r"1 mean-set and 3 width-set successes; found seed 0: 0 mean-set / 3 width-set",
     ):
-        FailureDetector.load(root / "models/detectors/lift-flow-logpZO")
+        FailureDetector.load(root / "models/detectors/s0/lift-flow-logpZO")

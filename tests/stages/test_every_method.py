@@ -38,9 +38,9 @@ def test_every_other_method_trains_scores_and_exports_a_calibrated_detector(smok
     with paths.use_root(smoke):
         for stage in (train_score, score, evaluate):
             stage.run("lift", "flow", method, smoke / "params.yaml")
-    scores = pl.read_parquet(smoke / f"data/scores/lift-flow-{method}.parquet")
+    scores = pl.read_parquet(smoke / f"data/scores/s0/lift-flow-{method}.parquet")
     assert set(scores["condition"]) == set(p["conditions"]) and scores["score"].is_finite().all()
-    ev = pl.read_parquet(smoke / f"reports/eval/lift-flow-{method}.parquet")
+    ev = pl.read_parquet(smoke / f"reports/eval/s0/lift-flow-{method}.parquet")
     assert set(ev["condition"]) >= set(p["conditions"])
-    detector = json.loads((smoke / f"models/detectors/lift-flow-{method}/detector.json").read_text())
+    detector = json.loads((smoke / f"models/detectors/s0/lift-flow-{method}/detector.json").read_text())
     assert detector["method"] == method and "unavailable" not in detector

@@ -35,7 +35,7 @@ PARAMS = {
 
 @pytest.fixture
 def workdir(tmp_path):
-    tiny_policy("flow").eval().save(tmp_path / "models/policy/lift-flow")
+    tiny_policy("flow").eval().save(tmp_path / "models/policy/s0/lift-flow")
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(PARAMS))
     with paths.use_root(tmp_path):
         yield tmp_path
@@ -52,7 +52,7 @@ def check_ace_from_kept_samples(store: EpisodeStore, root) -> None:
     import json
 
     frames = EpisodeStore(store.path / "frames")
-    paths = json.loads((root / "models/policy/lift-flow/normalizer.json").read_text())["action_paths"]
+    paths = json.loads((root / "models/policy/s0/lift-flow/normalizer.json").read_text())["action_paths"]
     cells = 0.03 * np.where(np.asarray(paths["range"]) > 0, paths["range"], max(paths["range"]))
     for i in range(frames.n_episodes):
         samples = frames.episode(i, "samples")  # [K, B, H, Da]
@@ -73,7 +73,7 @@ def check_ace_from_kept_samples(store: EpisodeStore, root) -> None:
 @pytest.mark.slow
 def test_rollout_store_bump_and_resume(workdir, monkeypatch):
     rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
-    s = EpisodeStore(workdir / "data/rollouts/lift-flow-ood.zarr")
+    s = EpisodeStore(workdir / "data/rollouts/s0/lift-flow-ood.zarr")
     assert s.n_episodes == 2 and s.keys == ["ace", "action", "obs", "stac", "t_env"]
     ep = s.episodes
     assert ep["bump_step"].to_list() == [16, 16] and ep["condition"].to_list() == ["ood", "ood"]
@@ -96,7 +96,7 @@ def test_rollout_store_bump_and_resume(workdir, monkeypatch):
     monkeypatch.setattr(collection, "_merge", killed)
     with pytest.raises(KeyboardInterrupt):
         rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
-    partial = workdir / "data/rollouts/.lift-flow-ood.zarr.partial"
+    partial = workdir / "data/rollouts/s0/.lift-flow-ood.zarr.partial"
     chunks = sorted(partial.glob("chunk-*.zarr"))
     assert len(chunks) == 2
     shutil.rmtree(chunks[1])
@@ -110,7 +110,7 @@ def test_rollout_store_bump_and_resume(workdir, monkeypatch):
     )
     rollouts.run("lift", "flow", "ood", workdir / "params.yaml")
     assert [s for s, _ in calls[0]] == [200001]  # only the missing episode ran again
-    again = arrays(EpisodeStore(workdir / "data/rollouts/lift-flow-ood.zarr"))
+    again = arrays(EpisodeStore(workdir / "data/rollouts/s0/lift-flow-ood.zarr"))
     for k in reference:
         np.testing.assert_array_equal(again[k], reference[k])
     assert not partial.exists()

@@ -49,11 +49,11 @@ def write_store(path, rng, keys=("obs", "action", "stac", "ace", "t_env")):
 def root(tmp_path):
     rng = np.random.default_rng(0)
     for c in ("id", "ood"):
-        write_store(tmp_path / f"data/rollouts/lift-flow-{c}.zarr", rng)
+        write_store(tmp_path / f"data/rollouts/s0/lift-flow-{c}.zarr", rng)
     for m, hp in (("ACE", {"cell_fraction": 0.03}), ("STAC", {"units": "env"})):
         norm = {**NORM, "paths": {"dims": [0, 1, 2], "delta": True, "range": [1.0, 1.0, 1.0]}}
         make_method(m, **hp).fit(rng.normal(size=(4, D)), rng.normal(size=(4, H, DA)), action_norm=norm).save(
-            tmp_path / f"models/scores/lift-flow-{m}"
+            tmp_path / f"models/scores/s0/lift-flow-{m}"
         )
     (tmp_path / "params.yaml").write_text(
         yaml.safe_dump({"compute": {"threads": 1, "device": "cpu"}, "conditions": ["id", "ood"]})
@@ -69,7 +69,7 @@ def test_recorded_scores_come_through(root):
     score.run("lift", "flow", "STAC", root / "params.yaml")
     ace = pl.read_parquet(paths.scores("lift", "flow", "ACE")).filter(pl.col("condition") == "id")
     np.testing.assert_array_equal(
-        ace["score"].to_numpy(), EpisodeStore(root / "data/rollouts/lift-flow-id.zarr").read("ace")
+        ace["score"].to_numpy(), EpisodeStore(root / "data/rollouts/s0/lift-flow-id.zarr").read("ace")
     )
     stac = pl.read_parquet(paths.scores("lift", "flow", "STAC")).filter(pl.col("condition") == "id")
     assert stac.height == 8 and (stac.filter(pl.col("episode_id") == 1)["call"].to_list() == list(range(5)))
@@ -77,7 +77,7 @@ def test_recorded_scores_come_through(root):
 
 def test_a_store_without_ace_says_re_run_rollouts(root):
     write_store(
-        root / "data/rollouts/lift-flow-id.zarr", np.random.default_rng(1), keys=("obs", "action", "stac", "t_env")
+        root / "data/rollouts/s0/lift-flow-id.zarr", np.random.default_rng(1), keys=("obs", "action", "stac", "t_env")
     )
     with pytest.raises(PipelineError, match="re-run rollouts"):
         score.run("lift", "flow", "ACE", root / "params.yaml")

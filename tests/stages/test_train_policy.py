@@ -29,7 +29,7 @@ def fake_demos(root, n_eps=3, size=32):
 
 
 PARAMS = {
-    "seed": 0,
+    "seeds": [0],
     "compute": {"threads": 1, "device": "cpu"},
     "policy": {**TINY, "train": {**TINY["train"], "epochs": 2, "warmup_steps": 1}},
 }
@@ -46,7 +46,7 @@ def test_train_policy_outputs_and_determinism(tmp_path):
         (d / "params.yaml").write_text(yaml.safe_dump(PARAMS))
         with paths.use_root(d):
             train_policy.run("lift", "flow", d / "params.yaml")
-        out = d / "models/policy/lift-flow"
+        out = d / "models/policy/s0/lift-flow"
         assert {p.name for p in out.iterdir()} >= {
             "model.pt",
             "config.json",
@@ -54,11 +54,11 @@ def test_train_policy_outputs_and_determinism(tmp_path):
             "train_curve.csv",
             "summary.json",
         }
-        rows = list(csv.DictReader(open(d / "reports/train/lift-flow.csv")))
+        rows = list(csv.DictReader(open(d / "reports/train/s0/lift-flow.csv")))
         assert [int(r["epoch"]) for r in rows] == [1, 2]
         summary = json.loads((out / "summary.json").read_text())
         assert summary["demos"] == 3 and "train_seconds" not in summary
-        timing = json.loads((d / "reports/timings/train-policy-lift-flow.json").read_text())
+        timing = json.loads((d / "reports/timings/s0/train-policy-lift-flow.json").read_text())
         assert timing["train_seconds"] >= 0 and timing["threads"] == 1 and timing["device"] == "cpu"
         contents.append({f.relative_to(out): f.read_bytes() for f in sorted(out.rglob("*")) if f.is_file()})
     assert contents[0].keys() == contents[1].keys()
@@ -76,7 +76,7 @@ def test_per_policy_training_overrides(tmp_path):
         train_policy.run("lift", "diffusion", tmp_path / "params.yaml")
         train_policy.run("lift", "flow", tmp_path / "params.yaml")
     epochs = {
-        k: [int(r["epoch"]) for r in csv.DictReader(open(tmp_path / f"reports/train/lift-{k}.csv"))]
+        k: [int(r["epoch"]) for r in csv.DictReader(open(tmp_path / f"reports/train/s0/lift-{k}.csv"))]
         for k in ("flow", "diffusion")
     }
     assert epochs == {"flow": [1, 2], "diffusion": [1]}

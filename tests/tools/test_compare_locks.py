@@ -39,3 +39,9 @@ def test_exit_code_is_1_unless_every_difference_is_allowed(tmp_path, capsys):
 def test_stages_narrows_the_comparison_to_matching_stage_names():
     c = compare(OLD, NEW, stages=["s0"])
     assert (c.same, c.differ, c.only_old, c.only_new) == (["data/a.zarr"], [], [], [])
+
+
+def test_drop_segment_matches_a_lock_from_before_the_seed_folders():
+    seeded = lock(**{"data/s0/a.zarr": "1", "reports/timings/s0/t.json": "9", "data/added": "4"})
+    c = compare(OLD, seeded, drop="s0")
+    assert c.same == ["data/a.zarr"] and c.differ == ["reports/timings/t.json"] and c.only_new == ["data/added"]

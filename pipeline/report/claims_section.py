@@ -1,0 +1,155 @@
+"""The report's first section: the paper's claims as the across-seeds stage decided them
+(reports/claims.json) and one figure of every method's balanced accuracy across training seeds.
+
+Numbers read `0.74 [0.70, 0.80]` (the mean over seeds and its 95 % interval, which includes
+the seed-to-seed spread); a value that does not exist is "—", and a footnote says why."""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from pipeline.report import figures  # noqa: E402
+
+DASH = "—"
+NO_INTERVAL = "— : no interval (one training seed, or a metric undefined on some seed: e.g. no failure flagged)"
+METRICS = ("balanced_accuracy", "tpr", "tnr", "time_matched_auroc", "earliness", "twa")
+
+
+def fmt(mean, ci=None, digits: int = 2) -> str:
+    """`0.74 [0.70, 0.80]`, `0.74 [—]` without an interval, `—` without a value."""
+    if mean is None:
+        return DASH
+    if ci is None:
+        return f"{mean:.{digits}f}"
+    lo, hi = ci
+    if lo is None or hi is None:
+        return f"{mean:.{digits}f} [{DASH}]"
+    return f"{mean:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def _claim_numbers(c: dict) -> str:
+    n = c.get("numbers") or {}
+    if "ci" in n:
+        key = "difference_steps" if "difference_steps" in n else "difference"
+        return fmt(n.get(key), n["ci"], 3)
+    if "per_method" in n:
+        failing = [m for m, v in n["per_method"].items() if v["verdict"] != "supported"]
+        return f"{len(n['per_method']) - len(failing)} of {len(n['per_method'])} methods supported"
+    if "best_candidate" in n:
+        above = ", ".join(n["beats_every_candidate"]) or "none"
+        return f"better candidate {n['best_candidate']}; methods above every candidate: {above}"
+    return DASH
+
+
+def _rows(rows: list[list[str]], head: list[str]) -> str:
+    th = "".join(f"<th>{html.escape(h)}</th>" for h in head)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{th}</tr>{body}</table>"
+
+
+CLAIM_HEAD = ["setting", "claim", "verdict", "estimate [95 % CI]", "decision rule"]
+
+
+def claim_rows(claims: dict) -> list[list[str]]:
+    """One row per claim and task-policy: verdict (with why, where undecided for a reason), the
+    number behind it, the rule."""
+    rows = []
+    listed = [(f"{t}-{p}", c) for t, pp in claims["settings"].items() for p, s in pp.items() for c in s["claims"]]
+    listed += list(claims.get("policy_comparisons", {}).items())
+    for setting, c in listed:
+        why = f" ({c['why']})" if c.get("why") else ""
+        rows.append([setting, c["claim"], c["verdict"] + why, _claim_numbers(c), c["rule"]])
+    return rows
+
+
+def claims_table(claims: dict) -> str:
+    return _rows(claim_rows(claims), CLAIM_HEAD)
+
+
+def claims_markdown(claims: dict, source: str) -> str:
+    """The claims as a Markdown table under a line naming where they came from (docs/RESULTS.md)."""
+    esc = lambda x: x.replace("|", "\\|")  # noqa: E731
+    lines = [source, "", "| " + " | ".join(CLAIM_HEAD) + " |", "|" + "---|" * len(CLAIM_HEAD)]
+    lines += ["| " + " | ".join(esc(c) for c in row) + " |" for row in claim_rows(claims)]
+    return "\n".join(lines) + "\n"
+
+
+def methods_table(setting: dict, cond: str) -> str:
+    """Every method's metrics across seeds in one condition, best balanced accuracy first."""
+    per = setting["methods"][cond]
+    order = sorted(per, key=lambda m: -(per[m]["balanced_accuracy"]["mean"] or -1.0))
+    share = setting["rank_shares"].get(cond, {})
+    rows = []
+    for m in order:
+        cells = [fmt(per[m][k]["mean"], per[m][k]["ci"]) for k in METRICS]
+        seeds = ", ".join(DASH if v is None else f"{v:.2f}" for v in per[m]["balanced_accuracy"]["per_seed"])
+        rows.append([m, *cells, seeds, DASH if m not in share else f"{share[m]:.2f}"])
+    head = ["method", *(figures.LABELS.get(k, k) for k in METRICS), "bal. acc. per seed", "P(first)"]
+    return _rows(rows, head)
+
+
+def seeds_figure(claims: dict, png: Path, pdf_dir: Path | None = None) -> None:
+    """Per setting and condition: each method's mean balanced accuracy across seeds (bar), its 95 %
+    interval (line) and every seed's value (dots)."""
+    panels = [(t, p, c) for t, pp in claims["settings"].items() for p, s in pp.items() for c in s["methods"]]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.2), squeeze=False)
+    for ax, (task, policy, cond) in zip(axes[0], panels):
+        per = claims["settings"][task][policy]["methods"][cond]
+        order = sorted(per, key=lambda m: per[m]["balanced_accuracy"]["mean"] or 0.0)
+        for y, m in enumerate(order):
+            b = per[m]["balanced_accuracy"]
+            if b["mean"] is not None:
+                ax.barh(y, b["mean"], color="#9ecae1")
+            if b["ci"] and None not in b["ci"]:
+                ax.plot(b["ci"], [y, y], color="k", lw=1.2)
+            dots = [v for v in b["per_seed"] if v is not None]
+            ax.plot(dots, [y] * len(dots), "o", ms=3, color="#d62728", alpha=0.8)
+        ax.set_yticks(range(len(order)), order)
+        ax.set_xlim(0.3, 1.0)
+        ax.axvline(0.5, color="#999", lw=0.6, ls=":")
+        ax.set_xlabel("balanced accuracy")
+        ax.set_title(f"{task}-{policy}, {cond} ({claims['settings'][task][policy]['n_seeds']} seeds)")
+    figures.save(fig, png, pdf_dir)
+    plt.close(fig)
+
+
+def section(claims: dict, fig_dir: Path, pdf_dir: Path | None) -> str:
+    """The HTML of the claims section (its figure written to fig_dir/seeds.png)."""
+    seeds_figure(claims, fig_dir / "seeds.png", pdf_dir)
+    n = len(claims["seeds"])
+    parts = [
+        "<section><h2>The paper's claims, decided across training seeds</h2>",
+        f"<p>{n} training seed(s): {', '.join(map(str, claims['seeds']))}; alpha = {claims['alpha']}, "
+        f"modulation {html.escape(claims['modulation'])}, ID-only band. Supported / contradicted: the 95 % "
+        "interval of the quantity lies on the claim's side / the other side (two-level bootstrap over "
+        "seeds, then test rollouts; mean +- t(S-1) sd). Each verdict holds for this simulator, this "
+        "CPU-sized policy and these shifts.</p>",
+        claims_table(claims),
+        '<img src="figures/seeds.png" alt="balanced accuracy across training seeds">',
+        "<p>Bars: the mean over seeds; lines: 95 % intervals; dots: each seed.</p>",
+    ]
+    for task, per_policy in claims["settings"].items():
+        for policy, s in per_policy.items():
+            for cond in s["methods"]:
+                parts.append(f"<h3>{html.escape(task)}-{html.escape(policy)}, {html.escape(cond)}: across seeds</h3>")
+                parts.append(methods_table(s, cond))
+            pw = s["power"].get("id")
+            if pw:
+                parts.append(
+                    f"<p>Power (id): the top two, {html.escape(' vs '.join(pw['pair']))}, differ by "
+                    f"{fmt(pw['difference'], None, 3)}; per-seed variance of the difference: seeds "
+                    f"{fmt(pw['seed_var'], None, 4)}, rollouts {fmt(pw['rollout_var'], None, 4)}. Seeds "
+                    f"to resolve 0.05 at 95 % with 80 % power: {pw['seeds_needed'] or DASH} "
+                    f"({pw['seeds_needed_twice_the_rollouts'] or DASH} with twice the rollouts).</p>"
+                )
+    parts.append(f"<p><small>{html.escape(NO_INTERVAL)}</small></p></section>")
+    return "".join(parts)
+
+
+__all__ = ["DASH", "claim_rows", "claims_markdown", "claims_table", "fmt", "methods_table", "section", "seeds_figure"]

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from pipeline.calibration.fusion import load_fusions
 from pipeline.core import paths
+from pipeline.core.errors import PipelineError
 from pipeline.core.io import read_parquet, write_text_atomic
 from pipeline.core.params import check_choice, load_params, validate
 from pipeline.core.progress import console
@@ -61,8 +62,10 @@ def seed_inputs(
         reps, _ = setting_uncertainty(inp, task, policy, cond)
         pool.update({f"{cond}{SEP}{m}": reps[m] for m in reps})
     missing = sorted(set(points) ^ set(pool))
-    if missing:
-        raise ValueError(f"seed {seed}: points and replicates disagree on {missing[:3]}")
+    if missing:  # an eval table with another condition list than params: a stale evaluate output
+        raise PipelineError(
+            f"training seed {seed}: the eval tables and the decisions disagree on {missing[:3]}: re-run evaluate"
+        )
     return points, {k: pool[k] for k in points}
 
 

@@ -98,7 +98,7 @@ def seeds_figure(claims: dict, png: Path, pdf_dir: Path | None = None) -> None:
     """Per setting and condition: each method's mean balanced accuracy across seeds (bar), its 95 %
     interval (line) and every seed's value (dots)."""
     panels = [(t, p, c) for t, pp in claims["settings"].items() for p, s in pp.items() for c in s["methods"]]
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 4.4), squeeze=False, layout="constrained")
     for ax, (task, policy, cond) in zip(axes[0], panels):
         per = claims["settings"][task][policy]["methods"][cond]
         order = sorted(per, key=lambda m: per[m]["balanced_accuracy"]["mean"] or 0.0)

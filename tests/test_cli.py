@@ -92,3 +92,10 @@ def test_score_hparam_typo_exits_2_naming_the_key(tmp_path):
     allowed = "epochs, batch_size, lr, arch, hidden, embed_dim, unet"
     assert f"params scores.RND: unknown key 'hiden' (allowed: {allowed})" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "models").exists()
+
+
+def test_results_without_a_run_exits_2_naming_the_stage(tmp_path):
+    from tests.conftest import cli_in_process
+
+    r = cli_in_process(["results", "--claims", str(tmp_path / "claims.json")], tmp_path)
+    assert r.returncode == 2 and "run `dvc repro` (its across-seeds stage writes it)" in r.stderr, r.stderr

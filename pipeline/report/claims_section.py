@@ -114,7 +114,8 @@ def seeds_figure(claims: dict, png: Path, pdf_dir: Path | None = None) -> None:
         ax.set_xlim(0.3, 1.0)
         ax.axvline(0.5, color="#999", lw=0.6, ls=":")
         ax.set_xlabel("balanced accuracy")
-        ax.set_title(f"{task}-{policy}, {cond} ({claims['settings'][task][policy]['n_seeds']} seeds)")
+        n = claims["settings"][task][policy]["n_seeds"]
+        ax.set_title(f"{task}-{policy}, {cond} ({n} training seed{'' if n == 1 else 's'})")
     figures.save(fig, png, pdf_dir)
     plt.close(fig)
 

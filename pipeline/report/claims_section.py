@@ -18,6 +18,8 @@ from pipeline.report import figures  # noqa: E402
 
 DASH = "—"
 NO_INTERVAL = "— : no interval (one training seed, or a metric undefined on some seed: e.g. no failure flagged)"
+FEW_SEEDS = 5  # below this the between-seed variance comes from too few values to plan with
+ROUGH = " The seed variance is estimated from {n} seed(s): too few to plan with (5 or more are needed)."
 METRICS = ("balanced_accuracy", "tpr", "tnr", "time_matched_auroc", "earliness", "twa")
 
 
@@ -147,7 +149,9 @@ def section(claims: dict, fig_dir: Path, pdf_dir: Path | None) -> str:
                     f"{fmt(pw['difference'], None, 3)}; per-seed variance of the difference: seeds "
                     f"{fmt(pw['seed_var'], None, 4)}, rollouts {fmt(pw['rollout_var'], None, 4)}. Seeds "
                     f"to resolve 0.05 at 95 % with 80 % power: {pw['seeds_needed'] or DASH} "
-                    f"({pw['seeds_needed_twice_the_rollouts'] or DASH} with twice the rollouts).</p>"
+                    f"({pw['seeds_needed_twice_the_rollouts'] or DASH} with twice the rollouts)."
+                    + (ROUGH.format(n=s["n_seeds"]) if s["n_seeds"] < FEW_SEEDS else "")
+                    + "</p>"
                 )
     parts.append(f"<p><small>{html.escape(NO_INTERVAL)}</small></p></section>")
     return "".join(parts)

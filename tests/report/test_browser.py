@@ -57,6 +57,7 @@ def test_report_renders_in_headless_chromium_and_opens_with_the_claims(tmp_path)
     # the claims table, then the across-seeds figure, before any per-seed table
     assert first_h2 < dom.index("<table>") < dom.index('src="figures/seeds.png"') < dom.index("in detail</h2>")
     assert "nan" not in dom.split("in detail</h2>")[0] and "None" not in dom
+    assert "too few to plan with" in dom  # three seeds: the power line says it is rough
     assert (tmp_path / "site" / "figures" / "seeds.png").stat().st_size > 5000
     img = np.asarray(Image.open(shot).convert("L"), dtype=float)
     assert img.shape[0] >= 1000 and img.shape[1] >= 1000

@@ -22,6 +22,7 @@ from pipeline.evaluation.across_seeds import prob_improvement, rank_shares, seed
 BAL = "balanced_accuracy"
 DELTA = 0.05  # the difference in balanced accuracy the power statement is about
 SEP = "\t"  # (condition, method) as one key of the pooled bootstrap
+ONE_SEED = "one training seed: the seed-to-seed spread is unknown, so no interval"
 
 
 def _nan_to_none(x):
@@ -102,7 +103,7 @@ def _verdicts(reps, means, detectors, families, alpha, n_seeds, best, late, refe
         verdicts.append(rules.ood_harder(reps, means, [m for m in detectors["id"] if m in detectors["ood"]], n_seeds))
     for v in verdicts:
         if n_seeds < 2 and v.verdict == "undecided" and not v.why:
-            v.why = "one training seed: the seed-to-seed spread is unknown, so no interval"
+            v.why = ONE_SEED
     return verdicts
 
 
@@ -174,7 +175,7 @@ def compare_policies(
     )
     verdict.numbers["groups"] = {"first": [a], "second": [b]}
     if len(pts_a) < 2:
-        verdict.why = "one training seed: the seed-to-seed spread is unknown, so no interval"
+        verdict.why = ONE_SEED
     return _nan_to_none(verdict.to_dict())
 
 

@@ -93,20 +93,20 @@ def run(params: Path = Path("params.yaml")) -> None:
     os.environ["SOURCE_DATE_EPOCH"] = "0"
     p = load_params(params, SPEC.params_for())
     seeds = check_training_seeds(p["seeds"])
-    with paths.use_seed(seeds[0]):
-        inp = gather(p)  # (params validated first) the first seed's results, shown in detail
-    claims = read_json(paths.claims(), "across-seeds")
-    if claims.get("seeds") != seeds:
-        raise PipelineError(
-            f"{paths.claims()} covers seeds {claims.get('seeds')}, params seeds are {seeds}: re-run across-seeds"
-        )
-    reports = paths.reports()
-    reports.mkdir(parents=True, exist_ok=True)
-    with paths.use_seed(seeds[0]), tempfile.TemporaryDirectory(dir=reports, prefix=".report-") as staging:
-        metrics = build(inp, Path(staging), claims)
-        for name in OUTPUTS:
-            with atomic_path(reports / name) as tmp:
-                os.replace(Path(staging) / name, tmp)
+    with paths.use_seed(seeds[0]):  # the first seed's results, shown in detail
+        inp = gather(p)  # (params validated before any file is read)
+        claims = read_json(paths.claims(), "across-seeds")
+        if claims.get("seeds") != seeds:
+            raise PipelineError(
+                f"{paths.claims()} covers seeds {claims.get('seeds')}, params seeds are {seeds}: re-run across-seeds"
+            )
+        reports = paths.reports()
+        reports.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=reports, prefix=".report-") as staging:
+            metrics = build(inp, Path(staging), claims)
+            for name in OUTPUTS:
+                with atomic_path(reports / name) as tmp:
+                    os.replace(Path(staging) / name, tmp)
     metrics["cpu_level"] = portable.record()  # pipeline/core/portable.py
     write_text_atomic(paths.metrics(), json.dumps(metrics, indent=1, sort_keys=True) + "\n")
     console.print(f"[green]report -> {reports / 'index.html'}, {reports / 'figures'}, {paths.metrics()}")

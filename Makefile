@@ -74,7 +74,7 @@ bench: setup
 # the diffusion policy's levers (docs/DESIGN.md): one training per variant, ~50 min on 2 cores;
 # needs the demos (`dvc repro collect-demos`)
 bench-diffusion: setup
-	$(PY) benchmarks/diffusion_levers.py
+	$(PY) benchmarks/policy_levers.py --set diffusion
 
 clean-venv:
 	rm -rf $(VENV)

@@ -100,6 +100,16 @@ def test_interval_needs_two_seeds_and_finite_replicates():
     assert lo < 0.5 < hi and hi - 0.5 == pytest.approx(0.5 - lo)
 
 
+def test_interval_is_clipped_to_the_metric_range():
+    reps = np.array([0.8, 1.0] * 50)  # sd 0.1: t(4) half-width 0.28 around 0.96
+    lo, hi = interval(reps, 0.96, 5)
+    assert hi > 1.0
+    clipped = interval(reps, 0.96, 5, bounds=(0.0, 1.0))
+    assert clipped == (pytest.approx(lo), 1.0)
+    s = summarise([0.9, 1.0, 0.98, 0.96, 0.96], reps, [0.001] * 5, bounds=(0.0, 1.0))
+    assert s.ci[1] == 1.0 and s.ci[0] == pytest.approx(lo)
+
+
 def test_seeds_needed_hand_computed():
     # (1.96 + 0.8416)^2 * (0.004 + 0.001) / 0.05^2 = 15.7 -> 16 seeds
     assert seeds_needed(0.004, 0.001, 0.05) == 16

@@ -70,17 +70,35 @@ def two_level(pools: list[dict[str, dict[str, np.ndarray]]], n_boot: int, rng: n
     return out
 
 
-def interval(replicates: np.ndarray, center: float, n_seeds: int, level: float = 0.95) -> tuple[float, float]:
-    """center +- t(S - 1) * sd(replicates); NaN where fewer than 2 seeds or 10 finite replicates."""
+def interval(
+    replicates: np.ndarray,
+    center: float,
+    n_seeds: int,
+    level: float = 0.95,
+    bounds: tuple[float, float] | None = None,
+) -> tuple[float, float]:
+    """center +- t(S - 1) * sd(replicates), clipped to the metric's `bounds` (a symmetric t
+    interval around 0.96 with a wide seed spread would otherwise reach past 1); NaN where fewer
+    than 2 seeds or 10 finite replicates."""
     v = replicates[np.isfinite(replicates)]
     if n_seeds < 2 or len(v) < 10 or not np.isfinite(center):
         return float("nan"), float("nan")
     half = stats.t.ppf((1 + level) / 2, n_seeds - 1) * float(np.std(v, ddof=1))
-    return center - half, center + half
+    lo, hi = center - half, center + half
+    if bounds is not None:
+        lo, hi = max(lo, bounds[0]), min(hi, bounds[1])
+    return lo, hi
 
 
-def summarise(points: list[float], replicates: np.ndarray, inner_vars: list[float], level: float = 0.95) -> SeedSummary:
-    """Mean over seeds, its CI, and the variance components of one method's metric."""
+def summarise(
+    points: list[float],
+    replicates: np.ndarray,
+    inner_vars: list[float],
+    level: float = 0.95,
+    bounds: tuple[float, float] | None = None,
+) -> SeedSummary:
+    """Mean over seeds, its CI (within `bounds`, the metric's range), and the variance
+    components of one method's metric."""
     pts = np.asarray(points, dtype=float)
     finite = pts[np.isfinite(pts)]
     mean = float(finite.mean()) if len(finite) else float("nan")
@@ -88,7 +106,7 @@ def summarise(points: list[float], replicates: np.ndarray, inner_vars: list[floa
     between = float(np.var(finite, ddof=1)) if len(finite) > 1 else float("nan")
     return SeedSummary(
         mean=mean,
-        ci=interval(replicates, mean, len(finite), level),
+        ci=interval(replicates, mean, len(finite), level, bounds),
         per_seed=[float(x) for x in pts],
         seed_var=max(0.0, between - rollout_var) if np.isfinite(between) else float("nan"),
         rollout_var=rollout_var,

@@ -18,6 +18,7 @@ import numpy as np
 
 from pipeline.evaluation import claims as rules
 from pipeline.evaluation.across_seeds import prob_improvement, rank_shares, seeds_needed, summarise, two_level
+from pipeline.evaluation.metrics import UNIT_INTERVAL
 
 BAL = "balanced_accuracy"
 DELTA = 0.05  # the difference in balanced accuracy the power statement is about
@@ -81,6 +82,7 @@ def _summaries(points: list[dict], pools: list[dict], reps: dict) -> dict:
                     [p[key][metric] for p in points],
                     reps[cond][method][metric],
                     [_var(pool[key][metric]) for pool in pools],
+                    bounds=(0.0, 1.0) if metric in UNIT_INTERVAL else None,
                 )
             )
             for metric in points[0][key]

@@ -1,0 +1,208 @@
+"""Which lever makes a CPU-sized policy succeed: for each variant of the params' `policy`
+section (and optionally fewer demos), train the policy on the task's demos and measure its
+success on the same seeded ID rollouts (the rollouts stage's first seeds), with a Wilson 95 %
+interval, the training time and the final loss, all measured in one run, one after another
+(never two torch jobs at once).
+
+Variants that only change sampling or execution (`sampler`, `sample_steps`, `clip_sample`,
+`action_horizon`) reuse the weights of the variant trained with the same training params. The
+rollouts execute the first of `--samples` chunks per call (the pipeline draws B =
+rollouts.stac_samples; success depends only on the executed chunk, so B = 1 gives the same
+success in distribution, at less cost). `--thresholds` re-runs the rollouts at other Push-T
+success coverages (same seeds, same trajectories: only the success flag moves).
+
+    python benchmarks/policy_levers.py --set diffusion            # make bench-diffusion, ~50 min
+    python benchmarks/policy_levers.py --set pusht --thresholds 0.95   # with params-pusht.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from stats import wilson  # benchmarks/stats.py
+
+from pipeline.core import paths
+from pipeline.core.params import load_params, validate
+from pipeline.core.seeds import ROLLOUT_SEED_BASE
+from pipeline.core.task_schema import PolicyConfig, RolloutsConfig, SimConfig
+from pipeline.policy.train import train_policy
+from pipeline.rollout.collection import Recorded, make_spec
+from pipeline.rollout.episode import run_rollouts
+from pipeline.stages.train_policy import demo_path_reference
+from pipeline.stores.episodes import EpisodeStore, write_store
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    policy: dict  # overrides of the params' `policy` section (nested dicts merge key by key)
+    demos: int | None = None  # train on the store's first `demos` episodes (None: all)
+
+
+# Each diffusion variant states its prediction type and sampler, so it means the same whatever
+# the profile sets; the rest (nets, epochs, lr, EMA, clipping) comes from params.yaml.
+EPS = {"prediction": "epsilon", "sampler": "ddim", "sample_steps": 10}  # the CPU profile before issue 18
+SAMPLE = {"prediction": "sample", "sampler": "ddim", "sample_steps": 10}
+SETS: dict[str, tuple[str, dict[str, Variant]]] = {
+    "diffusion": (
+        "diffusion",
+        {
+            "eps": Variant({"diffusion": EPS}),
+            "eps-noclip": Variant({"diffusion": {**EPS, "clip_sample": False}}),
+            "eps-ddpm100": Variant({"diffusion": {**EPS, "sampler": "ddpm"}}),
+            "eps-epochs32": Variant({"diffusion": {**EPS, "train": {"epochs": 32}}}),
+            "eps-lr1e-4": Variant({"diffusion": {**EPS, "train": {"lr": 1.0e-4}}}),
+            "sample": Variant({"diffusion": SAMPLE}),
+            "sample-ddim5": Variant({"diffusion": {**SAMPLE, "sample_steps": 5}}),
+            "sample-ddpm100": Variant({"diffusion": {**SAMPLE, "sampler": "ddpm"}}),
+            "sample-ema0.999": Variant({"diffusion": {**SAMPLE, "train": {"ema_decay": 0.999}}}),
+            "sample-T50": Variant({"diffusion": {**SAMPLE, "train_steps": 50}}),
+        },
+    ),
+    # Push-T's flow policy (issue 37: ID success >= 0.5); `demos` variants need a store with
+    # that many demos (collect-demos with demos.n at least that).
+    "pusht": (
+        "flow",
+        {
+            "base": Variant({}, demos=100),
+            "action4": Variant({"action_horizon": 4}, demos=100),
+            "epochs32": Variant({"train": {"epochs": 32}}, demos=100),
+            "demos200": Variant({}, demos=200),
+            "demos200-action4": Variant({"action_horizon": 4}, demos=200),
+            "crop56": Variant({"crop": 56}, demos=100),
+            "obs2": Variant({"obs_horizon": 2}, demos=100),
+        },
+    ),
+}
+EXECUTION_KEYS = ("action_horizon",)
+SAMPLING_KEYS = {"diffusion": ("sampler", "sample_steps", "clip_sample"), "flow": ("sample_steps",)}
+
+
+def merged(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) and v else v
+    return out
+
+
+def training_key(kind: str, policy: dict, demos: int | None) -> str:
+    """The variant's params minus the sampling/execution ones: equal keys share trained weights."""
+    d = copy.deepcopy(policy)
+    for k in EXECUTION_KEYS:
+        d.pop(k)
+    for k in SAMPLING_KEYS[kind]:
+        d[kind].pop(k)
+    return json.dumps({"policy": d, "demos": demos}, sort_keys=True)
+
+
+def first_demos(store: EpisodeStore, n: int | None, tmp: Path) -> EpisodeStore:
+    """The store itself, or a copy of its first `n` episodes (the demo seeds are per episode, so
+    these are the episodes a smaller collect-demos run would have made)."""
+    if n is None or n == store.n_episodes:
+        return store
+    if n > store.n_episodes:
+        raise SystemExit(f"a variant wants {n} demos; the store has {store.n_episodes} (raise demos.n and re-collect)")
+    arrays = {k: store.read(k, 0, int(store.episode_ends[n - 1])) for k in store.keys}
+    rows = store.episodes.head(n).iter_rows(named=True)
+
+    def episodes():
+        for i, row in enumerate(rows):
+            a, b = store.bounds(i)
+            yield {k: v[a:b] for k, v in arrays.items()}, row
+
+    out = tmp / f"demos{n}"
+    write_store(out, episodes(), schema=store.episodes.schema, attrs=store.attrs)
+    return EpisodeStore(out)
+
+
+def success(spec, seeds: list[int], workers: int) -> tuple[int, int, float]:
+    t0 = time.perf_counter()
+    eps = list(run_rollouts(spec, [(s, False) for s in seeds], workers))
+    return sum(e["success"] for e in eps), len(eps), time.perf_counter() - t0
+
+
+def variant_dir(tmp: Path, name: str, wdir: Path, cfg: PolicyConfig) -> Path:
+    """The trained weights under this variant's sampling and execution params."""
+    vdir = tmp / name
+    vdir.mkdir(exist_ok=True)
+    for f in ("model.pt", "normalizer.json"):
+        (vdir / f).write_bytes((wdir / f).read_bytes())
+    meta = json.loads((wdir / "config.json").read_text())
+    meta["config"] = cfg.model_dump()
+    (vdir / "config.json").write_text(json.dumps(meta))
+    return vdir
+
+
+def parse() -> argparse.Namespace:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--set", default="diffusion", choices=list(SETS))
+    ap.add_argument("--task", default=None, help="default: can for diffusion, pusht for pusht")
+    ap.add_argument("--episodes", type=int, default=30)
+    ap.add_argument("--samples", type=int, default=1, help="chunks drawn per call (the first is executed)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--variants", nargs="+", default=None)
+    ap.add_argument("--thresholds", nargs="*", type=float, default=[], help="other Push-T success coverages")
+    ap.add_argument("--seed", type=int, default=0, help="the training seed")
+    return ap.parse_args()
+
+
+def main() -> None:
+    args = parse()
+    kind, variants = SETS[args.set]
+    task = args.task or ("pusht" if args.set == "pusht" else "can")
+    names = args.variants or list(variants)
+    unknown = sorted(set(names) - set(variants))
+    if unknown:
+        raise SystemExit(f"unknown variants {unknown} for --set {args.set}; choose from {list(variants)}")
+    p = load_params("params.yaml", ["compute", "sim", "policy", "rollouts"])
+    sim, rcfg = validate(SimConfig, p["sim"], "sim"), validate(RolloutsConfig, p["rollouts"], "rollouts")
+    full = EpisodeStore(paths.demos(task), f"collect-demos --task {task}")
+    seeds = [ROLLOUT_SEED_BASE["id"] + i for i in range(args.episodes)]
+    coverages = [rcfg.success_coverage, *args.thresholds] if task == "pusht" else [rcfg.success_coverage]
+    trained: dict[str, tuple[Path, float, float]] = {}
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="policy-levers-") as tmp:
+        for name in names:
+            v = variants[name]
+            cfg = validate(PolicyConfig, merged(p["policy"], v.policy), "policy")
+            key = training_key(kind, cfg.model_dump(), v.demos)
+            if key not in trained:
+                store = first_demos(full, v.demos, Path(tmp))
+                result = train_policy(
+                    store,
+                    kind,
+                    cfg,
+                    seed=args.seed,
+                    threads=int(p["compute"]["threads"]),
+                    label=name,
+                    cameras=cfg.cameras_for(task),
+                    action_paths=demo_path_reference(task, store, cfg),
+                )
+                d = Path(tmp) / f"w{len(trained)}"
+                result.policy.save(d)
+                trained[key] = (d, result.seconds, result.curve[-1]["loss"])
+            wdir, train_s, loss = trained[key]
+            vdir = variant_dir(Path(tmp), name, wdir, cfg)
+            for cov in coverages:
+                r = rcfg.model_copy(update={"success_coverage": cov})
+                spec = make_spec(task, kind, "id", sim, r, Recorded(), policy_dir=vdir)
+                k, n, roll_s = success(dataclasses.replace(spec, stac_samples=args.samples), seeds, args.workers)
+                lo, hi = wilson(k, n)
+                rows.append((name, cov, train_s, loss, k, n, lo, hi, roll_s))
+                print(f"[{name}] coverage>{cov}: {k}/{n} = {k / n:.2f} [{lo:.2f}, {hi:.2f}], train {train_s:.0f} s, "
+                      f"loss {loss:.4f}, rollouts {roll_s:.0f} s", flush=True)  # fmt: skip
+    print(
+        f"\ntask={task}, policy={kind}, {args.episodes} ID rollouts (seeds {seeds[0]}..{seeds[-1]}), B={args.samples}"
+    )
+    print(f"| variant | success at | success | 95 % CI | train s | final loss | rollouts s |\n|{'---|' * 7}")
+    for name, cov, train_s, loss, k, n, lo, hi, roll_s in rows:
+        print(f"| {name} | {cov} | {k / n:.2f} | [{lo:.2f}, {hi:.2f}] | {train_s:.0f} | {loss:.4f} | {roll_s:.0f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -72,6 +72,7 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
             "base": Variant({}, demos=100),
             "action4": Variant({"action_horizon": 4}, demos=100),
             "epochs32": Variant({"train": {"epochs": 32}}, demos=100),
+            "epochs32-action4": Variant({"train": {"epochs": 32}, "action_horizon": 4}, demos=100),
             "demos200": Variant({}, demos=200),
             "demos200-action4": Variant({"action_horizon": 4}, demos=200),
             "crop56": Variant({"crop": 56}, demos=100),

@@ -24,8 +24,6 @@ METRICS = (
     "earliness",
     "twa",
 )
-# metrics that are shares or accuracies, so that an interval around them is clipped to [0, 1]
-UNIT_INTERVAL = frozenset(METRICS) - {"detection_time"}
 
 
 def detection_metrics(flagged: np.ndarray, failed: np.ndarray, flag_t_env: np.ndarray, max_score: np.ndarray) -> dict:

@@ -18,11 +18,12 @@ import numpy as np
 
 from pipeline.evaluation import claims as rules
 from pipeline.evaluation.across_seeds import prob_improvement, rank_shares, seeds_needed, summarise, two_level
-from pipeline.evaluation.metrics import UNIT_INTERVAL
+from pipeline.evaluation.metrics import METRICS
 
 BAL = "balanced_accuracy"
 DELTA = 0.05  # the difference in balanced accuracy the power statement is about
 SEP = "\t"  # (condition, method) as one key of the pooled bootstrap
+UNIT_INTERVAL = frozenset(METRICS) - {"detection_time"}  # shares and accuracies: intervals clipped to [0, 1]
 ONE_SEED = "one training seed: the seed-to-seed spread is unknown, so no interval"
 
 

@@ -7,9 +7,10 @@ interval, the training time and the final loss, all measured in one run, one aft
 Variants that only change sampling or execution (`sampler`, `sample_steps`, `clip_sample`,
 `action_horizon`) reuse the weights of the variant trained with the same training params. The
 rollouts execute the first of `--samples` chunks per call (the pipeline draws B =
-rollouts.stac_samples; success depends only on the executed chunk, so B = 1 gives the same
-success in distribution, at less cost). `--thresholds` re-runs the rollouts at other Push-T
-success coverages (same seeds, same trajectories: only the success flag moves).
+rollouts.stac_samples; success depends only on the executed chunk, so B = 2, the fewest the
+rollouts' ACE statistic accepts, gives the same success in distribution, at less cost).
+`--thresholds` re-runs the rollouts at other Push-T success coverages (same seeds, same
+trajectories: only the success flag moves).
 
     python benchmarks/policy_levers.py --set diffusion            # make bench-diffusion, ~50 min
     python benchmarks/policy_levers.py --set pusht --thresholds 0.95   # with params-pusht.yaml
@@ -144,7 +145,7 @@ def parse() -> argparse.Namespace:
     ap.add_argument("--set", default="diffusion", choices=list(SETS))
     ap.add_argument("--task", default=None, help="default: can for diffusion, pusht for pusht")
     ap.add_argument("--episodes", type=int, default=30)
-    ap.add_argument("--samples", type=int, default=1, help="chunks drawn per call (the first is executed)")
+    ap.add_argument("--samples", type=int, default=2, help="chunks drawn per call (the first is executed; ACE needs 2)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--variants", nargs="+", default=None)
     ap.add_argument("--thresholds", nargs="*", type=float, default=[], help="other Push-T success coverages")

@@ -1,5 +1,5 @@
-# Push-T profile (2 cores, no GPU): gym-pusht's 2-D pushing task, flow-matching policy, 300 ID +
-# 300 OOD rollouts. Run it with `cp params-pusht.yaml params.yaml && dvc repro` (README, "Push-T").
+# Push-T profile (2 cores, no GPU): gym-pusht's 2-D pushing task, flow-matching policy, 200 demos,
+# 150 ID + 150 OOD rollouts. Run it with `cp params-pusht.yaml params.yaml && dvc repro` (README, "Push-T").
 seeds: [0]   # training seeds: each trains its own policy, rollouts, scores and evaluation (s<N>/ folders); the demos are shared
 tasks: [pusht]
 policies: [flow]
@@ -15,7 +15,7 @@ sim:
   max_steps: {lift: 400, can: 400, square: 400, transport: 700, tool_hang: 700, pusht: 300}
 
 demos:
-  n: 100
+  n: 200                   # 100 gave 0.18 ID success, 200 gave 0.52-0.54 (50 rollouts, benchmarks/policy_levers.py --set pusht)
   seed: 0                  # the demo set's own seed (training seeds share it; 0-9)
   workers: 2
   noise: {lift: 0.07, can: 0.06, square: 0.03, transport: 0.05, tool_hang: 0.02, pusht: 0.015}
@@ -35,10 +35,10 @@ policy:
   unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
   flow: {sample_steps: 5, train: {}}
   diffusion: {train_steps: 100, sample_steps: 5, sampler: ddim, prediction: sample, clip_sample: true, train: {}}   # predicting the clean chunk: 0.73 ID success on 30 rollouts where epsilon gave 0.13 at this budget; 5 DDIM steps = the flow's 5 Euler steps (docs/DESIGN.md)
-  train: {epochs: 16, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}
+  train: {epochs: 12, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}   # 12 epochs of 200 demos (5,652 steps): 0.52 ID success, 16 gave 0.54 for 37 % more time (docs/RESULTS.md)
 
 rollouts:
-  n: {id: 300, ood: 300}   # add `object` to `conditions` (and here) for the block's mass and friction shift
+  n: {id: 150, ood: 150}   # add `object` to `conditions` (and here) for the block's mass and friction shift
   workers: 2
   backend: processes       # processes | ray (workers as Ray actors; `ray` below; pip install -e '.[ray]')
   stop_on_success: false   # (a) every rollout runs to the horizon, a success stays a success (the authors' protocol): length carries no information
@@ -80,7 +80,7 @@ fusions:   # two calibrated methods combined into one detector (docs/DESIGN.md, 
 
 calibration:
   split_seeds: [0, 1, 2, 3, 4]
-  n_pool: 180              # ID rollouts per calibration pool; the other 120 are ID test rollouts
+  n_pool: 90               # ID rollouts per calibration pool; the other 60 are ID test rollouts
   mean_fraction: 0.3
   ood_pool_fraction: 0.5   # setting-dependent bands calibrate on half of each shifted condition
   pool_failures: test   # a pool's failures join the test set (calibration uses successes only): ~2x the ID test failures

@@ -10,7 +10,9 @@ rollouts execute the first of `--samples` chunks per call (the pipeline draws B 
 rollouts.stac_samples; success depends only on the executed chunk, so B = 2, the fewest the
 rollouts' ACE statistic accepts, gives the same success in distribution, at less cost).
 `--thresholds` re-runs the rollouts at other Push-T success coverages (same seeds, same
-trajectories: only the success flag moves).
+trajectories: only the success flag moves). `--weights DIR` keeps each trained variant's weights
+under DIR (one folder per training params, with its training time and loss), so a later run of
+other execution or sampling variants reuses them instead of training again.
 
     python benchmarks/policy_levers.py --set diffusion            # make bench-diffusion, ~50 min
     python benchmarks/policy_levers.py --set pusht --thresholds 0.95   # with params-pusht.yaml
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import hashlib
 import json
 import tempfile
 import time
@@ -49,6 +52,7 @@ class Variant:
 # the profile sets; the rest (nets, epochs, lr, EMA, clipping) comes from params.yaml.
 EPS = {"prediction": "epsilon", "sampler": "ddim", "sample_steps": 10}  # the CPU profile before issue 18
 SAMPLE = {"prediction": "sample", "sampler": "ddim", "sample_steps": 10}
+E16 = {"train": {"epochs": 16}}
 SETS: dict[str, tuple[str, dict[str, Variant]]] = {
     "diffusion": (
         "diffusion",
@@ -66,18 +70,23 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
         },
     ),
     # Push-T's flow policy (issue 37: ID success >= 0.5); `demos` variants need a store with
-    # that many demos (collect-demos with demos.n at least that).
+    # that many demos (collect-demos with demos.n at least that). Each states its epochs, so it
+    # means the same whatever the profile sets (16: the profile before issue 37; the profile
+    # since is `demos200-epochs12`).
     "pusht": (
         "flow",
         {
-            "base": Variant({}, demos=100),
-            "action4": Variant({"action_horizon": 4}, demos=100),
+            "base": Variant(E16, demos=100),
+            "action4": Variant({**E16, "action_horizon": 4}, demos=100),
             "epochs32": Variant({"train": {"epochs": 32}}, demos=100),
             "epochs32-action4": Variant({"train": {"epochs": 32}, "action_horizon": 4}, demos=100),
-            "demos200": Variant({}, demos=200),
-            "demos200-action4": Variant({"action_horizon": 4}, demos=200),
-            "crop56": Variant({"crop": 56}, demos=100),
-            "obs2": Variant({"obs_horizon": 2}, demos=100),
+            "epochs32-steps10": Variant({"train": {"epochs": 32}, "flow": {"sample_steps": 10}}, demos=100),
+            "demos200": Variant(E16, demos=200),
+            "demos200-action4": Variant({**E16, "action_horizon": 4}, demos=200),
+            "demos200-steps10": Variant({**E16, "flow": {"sample_steps": 10}}, demos=200),
+            "demos200-epochs12": Variant({"train": {"epochs": 12}}, demos=200),
+            "crop56": Variant({**E16, "crop": 56}, demos=100),
+            "obs2": Variant({**E16, "obs_horizon": 2}, demos=100),
         },
     ),
 }
@@ -92,14 +101,16 @@ def merged(base: dict, over: dict) -> dict:
     return out
 
 
-def training_key(kind: str, policy: dict, demos: int | None) -> str:
-    """The variant's params minus the sampling/execution ones: equal keys share trained weights."""
+def training_key(kind: str, policy: dict, demos: int | None, seed: int, store: EpisodeStore) -> str:
+    """The variant's params minus the sampling/execution ones, with the training seed and the
+    demo store's episode bounds: equal keys share trained weights."""
     d = copy.deepcopy(policy)
     for k in EXECUTION_KEYS:
         d.pop(k)
     for k in SAMPLING_KEYS[kind]:
         d[kind].pop(k)
-    return json.dumps({"policy": d, "demos": demos}, sort_keys=True)
+    store_id = hashlib.sha256(store.episode_ends.tobytes()).hexdigest()[:16]
+    return json.dumps({"policy": d, "demos": demos, "seed": seed, "store": store_id}, sort_keys=True)
 
 
 def first_demos(store: EpisodeStore, n: int | None, tmp: Path) -> EpisodeStore:
@@ -120,6 +131,19 @@ def first_demos(store: EpisodeStore, n: int | None, tmp: Path) -> EpisodeStore:
     out = tmp / f"demos{n}"
     write_store(out, episodes(), schema=store.episodes.schema, attrs=store.attrs)
     return EpisodeStore(out)
+
+
+def trained_weights(weights: Path, key: str, train) -> tuple[Path, float, float]:
+    """The weights of these training params under `weights` (trained by `train()` -> (policy,
+    seconds, loss) when absent), with the training time and final loss they were measured at."""
+    d = weights / hashlib.sha256(key.encode()).hexdigest()[:16]
+    meta = d / "levers.json"
+    if not meta.exists():
+        policy, seconds, loss = train()
+        policy.save(d)
+        meta.write_text(json.dumps({"key": json.loads(key), "seconds": seconds, "loss": loss}, indent=1))
+    m = json.loads(meta.read_text())
+    return d, float(m["seconds"]), float(m["loss"])
 
 
 def success(spec, seeds: list[int], workers: int) -> tuple[int, int, float]:
@@ -150,6 +174,7 @@ def parse() -> argparse.Namespace:
     ap.add_argument("--variants", nargs="+", default=None)
     ap.add_argument("--thresholds", nargs="*", type=float, default=[], help="other Push-T success coverages")
     ap.add_argument("--seed", type=int, default=0, help="the training seed")
+    ap.add_argument("--weights", type=Path, default=None, help="keep (and reuse) trained weights here")
     return ap.parse_args()
 
 
@@ -172,22 +197,24 @@ def main() -> None:
         for name in names:
             v = variants[name]
             cfg = validate(PolicyConfig, merged(p["policy"], v.policy), "policy")
-            key = training_key(kind, cfg.model_dump(), v.demos)
+            key = training_key(kind, cfg.model_dump(), v.demos, args.seed, full)
             if key not in trained:
-                store = first_demos(full, v.demos, Path(tmp))
-                result = train_policy(
-                    store,
-                    kind,
-                    cfg,
-                    seed=args.seed,
-                    threads=int(p["compute"]["threads"]),
-                    label=name,
-                    cameras=cfg.cameras_for(task),
-                    action_paths=demo_path_reference(task, store, cfg),
-                )
-                d = Path(tmp) / f"w{len(trained)}"
-                result.policy.save(d)
-                trained[key] = (d, result.seconds, result.curve[-1]["loss"])
+
+                def train(v=v, cfg=cfg, name=name):
+                    store = first_demos(full, v.demos, Path(tmp))
+                    r = train_policy(
+                        store,
+                        kind,
+                        cfg,
+                        seed=args.seed,
+                        threads=int(p["compute"]["threads"]),
+                        label=name,
+                        cameras=cfg.cameras_for(task),
+                        action_paths=demo_path_reference(task, store, cfg),
+                    )
+                    return r.policy, r.seconds, r.curve[-1]["loss"]
+
+                trained[key] = trained_weights(args.weights or Path(tmp) / "weights", key, train)
             wdir, train_s, loss = trained[key]
             vdir = variant_dir(Path(tmp), name, wdir, cfg)
             for cov in coverages:

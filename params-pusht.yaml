@@ -35,7 +35,7 @@ policy:
   unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
   flow: {sample_steps: 5, train: {}}
   diffusion: {train_steps: 100, sample_steps: 5, sampler: ddim, prediction: sample, clip_sample: true, train: {}}   # predicting the clean chunk: 0.73 ID success on 30 rollouts where epsilon gave 0.13 at this budget; 5 DDIM steps = the flow's 5 Euler steps (docs/DESIGN.md)
-  train: {epochs: 12, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}   # 12 epochs of 200 demos (5,652 steps): 0.52 ID success, 16 gave 0.54 for 37 % more time (docs/RESULTS.md)
+  train: {epochs: 8, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}   # 8 epochs of 200 demos (3,768 steps) keep the profile within 30 min; 12 took 776 s pinned and gave 0.35 ID success (docs/RESULTS.md)
 
 rollouts:
   n: {id: 150, ood: 150}   # add `object` to `conditions` (and here) for the block's mass and friction shift
@@ -58,14 +58,14 @@ ray:
   address: ""              # "": a private local Ray instance; "auto" or "ray://head:10001": an existing cluster
   num_gpus_per_worker: 0   # GPUs per rollout worker with compute.device cuda (0.125: 8 workers share a GPU)
 
-scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the paper's)
-  logpZO: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
-  logpO: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, mode: one_step, probes: 4, ode_steps: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
-  RND: {arch: mlp, hidden: 256, embed_dim: 64, epochs: 30, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32}}
-  RND_OE: {target: [256, 512, 1024], predictor: [256, 512, 1024, 512, 256], out_dim: 128, epochs: 30, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's training; CPU-sized nets (FIPER's: params-paper.yaml)
-  CFM: {arch: mlp, hidden: 256, layers: 3, epochs: 30, batch_size: 256, lr: 1.0e-3, consistency: 1.0, consistency_style: velocity, delta: 0.05, path_points: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
-  DER: {arch: mlp, covariance: diagonal, hidden: 256, epochs: 30, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
-  NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 30, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0, flow: maf, budget: log_n}
+scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the paper's); half the default profile's epochs: 200 demos give twice the windows, so the steps stay those of 100 demos at 30
+  logpZO: {arch: mlp, hidden: 256, layers: 3, epochs: 15, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
+  logpO: {arch: mlp, hidden: 256, layers: 3, epochs: 15, batch_size: 256, lr: 1.0e-3, mode: one_step, probes: 4, ode_steps: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
+  RND: {arch: mlp, hidden: 256, embed_dim: 64, epochs: 15, batch_size: 256, lr: 1.0e-3, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32}}
+  RND_OE: {target: [256, 512, 1024], predictor: [256, 512, 1024, 512, 256], out_dim: 128, epochs: 15, batch_size: 256, lr: 1.0e-4, weight_decay: 1.0e-5, min_lr: 1.0e-6, holdout: 0.1, patience: 10}   # FIPER's training; CPU-sized nets (FIPER's: params-paper.yaml)
+  CFM: {arch: mlp, hidden: 256, layers: 3, epochs: 15, batch_size: 256, lr: 1.0e-3, consistency: 1.0, consistency_style: velocity, delta: 0.05, path_points: 8, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
+  DER: {arch: mlp, covariance: diagonal, hidden: 256, epochs: 15, batch_size: 256, lr: 1.0e-3, reg: 0.01, activation: tanh, epistemic: nu, unet: {down_dims: [32, 64, 128], kernel_size: 5, time_dim: 32, row: 10}}
+  NatPN: {latent_dim: 16, clusters: 64, hidden: 128, transforms: 2, encoder: linear, epochs: 15, batch_size: 256, lr: 1.0e-3, entropy_reg: 1.0e-5, flow_weight: 1.0, flow: maf, budget: log_n}
   SPARC: {fs: 10.0, dims: [0, 1]}   # Push-T runs at 10 Hz; the 2-d action is the pusher's target
   STAC: {units: env}      # compare sampled chunks in env units (the authors') or normalized
   ACE: {cell_fraction: 0.03}   # FIPER's action-chunk entropy of the B STAC samples: bits over a grid of 0.03 x the demo paths' range (FIPER's)

@@ -2,7 +2,8 @@
 section (and optionally fewer demos), train the policy on the task's demos and measure its
 success on the same seeded ID rollouts (the rollouts stage's first seeds), with a Wilson 95 %
 interval, the training time and the final loss, all measured in one run, one after another
-(never two torch jobs at once).
+(never two torch jobs at once), under the CPU pins of the stages (benchmarks/pinned.py), so a
+variant trains the weights its stage would.
 
 Variants that only change sampling or execution (`sampler`, `sample_steps`, `clip_sample`,
 `action_horizon`) reuse the weights of the variant trained with the same training params. The
@@ -29,9 +30,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import pinned  # benchmarks/pinned.py
 from stats import wilson  # benchmarks/stats.py
 
-from pipeline.core import paths
+from pipeline.core import paths, portable
 from pipeline.core.params import load_params, validate
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.core.task_schema import PolicyConfig, RolloutsConfig, SimConfig
@@ -110,7 +112,8 @@ def training_key(kind: str, policy: dict, demos: int | None, seed: int, store: E
     for k in SAMPLING_KEYS[kind]:
         d[kind].pop(k)
     store_id = hashlib.sha256(store.episode_ends.tobytes()).hexdigest()[:16]
-    return json.dumps({"policy": d, "demos": demos, "seed": seed, "store": store_id}, sort_keys=True)
+    level = portable.record()["level"]  # weights trained unpinned are another draw
+    return json.dumps({"policy": d, "demos": demos, "seed": seed, "store": store_id, "cpu": level}, sort_keys=True)
 
 
 def first_demos(store: EpisodeStore, n: int | None, tmp: Path) -> EpisodeStore:
@@ -179,6 +182,7 @@ def parse() -> argparse.Namespace:
 
 
 def main() -> None:
+    pinned.reexec()  # train and roll out as the stages do
     args = parse()
     kind, variants = SETS[args.set]
     task = args.task or ("pusht" if args.set == "pusht" else "can")
@@ -226,7 +230,8 @@ def main() -> None:
                 print(f"[{name}] coverage>{cov}: {k}/{n} = {k / n:.2f} [{lo:.2f}, {hi:.2f}], train {train_s:.0f} s, "
                       f"loss {loss:.4f}, rollouts {roll_s:.0f} s", flush=True)  # fmt: skip
     print(
-        f"\ntask={task}, policy={kind}, {args.episodes} ID rollouts (seeds {seeds[0]}..{seeds[-1]}), B={args.samples}"
+        f"\ntask={task}, policy={kind}, {args.episodes} ID rollouts (seeds {seeds[0]}..{seeds[-1]}), B={args.samples}, "
+        f"training seed {args.seed}, {pinned.state()}"
     )
     print(f"| variant | success at | success | 95 % CI | train s | final loss | rollouts s |\n|{'---|' * 7}")
     for name, cov, train_s, loss, k, n, lo, hi, roll_s in rows:

@@ -1,5 +1,5 @@
 # Push-T profile (2 cores, no GPU): gym-pusht's 2-D pushing task, flow-matching policy, 200 demos,
-# 150 ID + 150 OOD rollouts. Run it with `cp params-pusht.yaml params.yaml && dvc repro` (README, "Push-T").
+# 150 ID + 150 OOD rollouts; ~32 min on 2 cores (over the 30-min target, docs/RESULTS.md). Run it with `cp params-pusht.yaml params.yaml && dvc repro` (README, "Push-T").
 seeds: [0]   # training seeds: each trains its own policy, rollouts, scores and evaluation (s<N>/ folders); the demos are shared
 tasks: [pusht]
 policies: [flow]
@@ -35,7 +35,7 @@ policy:
   unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
   flow: {sample_steps: 5, train: {}}
   diffusion: {train_steps: 100, sample_steps: 5, sampler: ddim, prediction: sample, clip_sample: true, train: {}}   # predicting the clean chunk: 0.73 ID success on 30 rollouts where epsilon gave 0.13 at this budget; 5 DDIM steps = the flow's 5 Euler steps (docs/DESIGN.md)
-  train: {epochs: 8, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}   # 8 epochs of 200 demos (3,768 steps) keep the profile within 30 min; 12 took 776 s pinned and gave 0.35 ID success (docs/RESULTS.md)
+  train: {epochs: 12, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}   # 12 epochs of 200 demos (5,652 steps, 776 s): 0.35 ID success; 8 epochs: 0.13, too few successes to calibrate (docs/RESULTS.md)
 
 rollouts:
   n: {id: 150, ood: 150}   # add `object` to `conditions` (and here) for the block's mass and friction shift

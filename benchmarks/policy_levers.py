@@ -73,8 +73,8 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
     ),
     # Push-T's flow policy (issue 37: ID success >= 0.5); `demos` variants need a store with
     # that many demos (collect-demos with demos.n at least that). Each states its epochs, so it
-    # means the same whatever the profile sets (16: the profile before issue 37; the profile
-    # since is `demos200-epochs12`).
+    # means the same whatever the profile sets (16: the profile before issue 37; since, 200
+    # demos for 8 epochs: `demos200-epochs8`).
     "pusht": (
         "flow",
         {
@@ -87,6 +87,7 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
             "demos200-action4": Variant({**E16, "action_horizon": 4}, demos=200),
             "demos200-steps10": Variant({**E16, "flow": {"sample_steps": 10}}, demos=200),
             "demos200-epochs12": Variant({"train": {"epochs": 12}}, demos=200),
+            "demos200-epochs8": Variant({"train": {"epochs": 8}}, demos=200),
             "crop56": Variant({**E16, "crop": 56}, demos=100),
             "obs2": Variant({**E16, "obs_horizon": 2}, demos=100),
         },

@@ -74,7 +74,7 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
     # Push-T's flow policy (issue 37: ID success >= 0.5); `demos` variants need a store with
     # that many demos (collect-demos with demos.n at least that). Each states its epochs, so it
     # means the same whatever the profile sets (16: the profile before issue 37; since, 200
-    # demos for 8 epochs: `demos200-epochs8`).
+    # demos for 12 epochs: `demos200-epochs12`).
     "pusht": (
         "flow",
         {

@@ -15,7 +15,7 @@ sim:
   max_steps: {lift: 400, can: 400, square: 400, transport: 700, tool_hang: 700, pusht: 300}
 
 demos:
-  n: 200                   # 100 gave 0.18 ID success, 200 gave 0.52-0.54 (50 rollouts, benchmarks/policy_levers.py --set pusht)
+  n: 200                   # 100 gave 0.18 ID success, 200 gave 0.52-0.54 on 50 rollouts (benchmarks/policy_levers.py --set pusht, unpinned trainings); the pipeline's own: 0.35 on 150
   seed: 0                  # the demo set's own seed (training seeds share it; 0-9)
   workers: 2
   noise: {lift: 0.07, can: 0.06, square: 0.03, transport: 0.05, tool_hang: 0.02, pusht: 0.015}

@@ -15,7 +15,7 @@ sim:
   max_steps: {lift: 400, can: 400, square: 400, transport: 700, tool_hang: 700, pusht: 300}
 
 demos:
-  n: 200                   # 100 gave 0.18 ID success, 200 gave 0.52-0.54 on 50 rollouts (benchmarks/policy_levers.py --set pusht, unpinned trainings); the pipeline's own: 0.35 on 150
+  n: 200                   # 100 gave 0.18 ID success, 200 gave 0.52-0.54 on 50 rollouts (benchmarks/policy_levers.py --set pusht, unpinned trainings); the pipeline's own: 0.27-0.35 on 150 over five training seeds
   seed: 0                  # the demo set's own seed (training seeds share it; 0-9)
   workers: 2
   noise: {lift: 0.07, can: 0.06, square: 0.03, transport: 0.05, tool_hang: 0.02, pusht: 0.015}
@@ -35,7 +35,7 @@ policy:
   unet: {down_dims: [32, 64, 128], kernel_size: 5, time_emb_dim: 64}   # 1.6 M; 64/128/256 costs 2x per step
   flow: {sample_steps: 5, train: {}}
   diffusion: {train_steps: 100, sample_steps: 5, sampler: ddim, prediction: sample, clip_sample: true, train: {}}   # predicting the clean chunk: 0.73 ID success on 30 rollouts where epsilon gave 0.13 at this budget; 5 DDIM steps = the flow's 5 Euler steps (docs/DESIGN.md)
-  train: {epochs: 12, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}   # 12 epochs of 200 demos (5,652 steps, 776 s): 0.35 ID success; 8 epochs: 0.13, too few successes to calibrate (docs/RESULTS.md)
+  train: {epochs: 12, batch_size: 64, lr: 1.0e-3, weight_decay: 1.0e-6, warmup_steps: 100, ema_decay: 0.995, max_steps: null}   # 12 epochs of 200 demos (5,652 steps, 776 s): 0.27-0.35 ID success over five training seeds; 8 epochs: 0.13, too few successes to calibrate (docs/RESULTS.md)
 
 rollouts:
   n: {id: 150, ood: 150}   # add `object` to `conditions` (and here) for the block's mass and friction shift

@@ -20,7 +20,26 @@ from pipeline.stores.episodes import EpisodeStore
 from pipeline.stores.tables import SCORES_SCHEMA
 
 
-def score_store(model: ScoreMethod, store: EpisodeStore, condition: str) -> pl.DataFrame:
+class ReadOnce:
+    """An episode store whose whole-array reads are decoded once and handed out as copies:
+    score-all scores every method of a seed on the same obs, actions and t_env, and decoding
+    them from zarr for each method cost more than scoring with the light methods. Copies, so
+    that no method can change what the next one reads."""
+
+    def __init__(self, store: EpisodeStore):
+        self.store = store
+        self._arrays: dict[str, np.ndarray] = {}
+
+    def read(self, key: str) -> np.ndarray:
+        if key not in self._arrays:
+            self._arrays[key] = self.store.read(key)
+        return self._arrays[key].copy()
+
+    def __getattr__(self, name: str):
+        return getattr(self.store, name)
+
+
+def score_store(model: ScoreMethod, store: EpisodeStore | ReadOnce, condition: str) -> pl.DataFrame:
     obs, act = store.read("obs"), store.read("action")
     ep = store.episode_index()
     t_env = store.read("t_env")
@@ -42,19 +61,20 @@ def score_store(model: ScoreMethod, store: EpisodeStore, condition: str) -> pl.D
     )
 
 
-def score_run(task: str, policy: str, method: str, p: dict) -> None:
+def open_rollouts(task: str, policy: str, condition: str) -> EpisodeStore:
+    return EpisodeStore(
+        paths.rollouts(task, policy, condition), f"rollouts --task {task} --policy {policy} --condition {condition}"
+    )
+
+
+def score_run(task: str, policy: str, method: str, p: dict, stores: dict | None = None) -> None:
     """Score every condition's rollouts, check every score is finite, write atomically. `p`: the
-    params `compute` and `conditions`."""
+    params `compute` and `conditions`; `stores`: condition -> an opened store to reuse (score-all
+    passes the same `ReadOnce` stores to every method of a task-policy)."""
     device = validate(ComputeConfig, p["compute"], "compute").apply()
     model = ScoreMethod.load(paths.score_model(task, policy, method)).to(device)
-    frames = [
-        score_store(
-            model,
-            EpisodeStore(paths.rollouts(task, policy, c), f"rollouts --task {task} --policy {policy} --condition {c}"),
-            c,
-        )
-        for c in p["conditions"]
-    ]
+    stores = stores or {}
+    frames = [score_store(model, stores.get(c) or open_rollouts(task, policy, c), c) for c in p["conditions"]]
     df = pl.concat(frames)
     bad = int((~np.isfinite(df["score"].to_numpy())).sum())
     if bad:

@@ -14,7 +14,7 @@ from pipeline.core.config import ComputeConfig
 from pipeline.core.params import check_choices, load_params, validate
 from pipeline.core.progress import console
 from pipeline.dag import resolve, spec
-from pipeline.evaluation.scoring import score_run
+from pipeline.evaluation.scoring import ReadOnce, open_rollouts, score_run
 from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES
 from pipeline.sim import TASKS
@@ -28,10 +28,14 @@ def run(params: Path = Path("params.yaml")) -> None:
     check_choices("policy", p["policies"], KINDS)
     check_choices("method", p["methods"], METHOD_NAMES)
     validate(ComputeConfig, p["compute"], "compute")  # before the first method's scores are written
-    jobs = [(t, pol, m) for t in p["tasks"] for pol in p["policies"] for m in p["methods"]]
-    for i, (task, policy, method) in enumerate(jobs, 1):
-        console.rule(f"{i}/{len(jobs)}: {task}-{policy}-{method}")
-        score_run(task, policy, method, p)
+    pairs = [(t, pol) for t in p["tasks"] for pol in p["policies"]]
+    n, i = len(pairs) * len(p["methods"]), 0
+    for task, policy in pairs:  # each condition's store decoded once for all the methods
+        stores = {c: ReadOnce(open_rollouts(task, policy, c)) for c in p["conditions"]}
+        for method in p["methods"]:
+            i += 1
+            console.rule(f"{i}/{n}: {task}-{policy}-{method}")
+            score_run(task, policy, method, p, stores)
     for fn in SPEC.outputs:  # the seed's folders, as the stage table names them (DVC caches each)
         for folder in resolve(fn):
             folder.mkdir(parents=True, exist_ok=True)

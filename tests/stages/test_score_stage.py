@@ -10,9 +10,11 @@ import yaml
 from pipeline.core import paths
 from pipeline.core.errors import PipelineError
 from pipeline.scores import make_method
-from pipeline.stages import score
+from pipeline.evaluation.scoring import ReadOnce
+from pipeline.stages import score, score_all
 from pipeline.stores.episodes import EpisodeStoreWriter
 from pipeline.stores.schema import ROLLOUT_EPISODES
+from tests.conftest import method_hparams
 
 D, H, DA = 6, 16, 7
 NORM = {"low": [-1.0] * DA, "high": [1.0] * DA}
@@ -81,3 +83,32 @@ def test_a_store_without_ace_says_re_run_rollouts(root):
     )
     with pytest.raises(PipelineError, match="re-run rollouts"):
         score.run("lift", "flow", "ACE", root / "params.yaml")
+
+
+def test_score_all_writes_each_methods_bytes_of_the_score_command(root):
+    """score-all decodes each store once for every method (ReadOnce) and writes what `score`
+    writes method by method; a method that changed its inputs in place would not reach the next."""
+    logpzo = make_method("logpZO", **method_hparams("logpZO", hidden=16, layers=1, epochs=1, batch_size=32))
+    rng = np.random.default_rng(2)
+    logpzo.fit(rng.normal(size=(16, D)).astype(np.float32), rng.normal(size=(16, H, DA)).astype(np.float32))
+    logpzo.save(root / "models/scores/s0/lift-flow-logpZO")
+    methods = ["logpZO", "ACE", "STAC"]
+    for m in methods:
+        score.run("lift", "flow", m, root / "params.yaml")
+    one_by_one = {m: paths.scores("lift", "flow", m).read_bytes() for m in methods}
+    p = yaml.safe_load((root / "params.yaml").read_text())
+    p.update(tasks=["lift"], policies=["flow"], methods=methods)
+    (root / "params.yaml").write_text(yaml.safe_dump(p))
+    for m in methods:
+        paths.scores("lift", "flow", m).unlink()
+    score_all.run(root / "params.yaml")
+    assert {m: paths.scores("lift", "flow", m).read_bytes() for m in methods} == one_by_one
+
+
+def test_read_once_hands_out_copies(root):
+    from pipeline.stores.episodes import EpisodeStore
+
+    store = ReadOnce(EpisodeStore(root / "data/rollouts/s0/lift-flow-id.zarr"))
+    first = store.read("obs")
+    first[:] = 0.0
+    assert not np.array_equal(store.read("obs"), first) and store.n_episodes == 2

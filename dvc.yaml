@@ -332,6 +332,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/__main__.py
       - pipeline/calibration/__init__.py
+      - pipeline/calibration/conformal.py
       - pipeline/calibration/splits.py
       - pipeline/core/__init__.py
       - pipeline/core/config.py
@@ -355,6 +356,7 @@ stages:
     params:
       - conditions
       - calibration
+      - conformal.alpha
     outs:
       - data/splits/s${item.seed}/${item.task}-${item.policy}.parquet
 

@@ -90,6 +90,7 @@ calibration:
   mean_fraction: 0.3
   ood_pool_fraction: 0.5   # setting-dependent bands calibrate on half of each shifted condition
   pool_failures: test   # a pool's failures join the test set (calibration uses successes only): ~2x the ID test failures
+  small_width_set: error   # an ID width set with too few successes for a finite band at conformal.alpha stops the split stage, naming the counts (`undefined`: go on, that split seed's TPR/TNR undefined)
 
 conformal:
   alpha: 0.05

@@ -176,7 +176,7 @@ STAGES: tuple[StageSpec, ...] = (
         "split",
         "split",
         ("task", "policy", "seed"),
-        ("conditions", "calibration"),
+        ("conditions", "calibration", "conformal.alpha"),
         "Calibration roles per split seed -> data/splits/s<seed>/<task>-<policy>.parquet.",
         inputs=(_rollouts_all,),
         outputs=(paths.splits,),

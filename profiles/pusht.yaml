@@ -28,3 +28,4 @@ scores:   # hyperparameters per method (CPU-sized; params-paper.yaml has the pap
   SPARC: {fs: 10.0, dims: [0, 1]}   # Push-T runs at 10 Hz; the 2-d action is the pusher's target
 calibration:
   n_pool: 90   # ID rollouts per calibration pool; the other 60 are ID test rollouts
+  small_width_set: undefined   # until its policy succeeds more often (issue 53): 7 of 25 (seed, split) width sets held fewer than the 19 successes alpha = 0.05 needs; their decision metrics are undefined, not TPR 0 / TNR 1

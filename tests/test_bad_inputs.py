@@ -83,6 +83,8 @@ CASES = [
     ("evaluate", "report.main_modulation", "tfunc2", "report.main_modulation"),
     ("evaluate", "conformal.modulations", ["const"], "report.main_modulation 'tfunc' is not in conformal.modulations"),
     ("split", "calibration.pool_failures", "drop", "calibration.pool_failures"),
+    ("split", "calibration.small_width_set", "ignore", "calibration.small_width_set"),
+    ("split", "conformal.alpha", 1.5, "conformal.alpha must be in (0, 1), got 1.5"),
     ("evaluate", "conformal.transform", "log10", "conformal.transform"),
     ("evaluate", "conformal.smooth", 0, "conformal.smooth"),
     ("evaluate", "conformal.robust_quantile", 1.5, "conformal.robust_quantile"),

@@ -66,14 +66,15 @@ def check_exported_detector(project, p):
 
 def check_calibrated(project, p):
     """The smoke profile always calibrates: every method's ID-only band is finite at the main
-    alpha on at least one split seed, and every exported detector is available."""
+    alpha on every split seed (the split stage stops when a width set is too small for it), and
+    every exported detector is available."""
 
     task, pol, alpha = p["tasks"][0], p["policies"][0], p["conformal"]["alpha"]
     for m in p["methods"]:
         ev = pl.read_parquet(project / f"reports/eval/s0/{task}-{pol}-{m}.parquet").filter(
             (pl.col("regime") == "id_only") & (pl.col("condition") == "id") & (pl.col("alpha") == alpha)
         )
-        assert ev["h"].is_finite().any(), (m, ev.select("split_seed", "h", "n_mean", "n_width", "note"))
+        assert ev["h"].is_finite().all(), (m, ev.select("split_seed", "h", "n_mean", "n_width", "note"))
         det = json.loads((project / f"models/detectors/s0/{task}-{pol}-{m}/detector.json").read_text())
         assert "unavailable" not in det and det["finite"], (m, det.get("unavailable"))
 
@@ -204,7 +205,10 @@ def test_dvc_repro_smoke_and_invalidation(smoke_copy):
     p["conformal"]["alpha"] = 0.5
     (project / "params.yaml").write_text(yaml.safe_dump(p))
     changed = stale(project)
-    assert "evaluate-all@0" in changed and changed <= {"evaluate-all@0", "across-seeds", "report"}, changed
+    # the split stage checks its width sets against alpha; it writes the same splits, so it
+    # re-runs nothing downstream of it
+    allowed = {"split@lift-flow-0", "evaluate-all@0", "across-seeds", "report"}
+    assert "evaluate-all@0" in changed and changed <= allowed, changed
 
     p = yaml.safe_load(original)
     p["scores"]["RND_OE"]["epochs"] = 3

@@ -59,7 +59,7 @@ def tiny_study(smoke: dict) -> dict:
         "frames_for": 1,
         "monitor_n": {"id": 1, "ood": 1},
     }
-    p["calibration"] = {**p["calibration"], "split_seeds": [0], "n_pool": 3}
+    p["calibration"] = {**p["calibration"], "split_seeds": [0], "n_pool": 3, "small_width_set": "undefined"}
     p["report"] = {**p["report"], "physical_examples": 1, "calibration_sizes": ["all"], "calibration_draws": 1}
     return p
 

@@ -39,7 +39,13 @@ def tiny_pusht(pusht: dict) -> dict:
             "object": {"name": "block_shift", "mass_scale": 0.25, "friction": 0.5},
         },
     }
-    p["calibration"] = {**p["calibration"], "split_seeds": [0], "n_pool": 2, "mean_fraction": 0.5}
+    p["calibration"] = {
+        **p["calibration"],
+        "split_seeds": [0],
+        "n_pool": 2,
+        "mean_fraction": 0.5,
+        "small_width_set": "undefined",
+    }
     return p
 
 

@@ -36,7 +36,13 @@ def tiny_transport(smoke: dict) -> dict:
         "perturbations": {"ood": {"name": "camera_bump", "trigger_step": 16}},
         "monitor_n": {"id": 1, "ood": 1},
     }
-    p["calibration"] = {**p["calibration"], "split_seeds": [0], "n_pool": 2, "mean_fraction": 0.5}
+    p["calibration"] = {
+        **p["calibration"],
+        "split_seeds": [0],
+        "n_pool": 2,
+        "mean_fraction": 0.5,
+        "small_width_set": "undefined",
+    }
     return p
 
 

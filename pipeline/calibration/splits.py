@@ -6,7 +6,7 @@ import numpy as np
 import polars as pl
 
 from pipeline.core.errors import PipelineError
-from pipeline.stores.schema import SPLIT_SCHEMA
+from pipeline.stores.schema import ID_ONLY, SPLIT_SCHEMA
 
 POOL_FAILURES = ("test", "unused")  # where a calibration pool's failures go
 
@@ -85,3 +85,13 @@ def make_splits(
                     for e, r, s, n, t in zip(ids, roles, table["success"].to_list(), lengths, success_steps)
                 ]
     return pl.DataFrame(rows, schema=SPLIT_SCHEMA)
+
+
+def width_set_shortfalls(splits: pl.DataFrame, needed: int) -> dict[int, int]:
+    """{split seed: width-set successes} of the ID-only regime's ID pool where fewer than
+    `needed` (the smallest width set with a finite band at the main alpha) were drawn."""
+    width = splits.filter((pl.col("regime") == ID_ONLY) & (pl.col("condition") == "id"))
+    counts = {int(s): 0 for s in width["split_seed"].unique().to_list()}
+    for (seed,), g in width.filter(pl.col("role") == "cal_width").group_by(["split_seed"]):
+        counts[int(seed)] = len(g)
+    return {s: n for s, n in sorted(counts.items()) if n < needed}

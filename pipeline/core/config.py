@@ -81,6 +81,10 @@ class CalibrationConfig(Strict):
     pool_failures: Literal["test", "unused"] = Field(
         description="a calibration pool's failures: test rollouts, or unused"
     )
+    small_width_set: Literal["error", "undefined"] = Field(
+        description="an ID width set too small for a finite band at conformal.alpha: stop the split stage "
+        "(error), or go on with that split seed's decision metrics undefined (undefined)"
+    )
 
     @field_validator("split_seeds")
     @classmethod

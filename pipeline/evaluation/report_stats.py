@@ -165,6 +165,8 @@ def metrics_json(inp: ReportInputs, uncertainty: dict | None = None) -> dict:
                 for r in s.iter_rows(named=True):
                     node = out.setdefault(task, {}).setdefault(policy, {}).setdefault(r["condition"], {})
                     entry = {m: finite_or_none(r[m]) for m in METRICS}
+                    if r["n_undefined"]:  # split seeds whose band was +inf: their decision metrics are undefined
+                        entry["undefined_split_seeds"] = int(r["n_undefined"])
                     reps, ci = uncertainty.get((task, policy, r["condition"]), ({}, {}))
                     if method in ci:
                         entry.update(

@@ -17,6 +17,7 @@ from pipeline.calibration.conformal import (
     constant_band,
     first_exceedance,
     functional_band,
+    min_width_set,
     pad_curves,
     step_band,
 )
@@ -213,9 +214,33 @@ def metric_rows(
             twa=twa(flagged, cell.failed, t_flag, cell.lengths),
         )
         if never[i]:
-            m["note"] = "; ".join(x for x in [m["note"], "band is +inf (width set too small)"] if x)
+            m = undefined_decisions(m, float(a), base.get("n_width"))
         rows.append({**base, "alpha": float(a), "h": float(h[i]), **m})
     return rows
+
+
+UNDEFINED_WITHOUT_BAND = (
+    "tpr",
+    "tnr",
+    "balanced_accuracy",
+    "weighted_accuracy",
+    "detection_time",
+    "fpr_test_successes",
+    "earliness",
+    "twa",
+)
+
+
+def undefined_decisions(m: dict, alpha: float, n_width: int | None) -> dict:
+    """A threshold that cannot flag (a +inf band: too few width-set successes for `alpha`) makes
+    no decisions: its decision metrics are undefined (NaN), not TPR 0 and TNR 1; AUROC and the
+    counts need no threshold and stay."""
+    found = "" if n_width is None else f", found {n_width}"
+    needed = min_width_set(alpha)
+    why = f"undefined: the band is +inf (alpha={alpha:g} needs at least {needed} width-set successes{found})"
+    out = {k: (float("nan") if k in UNDEFINED_WITHOUT_BAND else v) for k, v in m.items()}
+    out["note"] = "; ".join(x for x in [m["note"], why] if x)
+    return out
 
 
 def matched_metrics(curves: list[np.ndarray], cell: Cell) -> dict:

@@ -339,7 +339,9 @@ def _fig(title: str, src: str) -> str:
 
 MISSING_NOTE = (
     "— : no value: a rate with an empty denominator (no failure, or no flag, in that test set), "
-    "an interval with too few finite replicates, or a band that was +inf (too few width-set successes)."
+    "an interval with too few finite replicates, or a band that was +inf on every split seed (too few "
+    "width-set successes for that alpha: no decisions, so TPR and TNR are undefined; the eval table's note "
+    "gives the counts)."
 )
 
 

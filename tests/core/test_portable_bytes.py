@@ -56,7 +56,7 @@ def tiny_params() -> dict:
     p["policy"]["crop"] = 32
     p["policy"]["train"].update(max_steps=20, warmup_steps=5, batch_size=16)
     p["rollouts"].update(n={"id": 6}, workers=1, max_steps={"lift": 24}, monitor_n={"id": 0})
-    p["calibration"].update(n_pool=4, split_seeds=[0])
+    p["calibration"].update(n_pool=4, split_seeds=[0], small_width_set="undefined")
     p["scores"]["logpZO"]["epochs"] = 1
     return p
 

@@ -20,6 +20,7 @@ import polars as pl
 import pytest
 
 from pipeline.core.config import ConformalConfig
+from pipeline.evaluation.summary import summarize_split_seeds
 from pipeline.evaluation.table import evaluate_method
 from pipeline.stores.schema import SPLIT_SCHEMA
 
@@ -108,3 +109,20 @@ def test_rows_match_the_hand_computed_values(method, curves, h, detection_time):
         )
     else:
         assert band["threshold"] == [5.0]
+
+
+def test_a_band_too_small_for_alpha_makes_no_decisions():
+    """3 width-set successes give a finite band at alpha = 0.25 (rank 3 of 3) but not at 0.2
+    (rank 4): the 0.2 rows' decision metrics are undefined, not TPR 0 and TNR 1; AUROC stays."""
+    cfg = CFG.model_copy(update={"alphas": [0.25, 0.2]})
+    curves = {**CAL_MEAN, **CAL_WIDTH, **{e: c for e, (c, _) in TEST.items()}}
+    df, _, _ = evaluate_method("logpZO", scores_table(curves), splits_table(), cfg)
+    finite, undefined = df.filter(pl.col("alpha") == 0.25), df.filter(pl.col("alpha") == 0.2)
+    assert finite["tnr"].to_list() == pytest.approx([2 / 3] * len(finite))
+    assert len(undefined) == 4 and np.isinf(undefined["h"].to_numpy()).all()
+    for k in ("tpr", "tnr", "balanced_accuracy", "weighted_accuracy", "fpr_test_successes", "twa", "earliness"):
+        assert np.isnan(undefined[k].to_numpy()).all(), k
+    assert undefined["auroc"].to_list() == pytest.approx([5 / 6] * 4) and (undefined["n_flagged"] == 0).all()
+    assert all("alpha=0.2 needs at least 4 width-set successes, found 3" in n for n in undefined["note"])
+    summary = summarize_split_seeds(df, 0.2, "tfunc")
+    assert summary["n_undefined"].to_list() == [1] and summary["tnr"].is_null().all()

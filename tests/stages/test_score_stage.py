@@ -9,8 +9,8 @@ import yaml
 
 from pipeline.core import paths
 from pipeline.core.errors import PipelineError
-from pipeline.scores import make_method
 from pipeline.evaluation.scoring import ReadOnce
+from pipeline.scores import make_method
 from pipeline.stages import score, score_all
 from pipeline.stores.episodes import EpisodeStoreWriter
 from pipeline.stores.schema import ROLLOUT_EPISODES

@@ -42,6 +42,14 @@ class StageSpec:
             keys = [k.replace(f"{{{axis}}}", value) for k in keys]
         return keys
 
+    def make_output_folders(self) -> None:
+        """Create the folders among the stage's outputs (the training seed's, from the environment)
+        that no computation wrote to, such as a profile without fusions' detectors: DVC caches
+        each out and fails on a missing one."""
+        for fn in self.outputs:
+            for folder in resolve(fn):
+                folder.mkdir(parents=True, exist_ok=True)
+
 
 def _rollouts_all(task, policy, seed=None, **_):
     """The stages that read every condition's rollouts (`conditions` is a list, which a DVC

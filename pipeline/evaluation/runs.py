@@ -123,16 +123,24 @@ def _detector(
     own = f.name if f.style == "combined" else None
     if not all(key in bands[m] for m in [*f.of, *([own] if own else [])]):
         return None
+    # a combined style's detector has one band, at alpha; the others one band per method, at alpha_c
+    at, band_of = (
+        (alpha_c, {m: bands[m][key] for m in f.of}) if own is None else (alpha, dict.fromkeys(f.of, bands[own][key]))
+    )
+    metas = {m: detector_meta(task, policy, models[m], band_of[m], at, modulation, prec) for m in f.of}
+    meta = {k: metas[f.of[0]][k] for k in ("task", "policy_kind", "regime", "modulation", "split_seed")}
     if own is not None:
-        band = bands[own][key]
-        metas = {m: detector_meta(task, policy, models[m], band, alpha, modulation, prec) for m in f.of}
-        meta = {k: metas[f.of[0]][k] for k in ("task", "policy_kind", "regime", "modulation", "split_seed")}
         std = {m: Standardizer.from_dict(bands[m][key]) for m in f.of}
         return FusedDetector.combined(
-            f.name, models, std, band_from_dict(band), alpha, f.rule, metas, {**meta, "standardize": f.standardize}
+            f.name,
+            models,
+            std,
+            band_from_dict(bands[own][key]),
+            alpha,
+            f.rule,
+            metas,
+            {**meta, "standardize": f.standardize},
         )
-    metas = {m: detector_meta(task, policy, models[m], bands[m][key], alpha_c, modulation, prec) for m in f.of}
-    meta = {k: metas[f.of[0]][k] for k in ("task", "policy_kind", "regime", "modulation", "split_seed")}
     return FusedDetector.from_bands(
         f.name,
         models,

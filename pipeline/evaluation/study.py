@@ -134,7 +134,11 @@ def _summaries(points: list[dict], pools: list[dict]) -> dict:
     return summary
 
 
-def _verdicts(per_seed: dict, detectors: dict, r: Rules, headline: str | None, n_seeds: int) -> list[rules.Verdict]:
+def _verdicts(
+    per_seed: dict, detectors: dict, r: Rules, headline: str | None, n_seeds: int, pairwise: dict
+) -> list[rules.Verdict]:
+    """Every claim, in the table's order (the combination claims last, one per condition); with
+    one training seed, a claim the t tests could not decide says why."""
     ids = detectors["id"]
     verdicts = [
         rules.fpr_at_most_alpha(per_seed, r.alpha, r.fpr_margin, ids),
@@ -174,6 +178,9 @@ def _verdicts(per_seed: dict, detectors: dict, r: Rules, headline: str | None, n
             rules.beats_control(per_seed, [m for m in ood if m != r.control], r.control, "ood"),
             rules.best_balanced_accuracy(per_seed, ood, "ood"),
         ]
+    for c in detectors:
+        singles = [m for m in detectors[c] if m not in r.fusions]
+        verdicts.append(rules.combination_beats_best(per_seed, r.combinations, singles, c, prob=pairwise[c]))
     for v in verdicts:
         if n_seeds < 2 and v.verdict in ("undecided", "consistent") and not v.why:
             v.verdict, v.why = "undecided", ONE_SEED
@@ -203,13 +210,7 @@ def decide_claims(
         ordered = sorted(ds, key=lambda m: -np.nan_to_num(means[c][m], nan=-np.inf))
         if len(ordered) >= 2:
             power[c] = _difference_power(points, pools, ordered[0], ordered[1], c, r)
-    verdicts = _verdicts(per_seed, detectors, r, headline, n_seeds)
-    for c in detectors:
-        singles = [m for m in detectors[c] if m not in r.fusions]
-        v = rules.combination_beats_best(per_seed, r.combinations, singles, c, prob=pairwise[c])
-        if n_seeds < 2 and v.verdict == "undecided" and not v.why:
-            v.verdict, v.why = "undecided", ONE_SEED
-        verdicts.append(v)
+    verdicts = _verdicts(per_seed, detectors, r, headline, n_seeds, pairwise)
     return _nan_to_none(
         {
             "n_seeds": n_seeds,

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from pipeline.core.params import check_choices, load_params
 from pipeline.core.progress import console
-from pipeline.dag import resolve, spec
+from pipeline.dag import spec
 from pipeline.evaluation.ranking import fusions_of
 from pipeline.evaluation.runs import fusion_run, method_run
 from pipeline.evaluation.table import evaluation_params
@@ -38,6 +38,4 @@ def run(params: Path = Path("params.yaml")) -> None:
     for i, (task, policy, name) in enumerate(jobs, 1):
         console.rule(f"{i}/{len(jobs)}: {task}-{policy}-{name}")
         (fusion_run if name in fusions else method_run)(task, policy, name, p)
-    for fn in SPEC.outputs:  # the seed's folders, as the stage table names them (DVC caches each)
-        for folder in resolve(fn):
-            folder.mkdir(parents=True, exist_ok=True)
+    SPEC.make_output_folders()  # the seed's folders, as the stage table names them

@@ -13,7 +13,7 @@ from pathlib import Path
 from pipeline.core.config import ComputeConfig
 from pipeline.core.params import check_choices, load_params, validate
 from pipeline.core.progress import console
-from pipeline.dag import resolve, spec
+from pipeline.dag import spec
 from pipeline.evaluation.scoring import ReadOnce, open_rollouts, score_run
 from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES
@@ -36,6 +36,4 @@ def run(params: Path = Path("params.yaml")) -> None:
             i += 1
             console.rule(f"{i}/{n}: {task}-{policy}-{method}")
             score_run(task, policy, method, p, stores)
-    for fn in SPEC.outputs:  # the seed's folders, as the stage table names them (DVC caches each)
-        for folder in resolve(fn):
-            folder.mkdir(parents=True, exist_ok=True)
+    SPEC.make_output_folders()  # the seed's folders, as the stage table names them

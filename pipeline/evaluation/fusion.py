@@ -146,7 +146,7 @@ class FusionEvaluand(Evaluand):
         max_score, matched = self._scored(level, cell)
         inf = np.stack([~np.isfinite(fitted[m].h) for m in self.of])
         never = inf.any(0) if f.rule == "and" else inf.all(0)
-        return Decided(first_true(fired), np.full(len(alphas), np.nan), max_score, matched, never, fitted)
+        return Decided(first_true(fired), np.full(len(alphas), np.nan), max_score, matched, never, fitted, self.comp)
 
     def _scored(self, level: np.ndarray, cell: Cell) -> tuple[np.ndarray, dict]:
         """Keep the fused per-call scores of the cell's test rollouts; their max and AUROC."""

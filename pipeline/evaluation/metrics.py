@@ -12,6 +12,8 @@ from sklearn.metrics import roc_auc_score
 
 from pipeline.core.errors import PipelineError
 
+UNDEFINED_NOTE = "undefined: the band is +inf"  # an eval row's note where the threshold cannot flag (no decisions)
+
 METRICS = (
     "tpr",
     "tnr",

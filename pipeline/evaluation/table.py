@@ -24,7 +24,7 @@ from pipeline.calibration.conformal import (
 from pipeline.core.config import ConformalConfig
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import validate
-from pipeline.evaluation.metrics import detection_metrics, earliness, time_matched_auroc, twa
+from pipeline.evaluation.metrics import UNDEFINED_NOTE, detection_metrics, earliness, time_matched_auroc, twa
 from pipeline.scores import get_method
 from pipeline.stores.schema import ID_ONLY, REGIMES
 
@@ -199,10 +199,13 @@ def metric_rows(
     max_score: np.ndarray,
     matched: dict,
     never: np.ndarray | None = None,
+    band_alphas: np.ndarray | None = None,
 ) -> list[dict]:
     """One row per alpha from each test rollout's first flagged call ([n_alpha, N], -1: never).
-    `never` [n_alpha]: where the threshold cannot flag (default: where h is +inf)."""
+    `never` [n_alpha]: where the threshold cannot flag (default: where h is +inf); `band_alphas`:
+    the alpha each band was calibrated at (default: alpha; a fusion's components: theirs)."""
     never = ~np.isfinite(h) if never is None else never
+    band_alphas = alphas if band_alphas is None else band_alphas
     rows = []
     for i, a in enumerate(alphas):
         flagged = first[i] >= 0
@@ -214,7 +217,7 @@ def metric_rows(
             twa=twa(flagged, cell.failed, t_flag, cell.lengths),
         )
         if never[i]:
-            m = undefined_decisions(m, float(a), base.get("n_width"))
+            m = undefined_decisions(m, float(band_alphas[i]), base.get("n_width"))
         rows.append({**base, "alpha": float(a), "h": float(h[i]), **m})
     return rows
 
@@ -231,13 +234,13 @@ UNDEFINED_WITHOUT_BAND = (
 )
 
 
-def undefined_decisions(m: dict, alpha: float, n_width: int | None) -> dict:
-    """A threshold that cannot flag (a +inf band: too few width-set successes for `alpha`) makes
-    no decisions: its decision metrics are undefined (NaN), not TPR 0 and TNR 1; AUROC and the
-    counts need no threshold and stay."""
+def undefined_decisions(m: dict, band_alpha: float, n_width: int | None) -> dict:
+    """A threshold that cannot flag (a +inf band: too few width-set successes for the alpha it
+    was calibrated at, `band_alpha`) makes no decisions: its decision metrics are undefined (NaN),
+    not TPR 0 and TNR 1; AUROC and the counts need no threshold and stay."""
     found = "" if n_width is None else f", found {n_width}"
-    needed = min_width_set(alpha)
-    why = f"undefined: the band is +inf (alpha={alpha:g} needs at least {needed} width-set successes{found})"
+    needed = min_width_set(band_alpha)
+    why = f"{UNDEFINED_NOTE} (a band at alpha={band_alpha:g} needs at least {needed} width-set successes{found})"
     out = {k: (float("nan") if k in UNDEFINED_WITHOUT_BAND else v) for k, v in m.items()}
     out["note"] = "; ".join(x for x in [m["note"], why] if x)
     return out
@@ -264,7 +267,8 @@ class Decided:
     """What a detector decided on one cell at one modulation: the first flagged call per test
     rollout per alpha ([n_alpha, N], -1: never), the threshold's h per alpha (NaN where it has
     none), each test rollout's max score, the time-matched metrics, where the threshold cannot
-    flag (None: where h is +inf), and the bands to keep ({name: band})."""
+    flag (None: where h is +inf), the bands to keep ({name: band}) and the alpha each band was
+    calibrated at (None: alpha; a fusion's components are calibrated at their own)."""
 
     first: np.ndarray
     h: np.ndarray
@@ -272,6 +276,7 @@ class Decided:
     matched: dict
     never: np.ndarray | None
     bands: dict
+    band_alphas: np.ndarray | None = None  # the alpha each band was calibrated at (None: alpha)
 
 
 class Evaluand:
@@ -335,7 +340,9 @@ def evaluate(evaluand: Evaluand, splits: pl.DataFrame, cfg: ConformalConfig) -> 
                     band.split_seed = int(cell.seed)
                     bands.setdefault(name, {})[key] = band.to_dict()
             decisions += decision_rows(base, cell, d.first[main], test_t, d.max_score)
-            rows += metric_rows(base, alphas, d.h, d.first, cell, test_t, d.max_score, d.matched, d.never)
+            rows += metric_rows(
+                base, alphas, d.h, d.first, cell, test_t, d.max_score, d.matched, d.never, d.band_alphas
+            )
             evaluand.after(cell, modulation, d)
     return pl.DataFrame(rows), bands, pl.DataFrame(decisions, schema=DECISION_SCHEMA)
 

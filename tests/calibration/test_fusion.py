@@ -23,6 +23,7 @@ from pipeline.calibration.fusion import (
 from pipeline.core.config import FusionConfig
 from pipeline.core.errors import PipelineError
 from pipeline.evaluation.fusion import evaluate_fusion
+from pipeline.evaluation.summary import summarize_split_seeds
 from pipeline.scores import METHOD_NAMES
 from tests.evaluation.test_table import (
     CAL_MEAN,
@@ -116,6 +117,11 @@ def test_or_allocates_half_of_alpha_and_says_when_it_cannot_flag():
     df, bands, _, _ = evaluate_fusion(f, golden_scores(), splits_table(), CFG, "tfunc")
     assert bands["fusion"]["component_alphas"] == {"0.25": 0.125}
     assert (df["n_flagged"] == 0).all() and df["note"].str.contains("+inf", literal=True).all()
+    # no decisions: undefined, with the components' alpha in the reason (not the fusion's 0.25)
+    assert df["tpr"].is_nan().all() and df["tnr"].is_nan().all()
+    assert df["note"].str.contains("a band at alpha=0.125 needs at least 7 width-set successes", literal=True).all()
+    summary = summarize_split_seeds(df, 0.25, "tfunc")
+    assert (summary["n_undefined"] == df.filter(pl.col("regime") == "id_only")["split_seed"].n_unique()).all()
 
 
 def test_fipers_window_is_a_moving_sum_and_its_scores_are_normalised():

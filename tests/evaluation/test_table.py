@@ -123,6 +123,6 @@ def test_a_band_too_small_for_alpha_makes_no_decisions():
     for k in ("tpr", "tnr", "balanced_accuracy", "weighted_accuracy", "fpr_test_successes", "twa", "earliness"):
         assert np.isnan(undefined[k].to_numpy()).all(), k
     assert undefined["auroc"].to_list() == pytest.approx([5 / 6] * 4) and (undefined["n_flagged"] == 0).all()
-    assert all("alpha=0.2 needs at least 4 width-set successes, found 3" in n for n in undefined["note"])
+    assert all("a band at alpha=0.2 needs at least 4 width-set successes, found 3" in n for n in undefined["note"])
     summary = summarize_split_seeds(df, 0.2, "tfunc")
     assert summary["n_undefined"].to_list() == [1] and summary["tnr"].is_null().all()

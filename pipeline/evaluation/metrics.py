@@ -13,6 +13,17 @@ from sklearn.metrics import roc_auc_score
 from pipeline.core.errors import PipelineError
 
 UNDEFINED_NOTE = "undefined: the band is +inf"  # an eval row's note where the threshold cannot flag (no decisions)
+# the metrics a threshold that cannot flag leaves undefined (AUROC and the counts need no threshold)
+UNDEFINED_WITHOUT_BAND = (
+    "tpr",
+    "tnr",
+    "balanced_accuracy",
+    "weighted_accuracy",
+    "detection_time",
+    "fpr_test_successes",
+    "earliness",
+    "twa",
+)
 
 METRICS = (
     "tpr",

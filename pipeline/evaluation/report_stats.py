@@ -14,7 +14,7 @@ import polars as pl
 from pipeline.evaluation.bootstrap import paired_difference
 from pipeline.evaluation.calibration_size import calibration_size_sweep, summarize_sweep
 from pipeline.evaluation.inputs import ReportInputs, ScoreStudies
-from pipeline.evaluation.metrics import METRICS
+from pipeline.evaluation.metrics import METRICS, UNDEFINED_WITHOUT_BAND
 from pipeline.evaluation.ranking import control_of, is_control, rank_methods
 from pipeline.evaluation.recalibration import recalibration_stream, summarize_stream
 from pipeline.evaluation.significance import significance_table, with_ci
@@ -79,11 +79,24 @@ def success_length(ep: pl.DataFrame) -> tuple[float, float] | None:
     return float(lens.mean()), spread
 
 
+def without_undefined(ci: dict, summary: pl.DataFrame) -> dict:
+    """No interval for a metric a method leaves undefined on every split seed (its band +inf on
+    each: no decisions). The decisions tables count such a split seed as never flagging, so the
+    bootstrap would give it the interval of a detector that never fires, e.g. [0.5, 0.5]."""
+    undefined = set(summary.filter(pl.col("n_undefined") == pl.col("n_split_seeds"))["method"].to_list())
+    nan = (float("nan"), float("nan"))
+    return {
+        m: {k: (nan if m in undefined and k in UNDEFINED_WITHOUT_BAND else v) for k, v in c.items()}
+        for m, c in ci.items()
+    }
+
+
 def setting_stats(inp: ReportInputs, task: str, policy: str, cond: str, sums: dict) -> SettingStats:
     summary = pl.concat([s.filter(pl.col("condition") == cond) for s in sums.values()])
     decisions = {m: inp.decisions[(task, policy, m)] for m in inp.methods if (task, policy, m) in inp.decisions}
     scores = {m: inp.scores[(task, policy, m)] for m in decisions}
     reps, ci = setting_uncertainty(decisions, scores, inp.methods, inp.modulation, cond, inp.n_boot)
+    ci = without_undefined(ci, summary)
     summary = with_ci(summary, ci)
     return SettingStats(
         summary, reps, ci, significance_table(summary, reps, ci), success_length(inp.episodes[(task, policy, cond)])
@@ -173,7 +186,8 @@ def metrics_json(inp: ReportInputs, uncertainty: dict | None = None) -> dict:
                             {f"{k}_ci": [finite_or_none(v[0]), finite_or_none(v[1])] for k, v in ci[method].items()}
                         )
                         control = control_of(list(reps))
-                        if control is not None and method != control:
+                        defined = not (r["n_undefined"] and r["n_undefined"] == r["n_split_seeds"])
+                        if control is not None and method != control and defined:
                             d = paired_difference(reps, method, control, "balanced_accuracy")
                             entry["balanced_accuracy_minus_control_ci"] = [finite_or_none(d[0]), finite_or_none(d[1])]
                     node[method] = entry

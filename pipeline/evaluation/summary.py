@@ -25,6 +25,7 @@ def summarize_split_seeds(df: pl.DataFrame, alpha: float, modulation: str, regim
         pl.col("n_mean").mean(),
         pl.col("n_width").mean(),
         pl.col("note").str.contains(UNDEFINED_NOTE, literal=True).sum().alias("n_undefined"),
+        pl.len().alias("n_split_seeds"),
     )
 
 

@@ -24,7 +24,14 @@ from pipeline.calibration.conformal import (
 from pipeline.core.config import ConformalConfig
 from pipeline.core.errors import PipelineError
 from pipeline.core.params import validate
-from pipeline.evaluation.metrics import UNDEFINED_NOTE, detection_metrics, earliness, time_matched_auroc, twa
+from pipeline.evaluation.metrics import (
+    UNDEFINED_NOTE,
+    UNDEFINED_WITHOUT_BAND,
+    detection_metrics,
+    earliness,
+    time_matched_auroc,
+    twa,
+)
 from pipeline.scores import get_method
 from pipeline.stores.schema import ID_ONLY, REGIMES
 
@@ -220,18 +227,6 @@ def metric_rows(
             m = undefined_decisions(m, float(band_alphas[i]), base.get("n_width"))
         rows.append({**base, "alpha": float(a), "h": float(h[i]), **m})
     return rows
-
-
-UNDEFINED_WITHOUT_BAND = (
-    "tpr",
-    "tnr",
-    "balanced_accuracy",
-    "weighted_accuracy",
-    "detection_time",
-    "fpr_test_successes",
-    "earliness",
-    "twa",
-)
 
 
 def undefined_decisions(m: dict, band_alpha: float, n_width: int | None) -> dict:

@@ -1,5 +1,5 @@
 # Push-T profile (2 cores, no GPU): gym-pusht's 2-D pushing task, flow-matching policy, 200 demos,
-# 150 ID + 150 OOD rollouts; ~32 min on 2 cores (over the 30-min target, docs/RESULTS.md). Run it with `python -m pipeline profile pusht && dvc repro` (README, "Push-T").
+# 150 ID + 150 OOD rollouts; 25.2 min from scratch on 2 cores (Zen 5 EPYC, 2026-12-25; the profile may take 45, issue 53; docs/RESULTS.md). Run it with `python -m pipeline profile pusht && dvc repro` (README, "Push-T").
 tasks: [pusht]
 sim:
   mesh_detail: !delete   # robosuite's meshes only: Push-T draws its own scene
@@ -9,7 +9,7 @@ demos:
 policy:
   cameras: [top]
   camera_dropout: !replace {}
-  train: {epochs: 12}   # 12 epochs of 200 demos (5,652 steps, 776 s): 0.27-0.35 ID success over five training seeds; 8 epochs: 0.13, too few successes to calibrate (docs/RESULTS.md)
+  train: {epochs: 16}   # 16 epochs of 200 demos (7,536 steps, 719 s on a Zen 5): 0.47 [0.39, 0.55] ID success on 150 rollouts, seed 0; 12 epochs: 0.35 for seed 0, 0.27-0.35 over five training seeds; 8 epochs: 0.13 (docs/RESULTS.md)
 rollouts:
   n: {id: 150, ood: 150}   # add `object` to `conditions` (and here) for the block's mass and friction shift
   max_steps: !replace {pusht: 300} # gym-pusht's horizon (the expert succeeds in 155 steps on average)

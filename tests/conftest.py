@@ -140,6 +140,22 @@ def method_hparams(name: str, **overrides) -> dict:
     return {**base, **overrides}
 
 
+def id_rollout_row(episode: int, length: int, success_step: int) -> dict:
+    """One ID rollout's row of a rollout store's episode table (ROLLOUT_EPISODES), reset seed =
+    episode, never bumped or monitored; `success_step` -1 for a failure."""
+    return {
+        "episode_id": episode,
+        "seed": episode,
+        "condition": "id",
+        "length": length,
+        "success": success_step >= 0,
+        "success_step": success_step,
+        "bump_step": -1,
+        "detected_call": None,
+        "detected_step": None,
+    }
+
+
 @dataclass(frozen=True)
 class CliResult:
     returncode: int

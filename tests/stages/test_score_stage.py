@@ -14,7 +14,7 @@ from pipeline.scores import make_method
 from pipeline.stages import score, score_all
 from pipeline.stores.episodes import EpisodeStoreWriter
 from pipeline.stores.schema import ROLLOUT_EPISODES
-from tests.conftest import method_hparams
+from tests.conftest import id_rollout_row, method_hparams
 
 D, H, DA = 6, 16, 7
 NORM = {"low": [-1.0] * DA, "high": [1.0] * DA}
@@ -32,17 +32,7 @@ def write_store(path, rng, keys=("obs", "action", "stac", "ace", "t_env")):
         }
         w.add(
             {k: v for k, v in arrays.items() if k in keys},
-            {
-                "episode_id": e,
-                "seed": e,
-                "condition": "id",
-                "length": 8 * n,
-                "success": True,
-                "success_step": 8 * n,
-                "bump_step": -1,
-                "detected_call": None,
-                "detected_step": None,
-            },
+            id_rollout_row(e, 8 * n, 8 * n),
         )
     w.close(schema=ROLLOUT_EPISODES)
 

@@ -13,6 +13,7 @@ from pipeline.core.errors import PipelineError
 from pipeline.stages import split
 from pipeline.stores.episodes import EpisodeStoreWriter
 from pipeline.stores.schema import ROLLOUT_EPISODES
+from tests.conftest import id_rollout_row
 
 CALIBRATION = {
     "split_seeds": [0, 1],
@@ -27,20 +28,9 @@ CALIBRATION = {
 def write_rollouts(path, successes: int, n: int = 16) -> None:
     w = EpisodeStoreWriter(path)
     for e in range(n):
-        ok = e < successes
         w.add(
             {"obs": np.zeros((2, 3), np.float32), "t_env": np.array([0, 8], np.int64)},
-            {
-                "episode_id": e,
-                "seed": e,
-                "condition": "id",
-                "length": 16,
-                "success": ok,
-                "success_step": 12 if ok else -1,
-                "bump_step": -1,
-                "detected_call": None,
-                "detected_step": None,
-            },
+            id_rollout_row(e, 16, 12 if e < successes else -1),
         )
     w.close(schema=ROLLOUT_EPISODES)
 

@@ -310,6 +310,7 @@ stages:
       - pipeline/stages/score_all.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/rollout_stores.py
       - pipeline/stores/schema.py
       - pipeline/stores/tables.py
     params:
@@ -352,6 +353,7 @@ stages:
       - pipeline/stages/split.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/rollout_stores.py
       - pipeline/stores/schema.py
     params:
       - conditions
@@ -543,6 +545,7 @@ stages:
       - pipeline/stages/report.py
       - pipeline/stores/__init__.py
       - pipeline/stores/episodes.py
+      - pipeline/stores/rollout_stores.py
       - pipeline/stores/schema.py
       - pipeline/stores/tables.py
     params:

@@ -13,7 +13,9 @@ rollouts' ACE statistic accepts, gives the same success in distribution, at less
 `--thresholds` re-runs the rollouts at other Push-T success coverages (same seeds, same
 trajectories: only the success flag moves). `--weights DIR` keeps each trained variant's weights
 under DIR (one folder per training params, with its training time and loss), so a later run of
-other execution or sampling variants reuses them instead of training again.
+other execution or sampling variants reuses them instead of training again. A variant's
+`lr_floor` ends the cosine schedule above 0 (a lever the policy params do not have yet: the
+benchmark swaps the schedule in for that training only).
 
     python benchmarks/policy_levers.py --set diffusion            # make bench-diffusion, ~50 min
     python benchmarks/policy_levers.py --set pusht --thresholds 0.95   # on the Push-T profile
@@ -37,6 +39,7 @@ from pipeline.core import paths, portable
 from pipeline.core.params import load_params, validate
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.core.task_config import PolicyConfig, RolloutsConfig, SimConfig
+from pipeline.policy import train as train_module
 from pipeline.policy.train import train_policy
 from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.rollout.episode import run_rollouts
@@ -48,6 +51,7 @@ from pipeline.stores.episodes import EpisodeStore, write_store
 class Variant:
     policy: dict  # overrides of the params' `policy` section (nested dicts merge key by key)
     demos: int | None = None  # train on the store's first `demos` episodes (None: all)
+    lr_floor: float = 0.0  # the cosine schedule ends at this fraction of the lr (the stages': 0)
 
 
 # Each diffusion variant states its prediction type and sampler, so it means the same whatever
@@ -55,6 +59,7 @@ class Variant:
 EPS = {"prediction": "epsilon", "sampler": "ddim", "sample_steps": 10}  # the CPU profile before issue 18
 SAMPLE = {"prediction": "sample", "sampler": "ddim", "sample_steps": 10}
 E16 = {"train": {"epochs": 16}}
+COSINE = train_module.lr_lambda
 SETS: dict[str, tuple[str, dict[str, Variant]]] = {
     "diffusion": (
         "diffusion",
@@ -90,6 +95,12 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
             "demos200-epochs8": Variant({"train": {"epochs": 8}}, demos=200),
             "crop56": Variant({**E16, "crop": 56}, demos=100),
             "obs2": Variant({**E16, "obs_horizon": 2}, demos=100),
+            # issue 53: the levers at the profile's 200 demos and 16 epochs not measured before
+            "demos200-ema0.999": Variant({"train": {"epochs": 16, "ema_decay": 0.999}}, demos=200),
+            "demos200-epochs24": Variant({"train": {"epochs": 24}}, demos=200),
+            "demos300": Variant(E16, demos=300),
+            "demos200-obs2": Variant({**E16, "obs_horizon": 2}, demos=200),
+            "demos200-lrfloor0.1": Variant(E16, demos=200, lr_floor=0.1),
         },
     ),
 }
@@ -104,7 +115,18 @@ def merged(base: dict, over: dict) -> dict:
     return out
 
 
-def training_key(kind: str, policy: dict, demos: int | None, seed: int, store: EpisodeStore) -> str:
+def floored(lr_floor: float):
+    """The stages' warm-up + cosine schedule, ending at `lr_floor` of the lr instead of 0 (a lever
+    the policy params do not have: measured here before it becomes one)."""
+
+    def make(warmup: int, total: int):
+        f = COSINE(warmup, total)
+        return lambda step: f(step) if step < warmup else lr_floor + (1 - lr_floor) * f(step)
+
+    return make
+
+
+def training_key(kind: str, policy: dict, demos: int | None, seed: int, store: EpisodeStore, lr_floor: float) -> str:
     """The variant's params minus the sampling/execution ones, with the training seed and the
     demo store's episode bounds: equal keys share trained weights."""
     d = copy.deepcopy(policy)
@@ -114,7 +136,8 @@ def training_key(kind: str, policy: dict, demos: int | None, seed: int, store: E
         d[kind].pop(k)
     store_id = hashlib.sha256(store.episode_ends.tobytes()).hexdigest()[:16]
     level = portable.record()["level"]  # weights trained unpinned are another draw
-    return json.dumps({"policy": d, "demos": demos, "seed": seed, "store": store_id, "cpu": level}, sort_keys=True)
+    key = {"policy": d, "demos": demos, "seed": seed, "store": store_id, "cpu": level}
+    return json.dumps(key | ({"lr_floor": lr_floor} if lr_floor else {}), sort_keys=True)
 
 
 def first_demos(store: EpisodeStore, n: int | None, tmp: Path) -> EpisodeStore:
@@ -203,11 +226,12 @@ def main() -> None:
         for name in names:
             v = variants[name]
             cfg = validate(PolicyConfig, merged(p["policy"], v.policy), "policy")
-            key = training_key(kind, cfg.model_dump(), v.demos, args.seed, full)
+            key = training_key(kind, cfg.model_dump(), v.demos, args.seed, full, v.lr_floor)
             if key not in trained:
 
                 def train(v=v, cfg=cfg, name=name):
                     store = first_demos(full, v.demos, Path(tmp))
+                    train_module.lr_lambda = floored(v.lr_floor) if v.lr_floor else COSINE
                     r = train_policy(
                         store,
                         kind,

@@ -17,6 +17,7 @@ from pipeline.core.params import validate
 from pipeline.core.progress import console
 from pipeline.scores.base import ScoreMethod
 from pipeline.stores.episodes import EpisodeStore
+from pipeline.stores.rollout_stores import open_rollouts
 from pipeline.stores.tables import SCORES_SCHEMA
 
 
@@ -58,12 +59,6 @@ def score_store(model: ScoreMethod, store: EpisodeStore | ReadOnce, condition: s
             "score": scores,
         },
         schema=SCORES_SCHEMA,
-    )
-
-
-def open_rollouts(task: str, policy: str, condition: str) -> EpisodeStore:
-    return EpisodeStore(
-        paths.rollouts(task, policy, condition), f"rollouts --task {task} --policy {policy} --condition {condition}"
     )
 
 

@@ -23,6 +23,7 @@ from pipeline.evaluation.report_stats import compute
 from pipeline.report.build import build
 from pipeline.sim.tasks import spec as task_spec
 from pipeline.stores.episodes import EpisodeStore
+from pipeline.stores.rollout_stores import open_rollouts
 from pipeline.stores.tables import load_scores, load_splits
 
 SPEC = spec("report")
@@ -66,7 +67,7 @@ def gather(p: dict) -> ReportInputs:
         for pol in policies:
             inp.splits[(t, pol)] = load_splits(paths.splits(t, pol))
             for c in conditions:
-                store = EpisodeStore(paths.rollouts(t, pol, c), f"rollouts --task {t} --policy {pol} --condition {c}")
+                store = open_rollouts(t, pol, c)
                 inp.episodes[(t, pol, c)] = store.episodes
                 fpath = store.path / "frames"
                 if (fpath / "zarr.json").exists():

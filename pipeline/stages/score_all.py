@@ -14,10 +14,11 @@ from pipeline.core.config import ComputeConfig
 from pipeline.core.params import check_choices, load_params, validate
 from pipeline.core.progress import console
 from pipeline.dag import spec
-from pipeline.evaluation.scoring import ReadOnce, open_rollouts, score_run
+from pipeline.evaluation.scoring import ReadOnce, score_run
 from pipeline.policy import KINDS
 from pipeline.scores import METHOD_NAMES
 from pipeline.sim import TASKS
+from pipeline.stores.rollout_stores import open_rollouts
 
 SPEC = spec("score-all")
 

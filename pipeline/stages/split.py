@@ -17,7 +17,7 @@ from pipeline.core.progress import console
 from pipeline.dag import spec
 from pipeline.policy import KINDS
 from pipeline.sim import TASKS
-from pipeline.stores.episodes import EpisodeStore
+from pipeline.stores.rollout_stores import open_rollouts
 from pipeline.stores.schema import ID_ONLY
 
 SPEC = spec("split")
@@ -31,12 +31,7 @@ def run(task: str, policy: str, params: Path = Path("params.yaml")) -> None:
     alpha = p["conformal"]["alpha"]
     if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not 0 < alpha < 1:
         raise PipelineError(f"conformal.alpha must be in (0, 1), got {alpha!r}")
-    tables = {
-        c: EpisodeStore(
-            paths.rollouts(task, policy, c), f"rollouts --task {task} --policy {policy} --condition {c}"
-        ).episodes
-        for c in p["conditions"]
-    }
+    tables = {c: open_rollouts(task, policy, c).episodes for c in p["conditions"]}
     df = make_splits(tables, cfg.n_pool, cfg.mean_fraction, cfg.ood_pool_fraction, cfg.split_seeds, cfg.pool_failures)
     check_width_sets(df, f"{task}-{policy}", alpha, cfg)
     out = paths.splits(task, policy)

@@ -15,7 +15,9 @@ def demo_seed(draw: int, attempt: int) -> int:
     return DEMO_SEED_BASE + draw * DEMO_SEEDS_PER_DRAW + attempt
 
 
-ROLLOUT_SEED_BASE = {"id": 100_000, "ood": 200_000, "light": 300_000, "object": 400_000}
+# ood_hard: a second, harsher view shift (Push-T's profile: the full camera bump, which leaves
+# too few successes to calibrate on; its `ood` is half of it)
+ROLLOUT_SEED_BASE = {"id": 100_000, "ood": 200_000, "light": 300_000, "object": 400_000, "ood_hard": 500_000}
 
 
 def check_training_seeds(value) -> list[int]:

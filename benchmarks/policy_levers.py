@@ -78,8 +78,8 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
     ),
     # Push-T's flow policy (issue 37: ID success >= 0.5); `demos` variants need a store with
     # that many demos (collect-demos with demos.n at least that). Each states its epochs, so it
-    # means the same whatever the profile sets (16: the profile before issue 37; since, 200
-    # demos for 12 epochs: `demos200-epochs12`).
+    # means the same whatever the profile sets (`base`: the profile before issue 37; then 200
+    # demos for 12 and 16 epochs; since issue 53, 300 demos for 16 epochs: `demos300`).
     "pusht": (
         "flow",
         {

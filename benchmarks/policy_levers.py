@@ -126,7 +126,9 @@ def floored(lr_floor: float):
     return make
 
 
-def training_key(kind: str, policy: dict, demos: int | None, seed: int, store: EpisodeStore, lr_floor: float) -> str:
+def training_key(
+    kind: str, policy: dict, demos: int | None, seed: int, store: EpisodeStore, lr_floor: float = 0.0
+) -> str:
     """The variant's params minus the sampling/execution ones, with the training seed and the
     demo store's episode bounds: equal keys share trained weights."""
     d = copy.deepcopy(policy)

@@ -30,12 +30,17 @@ from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.core.task_config import RolloutsConfig, SimConfig
 from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.rollout.episode import run_rollouts
+from pipeline.sim.tasks import spec
 
-TASK_BUMP = (6.0, 4.0, 2.0)  # Push-T's camera bump (pipeline/sim/tasks.py): px, px, degrees, at t = 30
+TASK_BUMP = tuple(spec("pusht").bump.offset_for("authors"))  # Push-T's camera bump: px, px, degrees
 
 
 def bump(scale: float) -> dict:
-    return {"name": "camera_bump", "offset": [scale * x for x in TASK_BUMP], "trigger_step": 30}
+    return {
+        "name": "camera_bump",
+        "offset": [scale * x for x in TASK_BUMP],
+        "trigger_step": spec("pusht").bump.trigger_step,
+    }
 
 
 SETTINGS = {

@@ -23,7 +23,7 @@ def key(name: str, seed: int = 0, store=STORE) -> str:
     v = L.SETS["pusht"][1][name]
     base = profile_params("pusht", Path(__file__).resolve().parents[1])["policy"]
     cfg = validate(PolicyConfig, L.merged(base, v.policy), "policy")
-    return L.training_key("flow", cfg.model_dump(), v.demos, seed, store)
+    return L.training_key("flow", cfg.model_dump(), v.demos, seed, store, v.lr_floor)
 
 
 def test_execution_and_sampling_variants_share_the_weights():
@@ -40,6 +40,16 @@ def test_training_params_seed_and_store_give_other_weights():
         key("demos200", store=other),
     }
     assert len(keys) == 5
+    assert key("demos200-lrfloor0.1") != key("demos200")  # the floor changes the weights, not the params
+
+
+def test_the_lr_floor_keeps_warm_up_and_lifts_the_cosine_to_its_floor():
+    warm, total = 10, 110
+    cosine, floored = L.COSINE(warm, total), L.floored(0.1)(warm, total)
+    assert [floored(s) for s in range(warm)] == [cosine(s) for s in range(warm)]  # the warm-up is the stages'
+    assert floored(warm) == cosine(warm) == 1.0
+    assert abs(floored(60) - (0.1 + 0.9 * 0.5)) < 1e-12  # half-way down the cosine
+    assert abs(floored(total) - 0.1) < 1e-12 and cosine(total) == 0.0
 
 
 def test_variants_state_their_epochs_whatever_the_profile_sets():

@@ -1,5 +1,5 @@
 # Push-T profile (2 cores, no GPU): gym-pusht's 2-D pushing task, flow-matching policy, 300 demos,
-# 150 ID + 150 OOD rollouts (the view shifted by half the task's camera bump); the profile may take 45 min from scratch on 2 cores (issue 53; docs/RESULTS.md). Run it with `python -m pipeline profile pusht && dvc repro` (README, "Push-T").
+# 150 ID + 150 OOD rollouts (the view shifted by half the task's camera bump); 38.8 min from scratch on 2 cores (Zen 5 EPYC, 2026-12-25; the profile may take 45, issue 53; docs/RESULTS.md). Run it with `python -m pipeline profile pusht && dvc repro` (README, "Push-T").
 tasks: [pusht]
 sim:
   mesh_detail: !delete   # robosuite's meshes only: Push-T draws its own scene

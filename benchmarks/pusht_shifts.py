@@ -32,15 +32,12 @@ from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.rollout.episode import run_rollouts
 from pipeline.sim.tasks import spec
 
-TASK_BUMP = tuple(spec("pusht").bump.offset_for("authors"))  # Push-T's camera bump: px, px, degrees
+PUSHT_BUMP = spec("pusht").bump  # the task's camera bump: (px, px, degrees) at its trigger step
+TASK_BUMP = tuple(PUSHT_BUMP.offset_for("authors"))
 
 
 def bump(scale: float) -> dict:
-    return {
-        "name": "camera_bump",
-        "offset": [scale * x for x in TASK_BUMP],
-        "trigger_step": spec("pusht").bump.trigger_step,
-    }
+    return {"name": "camera_bump", "offset": [scale * x for x in TASK_BUMP], "trigger_step": PUSHT_BUMP.trigger_step}
 
 
 SETTINGS = {
@@ -92,9 +89,9 @@ def main() -> None:
     for name, pert in SETTINGS.items():
         if args.only and name not in args.only and name != "none":
             continue
-        spec = dataclasses.replace(base, perturbation=pert)
+        shifted = dataclasses.replace(base, perturbation=pert)
         t0 = time.perf_counter()
-        ok = np.array([ep["success"] for ep in run_rollouts(spec, [(s, False) for s in seeds], args.workers)], float)
+        ok = np.array([ep["success"] for ep in run_rollouts(shifted, [(s, False) for s in seeds], args.workers)], float)
         results[name] = ok
         lo, hi = wilson(int(ok.sum()), len(ok))
         line = f"{name:26s} success {ok.mean():.2f} [{lo:.2f}, {hi:.2f}]"

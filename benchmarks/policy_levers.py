@@ -14,8 +14,8 @@ rollouts' ACE statistic accepts, gives the same success in distribution, at less
 trajectories: only the success flag moves). `--weights DIR` keeps each trained variant's weights
 under DIR (one folder per training params, with its training time and loss), so a later run of
 other execution or sampling variants reuses them instead of training again. A variant's
-`lr_floor` ends the cosine schedule above 0 (a lever the policy params do not have yet: the
-benchmark swaps the schedule in for that training only).
+`lr_floor` ends the cosine schedule above 0 (a lever the policy params do not have yet:
+train_policy's `lr_floor` argument, 0 in the stages).
 
     python benchmarks/policy_levers.py --set diffusion            # make bench-diffusion, ~50 min
     python benchmarks/policy_levers.py --set pusht --thresholds 0.95   # on the Push-T profile
@@ -39,7 +39,6 @@ from pipeline.core import paths, portable
 from pipeline.core.params import load_params, validate
 from pipeline.core.seeds import ROLLOUT_SEED_BASE
 from pipeline.core.task_config import PolicyConfig, RolloutsConfig, SimConfig
-from pipeline.policy import train as train_module
 from pipeline.policy.train import train_policy
 from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.rollout.episode import run_rollouts
@@ -59,7 +58,6 @@ class Variant:
 EPS = {"prediction": "epsilon", "sampler": "ddim", "sample_steps": 10}  # the CPU profile before issue 18
 SAMPLE = {"prediction": "sample", "sampler": "ddim", "sample_steps": 10}
 E16 = {"train": {"epochs": 16}}
-COSINE = train_module.lr_lambda
 SETS: dict[str, tuple[str, dict[str, Variant]]] = {
     "diffusion": (
         "diffusion",
@@ -113,17 +111,6 @@ def merged(base: dict, over: dict) -> dict:
     for k, v in over.items():
         out[k] = merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) and v else v
     return out
-
-
-def floored(lr_floor: float):
-    """The stages' warm-up + cosine schedule, ending at `lr_floor` of the lr instead of 0 (a lever
-    the policy params do not have: measured here before it becomes one)."""
-
-    def make(warmup: int, total: int):
-        f = COSINE(warmup, total)
-        return lambda step: f(step) if step < warmup else lr_floor + (1 - lr_floor) * f(step)
-
-    return make
 
 
 def training_key(
@@ -233,7 +220,6 @@ def main() -> None:
 
                 def train(v=v, cfg=cfg, name=name):
                     store = first_demos(full, v.demos, Path(tmp))
-                    train_module.lr_lambda = floored(v.lr_floor) if v.lr_floor else COSINE
                     r = train_policy(
                         store,
                         kind,
@@ -243,6 +229,7 @@ def main() -> None:
                         label=name,
                         cameras=cfg.cameras_for(task),
                         action_paths=demo_path_reference(task, store, cfg),
+                        lr_floor=v.lr_floor,
                     )
                     return r.policy, r.seconds, r.curve[-1]["loss"]
 

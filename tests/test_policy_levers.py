@@ -43,15 +43,6 @@ def test_training_params_seed_and_store_give_other_weights():
     assert key("demos200-lrfloor0.1") != key("demos200")  # the floor changes the weights, not the params
 
 
-def test_the_lr_floor_keeps_warm_up_and_lifts_the_cosine_to_its_floor():
-    warm, total = 10, 110
-    cosine, floored = L.COSINE(warm, total), L.floored(0.1)(warm, total)
-    assert [floored(s) for s in range(warm)] == [cosine(s) for s in range(warm)]  # the warm-up is the stages'
-    assert floored(warm) == cosine(warm) == 1.0
-    assert abs(floored(60) - (0.1 + 0.9 * 0.5)) < 1e-12  # half-way down the cosine
-    assert abs(floored(total) - 0.1) < 1e-12 and cosine(total) == 0.0
-
-
 def test_variants_state_their_epochs_whatever_the_profile_sets():
     assert json.loads(key("base"))["policy"]["train"]["epochs"] == 16
     assert json.loads(key("demos200-epochs12"))["policy"]["train"]["epochs"] == 12

@@ -26,12 +26,17 @@ class TrainResult:
     seconds: float
 
 
-def lr_lambda(warmup: int, total: int):
+def lr_lambda(warmup: int, total: int, floor: float = 0.0):
+    """Linear warm-up, then a cosine from 1 down to `floor` (a fraction of the lr; the stages
+    train with 0, and floor + (1 - floor) * c is then c exactly, so the schedule's bytes hold)."""
+    if not 0.0 <= floor < 1.0:
+        raise ValueError(f"the lr floor must be in [0, 1), got {floor}")
+
     def f(step: int) -> float:
         if step < warmup:
             return (step + 1) / warmup
         progress_ = (step - warmup) / max(1, total - warmup)
-        return 0.5 * (1 + math.cos(math.pi * min(progress_, 1.0)))
+        return floor + (1 - floor) * (0.5 * (1 + math.cos(math.pi * min(progress_, 1.0))))
 
     return f
 
@@ -89,11 +94,13 @@ def train_policy(
     cameras: list[str] | None = None,
     *,
     action_paths: dict,
+    lr_floor: float = 0.0,
 ) -> TrainResult:
     """Train on `device`. The demo windows move there once (`DemoWindows.to`), so a GPU gathers
     its batches in its own memory; the random draws stay on a CPU generator (pipeline/core/device.py).
     `cameras`: the cameras the policy observes, as the stage resolved them (default: policy.cameras
-    for the store's task)."""
+    for the store's task). `lr_floor`: where the cosine schedule ends, as a fraction of the lr (0 in
+    the stages; benchmarks/policy_levers.py measures a floor before it becomes a policy param)."""
     tc = cfg.train_for(kind)
     device = torch.device(device)
     torch.manual_seed(seed)  # the policy's initial weights
@@ -106,7 +113,7 @@ def train_policy(
     opt = torch.optim.AdamW(policy.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, foreach=True)
     steps_per_epoch = max(1, len(data) // tc.batch_size)
     total = min(tc.epochs * steps_per_epoch, tc.max_steps) if tc.max_steps else tc.epochs * steps_per_epoch
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_lambda(min(tc.warmup_steps, total // 2), total))
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_lambda(min(tc.warmup_steps, total // 2), total, lr_floor))
     curve: list[dict] = []
     t0 = time.perf_counter()
     step = 0

@@ -99,6 +99,7 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
             "demos300": Variant(E16, demos=300),
             "demos200-obs2": Variant({**E16, "obs_horizon": 2}, demos=200),
             "demos200-lrfloor0.1": Variant(E16, demos=200, lr_floor=0.1),
+            "demos300-epochs12": Variant({"train": {"epochs": 12}}, demos=300),  # the profile's demos, 3/4 the steps
         },
     ),
 }

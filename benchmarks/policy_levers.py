@@ -15,7 +15,8 @@ trajectories: only the success flag moves). `--weights DIR` keeps each trained v
 under DIR (one folder per training params, with its training time and loss), so a later run of
 other execution or sampling variants reuses them instead of training again. A variant's
 `lr_floor` ends the cosine schedule above 0 (a lever the policy params do not have yet:
-train_policy's `lr_floor` argument, 0 in the stages).
+train_policy's `lr_floor` argument, 0 in the stages). A variant's `image_size` has the collect-demos
+stage collect its demos again at that size (kept under `--weights`) and renders its rollouts so.
 
     python benchmarks/policy_levers.py --set diffusion            # make bench-diffusion, ~50 min
     python benchmarks/policy_levers.py --set pusht --thresholds 0.95   # on the Push-T profile
@@ -33,6 +34,7 @@ import time
 from pathlib import Path
 
 import pinned  # benchmarks/pinned.py
+import yaml
 from stats import wilson  # benchmarks/stats.py
 
 from pipeline.core import paths, portable
@@ -42,6 +44,7 @@ from pipeline.core.task_config import PolicyConfig, RolloutsConfig, SimConfig
 from pipeline.policy.train import train_policy
 from pipeline.rollout.collection import Recorded, make_spec
 from pipeline.rollout.episode import run_rollouts
+from pipeline.stages import collect_demos
 from pipeline.stages.train_policy import demo_path_reference
 from pipeline.stores.episodes import EpisodeStore, write_store
 
@@ -51,6 +54,7 @@ class Variant:
     policy: dict  # overrides of the params' `policy` section (nested dicts merge key by key)
     demos: int | None = None  # train on the store's first `demos` episodes (None: all)
     lr_floor: float = 0.0  # the cosine schedule ends at this fraction of the lr (the stages': 0)
+    image_size: int | None = None  # render demos and rollouts at this size (None: sim.image_size)
 
 
 # Each diffusion variant states its prediction type and sampler, so it means the same whatever
@@ -100,6 +104,9 @@ SETS: dict[str, tuple[str, dict[str, Variant]]] = {
             "demos200-obs2": Variant({**E16, "obs_horizon": 2}, demos=200),
             "demos200-lrfloor0.1": Variant(E16, demos=200, lr_floor=0.1),
             "demos300-epochs12": Variant({"train": {"epochs": 12}}, demos=300),  # the profile's demos, 3/4 the steps
+            # smaller frames: the demos re-collected at 48 px (crop = image size: no crop shift, as at 64)
+            "demos200-img48": Variant({**E16, "crop": 48}, demos=200, image_size=48),
+            "demos300-img48": Variant({**E16, "crop": 48}, demos=300, image_size=48),
         },
     ),
 }
@@ -115,7 +122,13 @@ def merged(base: dict, over: dict) -> dict:
 
 
 def training_key(
-    kind: str, policy: dict, demos: int | None, seed: int, store: EpisodeStore, lr_floor: float = 0.0
+    kind: str,
+    policy: dict,
+    demos: int | None,
+    seed: int,
+    store: EpisodeStore,
+    lr_floor: float = 0.0,
+    image_size: int | None = None,
 ) -> str:
     """The variant's params minus the sampling/execution ones, with the training seed and the
     demo store's episode bounds: equal keys share trained weights."""
@@ -127,7 +140,8 @@ def training_key(
     store_id = hashlib.sha256(store.episode_ends.tobytes()).hexdigest()[:16]
     level = portable.record()["level"]  # weights trained unpinned are another draw
     key = {"policy": d, "demos": demos, "seed": seed, "store": store_id, "cpu": level}
-    return json.dumps(key | ({"lr_floor": lr_floor} if lr_floor else {}), sort_keys=True)
+    extra = ({"lr_floor": lr_floor} if lr_floor else {}) | ({"image_size": image_size} if image_size else {})
+    return json.dumps(key | extra, sort_keys=True)
 
 
 def first_demos(store: EpisodeStore, n: int | None, tmp: Path) -> EpisodeStore:
@@ -148,6 +162,23 @@ def first_demos(store: EpisodeStore, n: int | None, tmp: Path) -> EpisodeStore:
     out = tmp / f"demos{n}"
     write_store(out, episodes(), schema=store.episodes.schema, attrs=store.attrs)
     return EpisodeStore(out)
+
+
+def sized_demos(task: str, size: int, n: int, params_file: Path, keep: Path) -> EpisodeStore:
+    """The task's demos collected again by the collect-demos stage with `sim.image_size: size` and
+    `demos.n: n` (the same demo draw, so the same episodes at other pixels), kept under `keep` for
+    a later run."""
+    root = keep / f"demos-{task}-{size}px-{n}"
+    with paths.use_root(root):
+        out = paths.demos(task)
+        if not (root / "done").exists():
+            raw = yaml.safe_load(params_file.read_text())
+            raw["sim"]["image_size"], raw["demos"]["n"] = size, n
+            root.mkdir(parents=True, exist_ok=True)
+            (root / "params.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+            collect_demos.run(task, root / "params.yaml")
+            (root / "done").write_text("")
+        return EpisodeStore(out, f"collect-demos --task {task} at {size} px")
 
 
 def trained_weights(weights: Path, key: str, train) -> tuple[Path, float, float]:
@@ -216,11 +247,15 @@ def main() -> None:
         for name in names:
             v = variants[name]
             cfg = validate(PolicyConfig, merged(p["policy"], v.policy), "policy")
-            key = training_key(kind, cfg.model_dump(), v.demos, args.seed, full, v.lr_floor)
+            key = training_key(kind, cfg.model_dump(), v.demos, args.seed, full, v.lr_floor, v.image_size)
+            keep = args.weights or Path(tmp) / "weights"
             if key not in trained:
 
                 def train(v=v, cfg=cfg, name=name):
-                    store = first_demos(full, v.demos, Path(tmp))
+                    if v.image_size:  # a store of exactly v.demos demos at that size
+                        store = sized_demos(task, v.image_size, v.demos or full.n_episodes, Path("params.yaml"), keep)
+                    else:
+                        store = first_demos(full, v.demos, Path(tmp))
                     r = train_policy(
                         store,
                         kind,
@@ -234,12 +269,13 @@ def main() -> None:
                     )
                     return r.policy, r.seconds, r.curve[-1]["loss"]
 
-                trained[key] = trained_weights(args.weights or Path(tmp) / "weights", key, train)
+                trained[key] = trained_weights(keep, key, train)
             wdir, train_s, loss = trained[key]
             vdir = variant_dir(Path(tmp), name, wdir, cfg)
             for cov in coverages:
                 r = rcfg.model_copy(update={"success_coverage": cov})
-                spec = make_spec(task, kind, "id", sim, r, recorded, policy_dir=vdir)
+                vsim = sim.model_copy(update={"image_size": v.image_size}) if v.image_size else sim
+                spec = make_spec(task, kind, "id", vsim, r, recorded, policy_dir=vdir)
                 k, n, roll_s = success(dataclasses.replace(spec, stac_samples=args.samples), seeds, args.workers)
                 lo, hi = wilson(k, n)
                 rows.append((name, cov, train_s, loss, k, n, lo, hi, roll_s))

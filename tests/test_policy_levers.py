@@ -8,6 +8,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import policy_levers as L  # noqa: E402
@@ -23,7 +24,7 @@ def key(name: str, seed: int = 0, store=STORE) -> str:
     v = L.SETS["pusht"][1][name]
     base = profile_params("pusht", Path(__file__).resolve().parents[1])["policy"]
     cfg = validate(PolicyConfig, L.merged(base, v.policy), "policy")
-    return L.training_key("flow", cfg.model_dump(), v.demos, seed, store, v.lr_floor)
+    return L.training_key("flow", cfg.model_dump(), v.demos, seed, store, v.lr_floor, v.image_size)
 
 
 def test_execution_and_sampling_variants_share_the_weights():
@@ -41,6 +42,21 @@ def test_training_params_seed_and_store_give_other_weights():
     }
     assert len(keys) == 5
     assert key("demos200-lrfloor0.1") != key("demos200")  # the floor changes the weights, not the params
+    assert key("demos200-img48") != key("demos200")  # other pixels, other weights
+
+
+def test_sized_demos_collects_the_draw_again_at_that_size_once(tmp_path, monkeypatch):
+    raw = profile_params("pusht", Path(__file__).resolve().parents[1])
+    raw["demos"]["workers"] = 1
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump(raw))
+    store = L.sized_demos("pusht", 32, 2, params, tmp_path / "keep")
+    assert store.n_episodes == 2 and store.attrs["image_size"] == 32
+    assert store.read("top_image", 0, 1).shape[1:3] == (32, 32)  # the frames at the asked size
+    calls = []
+    monkeypatch.setattr(L.collect_demos, "run", lambda *a: calls.append(a))
+    again = L.sized_demos("pusht", 32, 2, params, tmp_path / "keep")
+    assert calls == [] and again.n_episodes == 2  # kept: not collected again
 
 
 def test_variants_state_their_epochs_whatever_the_profile_sets():

@@ -244,11 +244,11 @@ def main() -> None:
     trained: dict[str, tuple[Path, float, float]] = {}
     rows = []
     with tempfile.TemporaryDirectory(prefix="policy-levers-") as tmp:
+        keep = args.weights or Path(tmp) / "weights"
         for name in names:
             v = variants[name]
             cfg = validate(PolicyConfig, merged(p["policy"], v.policy), "policy")
             key = training_key(kind, cfg.model_dump(), v.demos, args.seed, full, v.lr_floor, v.image_size)
-            keep = args.weights or Path(tmp) / "weights"
             if key not in trained:
 
                 def train(v=v, cfg=cfg, name=name):

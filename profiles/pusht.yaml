@@ -5,11 +5,11 @@ sim:
   mesh_detail: !delete   # robosuite's meshes only: Push-T draws its own scene
 
 demos:
-  n: 300   # at 16 epochs, training seed 0, pinned: 300 demos 0.80 [0.71, 0.87] ID success on 100 rollouts, 200 demos 0.45 (the pipeline's 16-epoch run; 24 epochs of 200: 0.54) (benchmarks/policy_levers.py --set pusht, 2026-12-25, docs/RESULTS.md)
+  n: 300   # at 16 epochs, training seed 0, pinned: 300 demos 0.80 [0.71, 0.87] ID success on 100 rollouts, 200 demos 0.45 (the pipeline's 16-epoch run; 24 epochs of 200: 0.54; at 200 demos EMA 0.999 0.38, an lr floor of 0.1 0.39, two frames 0.43; 300 demos at 48 px 0.66 [0.56, 0.75]) (benchmarks/policy_levers.py --set pusht, 2026-12-25, docs/RESULTS.md)
 policy:
   cameras: [top]
   camera_dropout: !replace {}
-  train: {epochs: 16}   # 16 epochs of 300 demos: ~11,300 steps, 1,378 s on a Zen 5 (200 demos: 7,536 steps, 719 s, 0.47 on 150 rollouts; 12 epochs of 200: 0.27-0.35 over five training seeds)
+  train: {epochs: 16}   # 16 epochs of 300 demos: ~11,300 steps, 1,378 s on a Zen 5 (12 epochs: 983 s, 0.56 [0.46, 0.65]; 200 demos: 7,536 steps, 719 s, 0.47 on 150 rollouts; 12 epochs of 200: 0.27-0.35 over five training seeds)
 rollouts:
   n: {id: 150, ood: 150}   # add `object` to `conditions` (and here) for the block's mass and friction shift
   max_steps: !replace {pusht: 300} # gym-pusht's horizon (the expert succeeds in 155 steps on average)

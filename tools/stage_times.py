@@ -5,13 +5,16 @@
 
 DVC prints "Running stage 'NAME':" when a stage starts; a stage ends where the next one starts
 or the command ends, so each time includes DVC's own hashing and lock writing for it. Prints a
-table (slowest first, grouped by stage family) and the total; `--json` keeps the numbers.
+table (slowest first, grouped by stage family) and the total; `--json` keeps the numbers, and is
+rewritten as each stage starts (the finished stages, and the one running), so a run that is
+killed keeps its finished stages' times: a study resumed from the DVC cache sums its parts.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import subprocess
 import sys
@@ -21,7 +24,8 @@ from collections import defaultdict
 START = re.compile(r"Running stage '([^']+)'")
 
 
-def run(cmd: list[str]) -> tuple[int, list[tuple[str, float]], float]:
+def run(cmd: list[str], on_stage=None) -> tuple[int, list[tuple[str, float]], float]:
+    """Run `cmd`, echoing its output; `on_stage(stages, now)` is called as each stage starts."""
     t0 = time.perf_counter()
     stages: list[tuple[str, float]] = []
     with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1) as proc:
@@ -31,8 +35,27 @@ def run(cmd: list[str]) -> tuple[int, list[tuple[str, float]], float]:
             m = START.search(line)
             if m:
                 stages.append((m.group(1), time.perf_counter() - t0))
+                if on_stage:
+                    on_stage(stages, stages[-1][1])
         rc = proc.wait()
     return rc, stages, time.perf_counter() - t0
+
+
+def write_json(path: str, record: dict) -> None:
+    tmp = f"{path}.tmp"
+    with open(tmp, "w") as fh:
+        json.dump(record, fh, indent=2)
+    os.replace(tmp, path)
+
+
+def progress(path: str, cmd: list[str]):
+    """The --json record while the command runs: every finished stage, and the one started."""
+
+    def write(stages: list[tuple[str, float]], now: float) -> None:
+        finished = durations(stages[:-1], now)
+        write_json(path, {"command": cmd, "exit": None, "running": stages[-1][0], "stages": finished})
+
+    return write
 
 
 def durations(stages: list[tuple[str, float]], total: float) -> dict[str, float]:
@@ -48,7 +71,7 @@ def main() -> None:
     cmd = args.cmd[1:] if args.cmd[:1] == ["--"] else args.cmd
     if not cmd:
         ap.error("give the command after --, e.g. -- dvc repro")
-    rc, stages, total = run(cmd)
+    rc, stages, total = run(cmd, progress(args.json, cmd) if args.json else None)
     times = durations(stages, total)
     family: dict[str, float] = defaultdict(float)
     for name, sec in times.items():
@@ -58,8 +81,7 @@ def main() -> None:
         print(f"{name:24s} {sec:8.1f} {sum(1 for s in times if s.split('@')[0] == name):6d}")
     print(f"{'total':24s} {total:8.1f} {len(times):6d}  (exit {rc})")
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"command": cmd, "exit": rc, "total_s": round(total, 1), "stages": times}, fh, indent=2)
+        write_json(args.json, {"command": cmd, "exit": rc, "total_s": round(total, 1), "stages": times})
     sys.exit(rc)
 
 

@@ -31,3 +31,21 @@ def test_cli_writes_json_and_passes_the_exit_code(tmp_path):
     data = json.loads(out.read_text())
     assert data["exit"] == 3 and list(data["stages"]) == ["x@1"]
     assert "x " in r.stdout and "total" in r.stdout
+
+
+def test_the_json_holds_the_finished_stages_while_the_command_runs(tmp_path):
+    from tools.stage_times import progress
+
+    out = tmp_path / "t.json"
+    seen = []
+    write = progress(str(out), ["dvc", "repro"])
+
+    def record(stages, now):
+        write(stages, now)
+        seen.append(json.loads(out.read_text()))
+
+    script = "import time\nprint(\"Running stage 'a':\")\ntime.sleep(0.2)\nprint(\"Running stage 'b':\")\n"
+    run([sys.executable, "-c", script], record)
+    assert [s["running"] for s in seen] == ["a", "b"] and seen[0]["stages"] == {}
+    assert list(seen[1]["stages"]) == ["a"] and seen[1]["stages"]["a"] >= 0.2  # a killed run keeps a's time
+    assert seen[1]["exit"] is None

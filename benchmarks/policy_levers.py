@@ -131,7 +131,9 @@ def training_key(
     image_size: int | None = None,
 ) -> str:
     """The variant's params minus the sampling/execution ones, with the training seed and the
-    demo store's episode bounds: equal keys share trained weights."""
+    demo store's episode bounds: equal keys share trained weights. The bounds name the demo draw
+    (the scripted expert sees no pixels, so a store at `image_size` has the same episodes); the
+    image size itself is its own key."""
     d = copy.deepcopy(policy)
     for k in EXECUTION_KEYS:
         d.pop(k)
@@ -164,11 +166,18 @@ def first_demos(store: EpisodeStore, n: int | None, tmp: Path) -> EpisodeStore:
     return EpisodeStore(out)
 
 
-def sized_demos(task: str, size: int, n: int, params_file: Path, keep: Path) -> EpisodeStore:
+def sized_demos(task: str, size: int, n: int, params_file: Path, keep: Path, tmp: Path) -> EpisodeStore:
     """The task's demos collected again by the collect-demos stage with `sim.image_size: size` and
     `demos.n: n` (the same demo draw, so the same episodes at other pixels), kept under `keep` for
-    a later run."""
-    root = keep / f"demos-{task}-{size}px-{n}"
+    a later run. A kept store of more demos at that size serves by its first `n` episodes (the
+    demo seeds are per episode), so 200 demos at 48 px after 300 collect nothing."""
+    kept = sorted(
+        (int(d.name.rsplit("-", 1)[1]), d)
+        for d in keep.glob(f"demos-{task}-{size}px-*")
+        if (d / "done").exists() and d.name.rsplit("-", 1)[1].isdigit()
+    )
+    larger = [(m, d) for m, d in kept if m >= n]
+    root = larger[0][1] if larger else keep / f"demos-{task}-{size}px-{n}"
     with paths.use_root(root):
         out = paths.demos(task)
         if not (root / "done").exists():
@@ -178,7 +187,10 @@ def sized_demos(task: str, size: int, n: int, params_file: Path, keep: Path) -> 
             (root / "params.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
             collect_demos.run(task, root / "params.yaml")
             (root / "done").write_text("")
-        return EpisodeStore(out, f"collect-demos --task {task} at {size} px")
+        store = EpisodeStore(out, f"collect-demos --task {task} at {size} px")
+    sub = tmp / f"{size}px"
+    sub.mkdir(parents=True, exist_ok=True)
+    return first_demos(store, n, sub)
 
 
 def trained_weights(weights: Path, key: str, train) -> tuple[Path, float, float]:
@@ -253,7 +265,9 @@ def main() -> None:
 
                 def train(v=v, cfg=cfg, name=name):
                     if v.image_size:  # a store of exactly v.demos demos at that size
-                        store = sized_demos(task, v.image_size, v.demos or full.n_episodes, Path("params.yaml"), keep)
+                        store = sized_demos(
+                            task, v.image_size, v.demos or full.n_episodes, Path("params.yaml"), keep, Path(tmp)
+                        )
                     else:
                         store = first_demos(full, v.demos, Path(tmp))
                     r = train_policy(

@@ -50,13 +50,16 @@ def test_sized_demos_collects_the_draw_again_at_that_size_once(tmp_path, monkeyp
     raw["demos"]["workers"] = 1
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump(raw))
-    store = L.sized_demos("pusht", 32, 2, params, tmp_path / "keep")
+    store = L.sized_demos("pusht", 32, 2, params, tmp_path / "keep", tmp_path / "tmp")
     assert store.n_episodes == 2 and store.attrs["image_size"] == 32
     assert store.read("top_image", 0, 1).shape[1:3] == (32, 32)  # the frames at the asked size
     calls = []
     monkeypatch.setattr(L.collect_demos, "run", lambda *a: calls.append(a))
-    again = L.sized_demos("pusht", 32, 2, params, tmp_path / "keep")
+    again = L.sized_demos("pusht", 32, 2, params, tmp_path / "keep", tmp_path / "tmp")
     assert calls == [] and again.n_episodes == 2  # kept: not collected again
+    one = L.sized_demos("pusht", 32, 1, params, tmp_path / "keep", tmp_path / "tmp")
+    assert calls == [] and one.n_episodes == 1  # the first demo of the kept two, not a new collection
+    assert (one.read("top_image", 0, 1) == store.read("top_image", 0, 1)).all()
 
 
 def test_variants_state_their_epochs_whatever_the_profile_sets():

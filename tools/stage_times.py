@@ -14,18 +14,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import subprocess
 import sys
 import time
 from collections import defaultdict
 
+from pipeline.core.io import write_text_atomic
+
 START = re.compile(r"Running stage '([^']+)'")
 
 
 def run(cmd: list[str], on_stage=None) -> tuple[int, list[tuple[str, float]], float]:
-    """Run `cmd`, echoing its output; `on_stage(stages, now)` is called as each stage starts."""
+    """Run `cmd`, echoing its output; `on_stage(stages)` is called as each stage starts."""
     t0 = time.perf_counter()
     stages: list[tuple[str, float]] = []
     with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1) as proc:
@@ -36,24 +37,18 @@ def run(cmd: list[str], on_stage=None) -> tuple[int, list[tuple[str, float]], fl
             if m:
                 stages.append((m.group(1), time.perf_counter() - t0))
                 if on_stage:
-                    on_stage(stages, stages[-1][1])
+                    on_stage(stages)
         rc = proc.wait()
     return rc, stages, time.perf_counter() - t0
-
-
-def write_json(path: str, record: dict) -> None:
-    tmp = f"{path}.tmp"
-    with open(tmp, "w") as fh:
-        json.dump(record, fh, indent=2)
-    os.replace(tmp, path)
 
 
 def progress(path: str, cmd: list[str]):
     """The --json record while the command runs: every finished stage, and the one started."""
 
-    def write(stages: list[tuple[str, float]], now: float) -> None:
-        finished = durations(stages[:-1], now)
-        write_json(path, {"command": cmd, "exit": None, "running": stages[-1][0], "stages": finished})
+    def write(stages: list[tuple[str, float]]) -> None:
+        finished = durations(stages[:-1], stages[-1][1])  # each ends where the next one started
+        record = {"command": cmd, "exit": None, "running": stages[-1][0], "stages": finished}
+        write_text_atomic(path, json.dumps(record, indent=2))
 
     return write
 
@@ -81,7 +76,8 @@ def main() -> None:
         print(f"{name:24s} {sec:8.1f} {sum(1 for s in times if s.split('@')[0] == name):6d}")
     print(f"{'total':24s} {total:8.1f} {len(times):6d}  (exit {rc})")
     if args.json:
-        write_json(args.json, {"command": cmd, "exit": rc, "total_s": round(total, 1), "stages": times})
+        record = {"command": cmd, "exit": rc, "total_s": round(total, 1), "stages": times}
+        write_text_atomic(args.json, json.dumps(record, indent=2))
     sys.exit(rc)
 
 

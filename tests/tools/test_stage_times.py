@@ -40,8 +40,8 @@ def test_the_json_holds_the_finished_stages_while_the_command_runs(tmp_path):
     seen = []
     write = progress(str(out), ["dvc", "repro"])
 
-    def record(stages, now):
-        write(stages, now)
+    def record(stages):
+        write(stages)
         seen.append(json.loads(out.read_text()))
 
     script = "import time\nprint(\"Running stage 'a':\")\ntime.sleep(0.2)\nprint(\"Running stage 'b':\")\n"
